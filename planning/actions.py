@@ -1,0 +1,75 @@
+"""Manipulation actions and how they change a state.
+
+An :class:`Action` moves one object. Both primitives are stored as a path of
+SE(2) poses ``(k, 3)`` in the case frame:
+
+- ``pick_place``: ``path = [from, to]``; the object is lifted above everything,
+  so only ``to`` must be free.
+- ``push``: ``path = [from, w1, ..., to]``; the object stays on the table and moves
+  along straight segments between waypoints (position and yaw interpolated
+  linearly, yaw along the shorter arc); every intermediate pose must be free.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from planning.case import PICK_PLACE, PUSH
+from planning.geometry import wrap_angle
+
+
+@dataclass(frozen=True, eq=False)
+class Action:
+    """One primitive applied to object ``obj`` (its index in the case).
+
+    Attributes:
+        kind: ``"pick_place"`` or ``"push"``.
+        obj: object index.
+        path: ``(k, 3)`` poses ``[x, y, yaw]``; ``k == 2`` for pick-n-place.
+    """
+
+    kind: str
+    obj: int
+    path: np.ndarray
+
+    def __post_init__(self):
+        path = np.array(self.path, dtype=float).reshape(-1, 3)
+        path[:, 2] = wrap_angle(path[:, 2])
+        object.__setattr__(self, "path", path)
+        if self.kind not in (PICK_PLACE, PUSH):
+            raise ValueError(f"unknown action kind {self.kind!r}")
+        if len(path) < 2:
+            raise ValueError("an action needs at least a from and a to pose")
+
+    @classmethod
+    def pick_place(cls, obj: int, from_pose, to_pose) -> "Action":
+        return cls(PICK_PLACE, obj, np.array([from_pose, to_pose], dtype=float))
+
+    @classmethod
+    def push(cls, obj: int, path) -> "Action":
+        return cls(PUSH, obj, np.asarray(path, dtype=float))
+
+    @property
+    def from_pose(self) -> np.ndarray:
+        return self.path[0]
+
+    @property
+    def to_pose(self) -> np.ndarray:
+        return self.path[-1]
+
+    def apply(self, state: np.ndarray) -> np.ndarray:
+        """The state ``(n, 3)`` after this action (a new array)."""
+        out = np.array(state, dtype=float, copy=True)
+        out[self.obj] = self.to_pose
+        return out
+
+
+def translation_length(path: np.ndarray) -> float:
+    """Sum of planar segment lengths (m) of a pose path ``(k, 3)``."""
+    return float(np.sum(np.linalg.norm(np.diff(path[:, :2], axis=0), axis=1)))
+
+
+def rotation_length(path: np.ndarray) -> float:
+    """Sum of absolute yaw changes (rad) along the shorter arc of each segment."""
+    return float(np.sum(np.abs(wrap_angle(np.diff(path[:, 2])))))

@@ -1,0 +1,177 @@
+"""The rearrangement case: workspace, objects, start and goal arrangements.
+
+A :class:`Case` is immutable. Object polygons are stored counter-clockwise in
+the object frame (metres); ``start`` and ``goal`` are ``(n, 3)`` arrays of SE(2)
+poses in the case frame (metres, radians), in object order.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from planning.geometry import footprint, footprints_batch, wrap_angle
+
+PICK_PLACE = "pick_place"
+PUSH = "push"
+PRIMITIVES = (PICK_PLACE, PUSH)
+
+#: Workspace of the paper's cases (m): x in [-0.36, 0.42], y in [-0.76, -0.24].
+PAPER_WORKSPACE = (-0.36, 0.42, -0.76, -0.24)
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    """Goal tolerance: ``position`` metres per axis, ``angle_deg`` degrees of yaw."""
+
+    position: float = 0.015
+    angle_deg: float = 10.0
+
+    @property
+    def angle(self) -> float:
+        """The yaw tolerance in radians."""
+        return float(np.deg2rad(self.angle_deg))
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """Axis-aligned rectangle on the table (metres, case frame)."""
+
+    x_min: float
+    x_max: float
+    y_min: float
+    y_max: float
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """``(x_min, x_max, y_min, y_max)`` in metres."""
+        return (self.x_min, self.x_max, self.y_min, self.y_max)
+
+    @property
+    def width(self) -> float:
+        return self.x_max - self.x_min
+
+    @property
+    def depth(self) -> float:
+        return self.y_max - self.y_min
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectSpec:
+    """One object: its footprint polygon, primitives and appearance.
+
+    Attributes:
+        name: unique name, ``[A-Za-z0-9_.-]+``.
+        primitives: allowed primitives, a non-empty subset of ``("pick_place", "push")``.
+        polygon: ``(m, 2)`` float array, counter-clockwise, object frame, metres.
+        height: metres above the table.
+        symmetry: order of rotational symmetry used by the goal test (1 = none).
+        color: RGB in 0..1, or ``None``.
+    """
+
+    name: str
+    primitives: tuple[str, ...]
+    polygon: np.ndarray
+    height: float = 0.05
+    symmetry: int = 1
+    color: tuple[float, float, float] | None = None
+
+    @property
+    def can_pick(self) -> bool:
+        return PICK_PLACE in self.primitives
+
+    @property
+    def can_push(self) -> bool:
+        return PUSH in self.primitives
+
+    @property
+    def push_only(self) -> bool:
+        """True when the object may only be pushed (too heavy to lift)."""
+        return self.can_push and not self.can_pick
+
+    @cached_property
+    def radius(self) -> float:
+        """Largest distance (m) of a vertex from the object-frame origin."""
+        return float(np.max(np.linalg.norm(self.polygon, axis=1)))
+
+    def footprint(self, pose):
+        """The shapely footprint at ``pose`` ``[x, y, yaw]``."""
+        return footprint(self.polygon, pose)
+
+    def footprints(self, poses):
+        """Footprints at many poses ``(k, 3)``."""
+        return footprints_batch(self.polygon, poses)
+
+
+@dataclass(frozen=True, eq=False)
+class Case:
+    """A rearrangement task. ``start``/``goal``: ``(n, 3)`` poses in object order."""
+
+    name: str
+    workspace: Workspace
+    objects: tuple[ObjectSpec, ...]
+    start: np.ndarray
+    goal: np.ndarray
+    tolerance: Tolerance = Tolerance()
+    frame: str = "robot_base"
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        """Number of objects."""
+        return len(self.objects)
+
+    @cached_property
+    def names(self) -> tuple[str, ...]:
+        return tuple(o.name for o in self.objects)
+
+    def index(self, name: str) -> int:
+        """The index of the object called ``name``; raises ``KeyError``."""
+        return self.names.index(name)
+
+    def footprints(self, state: np.ndarray) -> list:
+        """True footprints of every object at ``state`` ``(n, 3)``."""
+        return [o.footprint(p) for o, p in zip(self.objects, state)]
+
+    def at_goal(self, state: np.ndarray) -> np.ndarray:
+        """Per-object goal test on ``state`` ``(n, 3)``: an ``(n,)`` bool array.
+
+        Position within ``tolerance.position`` per axis; yaw difference wrapped and
+        reduced modulo ``2 pi / symmetry`` within ``tolerance.angle``.
+        """
+        return at_goal_mask(state, self.goal, self.symmetries, self.tolerance)
+
+    def is_solved(self, state: np.ndarray) -> bool:
+        return bool(np.all(self.at_goal(state)))
+
+    @cached_property
+    def symmetries(self) -> np.ndarray:
+        return np.array([o.symmetry for o in self.objects], dtype=int)
+
+
+def yaw_error(yaw, goal_yaw, symmetry):
+    """Smallest yaw difference (rad) to the goal, modulo ``2 pi / symmetry``; arrays broadcast."""
+    period = 2.0 * np.pi / np.asarray(symmetry, dtype=float)
+    d = np.mod(np.asarray(yaw) - np.asarray(goal_yaw) + period / 2.0, period) - period / 2.0
+    return np.abs(d)
+
+
+def at_goal_mask(state: np.ndarray, goal: np.ndarray, symmetries: np.ndarray,
+                 tolerance: Tolerance) -> np.ndarray:
+    """Per-object goal test (see :meth:`Case.at_goal`); ``(n,)`` bool array."""
+    state = np.asarray(state, dtype=float)
+    goal = np.asarray(goal, dtype=float)
+    # Small slack so that a pose written with the tolerance itself passes after round-off.
+    eps = 1e-9
+    pos_ok = np.all(np.abs(state[:, :2] - goal[:, :2]) <= tolerance.position + eps, axis=1)
+    yaw_ok = yaw_error(state[:, 2], goal[:, 2], symmetries) <= tolerance.angle + eps
+    return pos_ok & yaw_ok
+
+
+def normalise_state(state: np.ndarray) -> np.ndarray:
+    """A float copy of ``state`` with yaw wrapped to (-pi, pi]."""
+    out = np.array(state, dtype=float).reshape(-1, 3)
+    out[:, 2] = wrap_angle(out[:, 2])
+    return out

@@ -1,0 +1,1 @@
+"""Push motion in SE(2): swept-path checks, a configuration-space grid, OMPL paths."""
