@@ -1,0 +1,1 @@
+"""remp-app: the command line, configuration, benchmarks and reports."""

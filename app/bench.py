@@ -1,0 +1,213 @@
+"""``remp-app bench``: planners x cases x trials, validated, tabulated, summarised.
+
+Writes into ``--out DIR`` (``outputs.md``): ``results.csv`` (one row per case,
+planner and trial, appended and flushed row by row), ``plans/`` (one
+``remp-plan/1`` file per row), ``summary.md`` (the paper's columns plus actions
+over the lower bound) and ``actions.png`` (actions per case against the bound).
+Every plan is replayed by :mod:`planning.validator`; an invalid plan counts as
+unsolved and its first error goes in the ``error`` column.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import statistics
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from app.config import AppConfig
+from app.options import check_positive, config_from, planner_options
+from planning.case import Case
+from planning.case_io import load_case, resolve_case
+from planning.cost import summarise
+from planning.errors import BadInputError
+from planning.lower_bound import action_lower_bound
+from planning.plan_io import write_plan
+from planning.planners import PLANNERS, PlannerOptions, run_planner
+from planning.validator import validate_actions
+
+COLUMNS = ["case", "n_objects", "planner", "params", "trial", "seed", "solved", "actions",
+           "lower_bound", "cost", "robot_time_s", "plan_time_s", "max_step_time_s", "error",
+           "valid"]
+CASE_SUFFIXES = (".yaml", ".yml", ".txt")
+
+
+def collect_cases(specs: list[str]) -> list[Case]:
+    """Load every case named by files, directories (their .yaml/.yml/.txt) or packaged names."""
+    cases = []
+    for spec in specs:
+        path = Path(spec)
+        if path.is_dir():
+            files = sorted(p for p in path.iterdir() if p.suffix in CASE_SUFFIXES)
+            if not files:
+                raise BadInputError("directory holds no .yaml or .txt cases", source=spec)
+            cases += [load_case(p) for p in files]
+        else:
+            cases.append(resolve_case(spec))
+    names = [c.name for c in cases]
+    dupes = sorted({n for n in names if names.count(n) > 1})
+    if dupes:
+        raise BadInputError(f"case name(s) given twice: {', '.join(dupes)}", field="cases")
+    return cases
+
+
+@dataclass
+class Row:
+    """One benchmark row (see ``COLUMNS``)."""
+
+    case: str
+    n_objects: int
+    planner: str
+    params: str
+    trial: int
+    seed: int
+    solved: bool
+    actions: int
+    lower_bound: int
+    cost: float
+    robot_time_s: float
+    plan_time_s: float
+    max_step_time_s: float
+    error: str
+    valid: bool
+
+    def as_csv(self) -> dict:
+        d = dict(self.__dict__)
+        for k in ("cost", "robot_time_s", "plan_time_s", "max_step_time_s"):
+            d[k] = f"{d[k]:.4f}"
+        return d
+
+
+def run_one(case: Case, planner: str, options: PlannerOptions, trial: int, config: AppConfig,
+            plans_dir: Path) -> Row:
+    """Plan, validate and record one (case, planner, trial)."""
+    bound = action_lower_bound(case).actions
+    base = dict(case=case.name, n_objects=case.n, planner=planner, trial=trial, seed=options.seed,
+                lower_bound=bound)
+    try:
+        plan = run_planner(planner, case, options)
+    except Exception as exc:  # a planner crash is a result to record, not the end of the run
+        return Row(params="{}", solved=False, actions=0, cost=0.0, robot_time_s=0.0,
+                   plan_time_s=0.0, max_step_time_s=0.0, valid=False,
+                   error=f"{type(exc).__name__}: {exc}".replace("\n", " ")[:300], **base)
+    report = validate_actions(case, plan.actions)
+    totals = summarise(plan.actions, case, config.robot_time)
+    write_plan(plan, case, config.robot_time, plans_dir / f"{case.name}__{planner}__t{trial}.json")
+    error = "" if report.valid else report.errors[0]
+    return Row(params=json.dumps(plan.params, sort_keys=True), solved=plan.solved and report.valid,
+               actions=totals.actions, cost=totals.cost, robot_time_s=totals.robot_time_s,
+               plan_time_s=plan.plan_time_s, max_step_time_s=plan.max_step_time_s,
+               error=error, valid=report.valid, **base)
+
+
+def _mean(xs) -> float:
+    return statistics.fmean(xs) if xs else float("nan")
+
+
+def summary_markdown(rows: list[Row], command: str) -> str:
+    """The summary table: one line per planner, the paper's columns plus actions / bound."""
+    lines = ["# Benchmark summary", "", f"Command: `{command}`", "",
+             "| planner | cases | trials | completion | actions (solved) | actions / lower bound "
+             "| lower bound | robot time s (solved) | cost (solved) | plan time per case: mean "
+             "| median | max | invalid plans |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for planner in sorted({r.planner for r in rows}):
+        rs = [r for r in rows if r.planner == planner]
+        ok = [r for r in rs if r.solved]
+        times = [r.plan_time_s for r in rs]
+        lines.append(
+            f"| {planner} | {len({r.case for r in rs})} | {len(rs)} | "
+            f"{100.0 * len(ok) / len(rs):.1f} % | {_mean([r.actions for r in ok]):.2f} | "
+            f"{_mean([r.actions / r.lower_bound for r in ok if r.lower_bound]):.3f} | "
+            f"{_mean([r.lower_bound for r in rs]):.2f} | "
+            f"{_mean([r.robot_time_s for r in ok]):.1f} | {_mean([r.cost for r in ok]):.3f} | "
+            f"{_mean(times):.2f} s | {statistics.median(times):.2f} s | {max(times):.2f} s | "
+            f"{sum(not r.valid for r in rs)} |")
+    lines += ["", "Per case (mean over trials):", "",
+              "| case | n | planner | solved | actions | lower bound | plan time s |",
+              "|---|---|---|---|---|---|---|"]
+    keys = sorted({(r.case, r.planner) for r in rows})
+    for case, planner in keys:
+        rs = [r for r in rows if r.case == case and r.planner == planner]
+        ok = [r for r in rs if r.solved]
+        lines.append(f"| {case} | {rs[0].n_objects} | {planner} | {len(ok)}/{len(rs)} | "
+                     f"{_mean([r.actions for r in ok]):.2f} | {rs[0].lower_bound} | "
+                     f"{_mean([r.plan_time_s for r in rs]):.2f} |")
+    errors = [r for r in rows if r.error]
+    if errors:
+        lines += ["", "Errors:", ""]
+        lines += [f"- {r.case} {r.planner} trial {r.trial}: {r.error}" for r in errors]
+    return "\n".join(lines) + "\n"
+
+
+def plot_actions(rows: list[Row], path: Path) -> None:
+    """Mean actions per case for each planner, with the lower bound (like the paper's Fig. 3)."""
+    from matplotlib.figure import Figure
+    cases = sorted({r.case for r in rows}, key=lambda c: (len(c), c))
+    fig = Figure(figsize=(max(6.0, 0.25 * len(cases) + 2), 4.0))
+    ax = fig.add_subplot(1, 1, 1)
+    xs = range(len(cases))
+    bounds = [next(r.lower_bound for r in rows if r.case == c) for c in cases]
+    ax.plot(xs, bounds, "k_", markersize=12, label="lower bound")
+    for planner in sorted({r.planner for r in rows}):
+        means = [_mean([r.actions for r in rows if r.case == c and r.planner == planner
+                        and r.solved]) for c in cases]
+        ax.plot(xs, means, "o", label=planner, alpha=0.8)
+    ax.set_xticks(list(xs))
+    ax.set_xticklabels(cases, rotation=90, fontsize=6)
+    ax.set_ylabel("actions (solved trials, mean)")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    config = config_from(args)
+    check_positive(args.trials, "--trials")
+    planners = [p.strip() for p in args.planner.split(",") if p.strip()]
+    for p in planners:
+        if p not in PLANNERS:
+            raise BadInputError(f"unknown planner {p!r} (known: {', '.join(sorted(PLANNERS))})",
+                                field="--planner")
+    cases = collect_cases(args.cases)
+    base = planner_options(args, config)
+    out = Path(args.out)
+    plans_dir = out / "plans"
+    plans_dir.mkdir(parents=True, exist_ok=True)
+    command = "remp-app " + " ".join(getattr(args, "_argv", ["bench"]))
+    rows: list[Row] = []
+    console = Console(stderr=True)
+    total = len(cases) * len(planners) * args.trials
+    with open(out / "results.csv", "w", newline="") as fh, Progress(
+            TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+            TimeElapsedColumn(), TextColumn("{task.fields[status]}"), console=console) as bar:
+        writer = csv.DictWriter(fh, fieldnames=COLUMNS)
+        writer.writeheader()
+        fh.flush()
+        task = bar.add_task("bench", total=total, status="")
+        for case in cases:
+            for planner in planners:
+                for trial in range(args.trials):
+                    options = PlannerOptions(**{**base.__dict__, "seed": base.seed + trial})
+                    bar.update(task, description=f"{case.name} {planner} t{trial}")
+                    row = run_one(case, planner, options, trial, config, plans_dir)
+                    rows.append(row)
+                    writer.writerow(row.as_csv())
+                    fh.flush()
+                    solved = sum(r.solved for r in rows)
+                    bar.update(task, advance=1,
+                               status=f"solved {solved}/{len(rows)}, last {row.actions} actions "
+                                      f"(lb {row.lower_bound}) in {row.plan_time_s:.1f} s")
+    (out / "summary.md").write_text(summary_markdown(rows, command))
+    try:
+        plot_actions(rows, out / "actions.png")
+    except Exception:  # a plot failure must not lose the table
+        traceback.print_exc()
+    Console().print((out / "summary.md").read_text().split("\n\nPer case")[0])
+    console.print(f"wrote {out / 'results.csv'}, {out / 'summary.md'}, {plans_dir}/")
+    return 0 if all(r.valid for r in rows) else 1

@@ -1,0 +1,111 @@
+"""The ``remp-app`` command line.
+
+Exit codes: 0 solved / ok, 1 ran but not solved (or a plan is invalid),
+2 bad input or usage, 3 robot or hardware fault. Errors print one line naming
+the file, the object and the field.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from planning.errors import BadInputError, RempError
+
+EXIT_OK, EXIT_NOT_SOLVED, EXIT_BAD_INPUT, EXIT_ROBOT_FAULT = 0, 1, 2, 3
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that exits with code 2 and a one-line message on usage errors."""
+
+    def error(self, message):  # noqa: D401 - argparse API
+        self.print_usage(sys.stderr)
+        print(f"remp-app: error: {message}", file=sys.stderr)
+        raise SystemExit(EXIT_BAD_INPUT)
+
+
+def _add_planner_options(p: argparse.ArgumentParser, multi: bool = False) -> None:
+    p.add_argument("--planner", default="hbfs",
+                   help="planner name" + (" or comma-separated names" if multi else "")
+                   + " (default: hbfs)")
+    p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--budget", type=float, default=None,
+                   help="planning budget in seconds (HBFS: total; default: the planner's)")
+    p.add_argument("--max-actions", type=int, default=None,
+                   help="stop unsolved after this many actions (default 20)")
+    p.add_argument("--restarts", type=int, default=None, help="HBFS restarts (default 6)")
+    p.add_argument("--config", default=None, help="YAML configuration file")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="remp-app", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("plan", help="plan one case and print the plan")
+    p.add_argument("case", help="case file (.yaml or the paper's .txt) or packaged name (demo)")
+    _add_planner_options(p)
+    p.add_argument("--json", dest="json_out", default=None, help="write the remp-plan/1 JSON here")
+    p.add_argument("--out", default=None, help="write a picture of the plan (PNG)")
+
+    p = sub.add_parser("bench", help="benchmark planners on cases; writes results.csv, summary.md")
+    p.add_argument("cases", nargs="+", help="case files or directories of .yaml/.txt cases")
+    _add_planner_options(p, multi=True)
+    p.add_argument("--trials", type=int, default=5, help="trials per case and planner (default 5)")
+    p.add_argument("--out", required=True, help="output directory")
+
+    p = sub.add_parser("validate", help="replay a remp-plan/1 plan with true footprints")
+    p.add_argument("case")
+    p.add_argument("plan")
+
+    cases = sub.add_parser("cases", help="import, validate, show and generate cases")
+    csub = cases.add_subparsers(dest="cases_command", required=True, parser_class=_Parser)
+    c = csub.add_parser("import", help="convert the paper's .txt cases to remp-case/1 YAML")
+    c.add_argument("sources", nargs="+")
+    c.add_argument("--out", required=True, help="output directory")
+    c = csub.add_parser("validate", help="check case files against every loading rule")
+    c.add_argument("files", nargs="+")
+    c = csub.add_parser("show", help="draw start and goal side by side")
+    c.add_argument("case")
+    c.add_argument("--out", required=True, help="PNG path")
+    c = csub.add_parser("generate", help="generate random feasible, non-trivial cases")
+    c.add_argument("--objects", type=int, required=True)
+    c.add_argument("--count", type=int, required=True)
+    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--workspace", type=float, nargs=4, metavar=("X0", "X1", "Y0", "Y1"),
+                   default=None, help="workspace bounds in metres (default: the paper's)")
+    c.add_argument("--out", required=True, help="output directory")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``remp-app`` console script; returns the exit code."""
+    raw = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser().parse_args(raw)
+    args._argv = raw
+    try:
+        if args.command == "plan":
+            from app.cmd_plan import cmd_plan
+            return cmd_plan(args)
+        if args.command == "bench":
+            from app.bench import cmd_bench
+            return cmd_bench(args)
+        if args.command == "validate":
+            from app.cmd_plan import cmd_validate
+            return cmd_validate(args)
+        if args.command == "cases":
+            from app import cmd_cases
+            return cmd_cases.dispatch(args)
+    except BadInputError as exc:
+        print(f"remp-app: error: {exc.one_line()}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("remp-app: interrupted", file=sys.stderr)
+        return 130
+    except RempError as exc:
+        print(f"remp-app: error: {exc}", file=sys.stderr)
+        return EXIT_NOT_SOLVED
+    return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

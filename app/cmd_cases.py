@@ -1,0 +1,63 @@
+"""``remp-app cases import|validate|show|generate``."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from planning.case_io import import_paper_case, load_case, resolve_case, save_case
+from planning.errors import BadInputError, CaseFormatError
+
+
+def cmd_import(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    for src in args.sources:
+        case = import_paper_case(src)
+        # The written file must load back to the same case: validate it now.
+        dst = save_case(case, out / f"{case.name}.yaml")
+        load_case(dst)
+        print(f"{src} -> {dst} ({case.n} objects)")
+    return 0
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    bad = 0
+    for f in args.files:
+        try:
+            case = load_case(f)
+        except CaseFormatError as exc:
+            print(f"remp-app: error: {exc.one_line()}", file=sys.stderr)
+            bad += 1
+            continue
+        print(f"{f}: ok ({case.n} objects)")
+    return 2 if bad else 0
+
+
+def cmd_show(args: argparse.Namespace) -> int:
+    from app.render import render_case
+    case = resolve_case(args.case)
+    render_case(case, args.out)
+    print(f"wrote {args.out}")
+    return 0
+
+
+def cmd_generate(args: argparse.Namespace) -> int:
+    from planning.generator import generate_cases
+    if args.objects < 1 or args.count < 1:
+        raise BadInputError("must be at least 1", field="--objects" if args.objects < 1 else "--count")
+    kwargs = {}
+    if args.workspace is not None:
+        x0, x1, y0, y1 = args.workspace
+        if not (x0 < x1 and y0 < y1):
+            raise BadInputError("needs X0 < X1 and Y0 < Y1", field="--workspace")
+        kwargs["workspace"] = tuple(args.workspace)
+    cases = generate_cases(args.objects, args.count, args.seed, **kwargs)
+    for case in cases:
+        dst = save_case(case, Path(args.out) / f"{case.name}.yaml")
+        print(f"wrote {dst}")
+    return 0
+
+
+def dispatch(args: argparse.Namespace) -> int:
+    return {"import": cmd_import, "validate": cmd_validate, "show": cmd_show,
+            "generate": cmd_generate}[args.cases_command](args)

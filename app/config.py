@@ -1,0 +1,116 @@
+"""The one configuration of remp-app: a YAML file loaded into nested dataclasses.
+
+Sections (every field is optional; defaults are the dataclass defaults):
+
+```yaml
+planning:
+  margin: 0.004        # m, safety inflation of the moved footprint
+  max_actions: 20      # actions before a plan stops unsolved
+robot_time:            # planning.cost.RobotTimeModel; see its docstring for units
+  home: [0.03, -0.50, 0.45]
+  tool_speed: 0.5
+  push_speed: 0.1
+```
+
+Command-line flags override the file. Unknown sections or fields are errors that
+name the file and the field.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from planning.cost import RobotTimeModel
+from planning.errors import BadInputError
+
+
+@dataclass(frozen=True)
+class PlanningConfig:
+    """Planning settings shared by all planners.
+
+    Attributes:
+        margin: safety inflation (m) of the moved object's footprint in collision checks.
+        max_actions: a plan stops unsolved after this many actions.
+    """
+
+    margin: float = 0.004
+    max_actions: int = 20
+
+
+@dataclass(frozen=True)
+class AppConfig:
+    """The whole configuration."""
+
+    planning: PlanningConfig = field(default_factory=PlanningConfig)
+    robot_time: RobotTimeModel = field(default_factory=RobotTimeModel)
+
+
+def _coerce(value: Any, default: Any, source: str, name: str) -> Any:
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise BadInputError(f"expected true or false, got {value!r}", source=source, field=name)
+        return value
+    if isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise BadInputError(f"expected a non-negative integer, got {value!r}", source=source,
+                                field=name)
+        return value
+    if isinstance(default, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or not math.isfinite(value) or value < 0:
+            raise BadInputError(f"expected a non-negative number, got {value!r}", source=source,
+                                field=name)
+        return float(value)
+    if isinstance(default, tuple):
+        if not isinstance(value, list) or len(value) != len(default):
+            raise BadInputError(f"expected a list of {len(default)} numbers, got {value!r}",
+                                source=source, field=name)
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                   for v in value):
+            raise BadInputError(f"expected finite numbers, got {value!r}", source=source,
+                                field=name)
+        return tuple(float(v) for v in value)
+    return value
+
+
+def _section(cls_default: Any, raw: Any, source: str, prefix: str) -> Any:
+    if raw is None:
+        return cls_default
+    if not isinstance(raw, dict):
+        raise BadInputError("expected a mapping", source=source, field=prefix)
+    known = {f.name for f in fields(cls_default)}
+    unknown = sorted(set(raw) - known)
+    if unknown:
+        raise BadInputError(f"unknown field (known: {', '.join(sorted(known))})", source=source,
+                            field=f"{prefix}.{unknown[0]}")
+    updates = {k: _coerce(v, getattr(cls_default, k), source, f"{prefix}.{k}")
+               for k, v in raw.items()}
+    return replace(cls_default, **updates)
+
+
+def load_config(path: str | Path | None) -> AppConfig:
+    """Load the YAML configuration at ``path`` (``None``: the defaults)."""
+    config = AppConfig()
+    if path is None:
+        return config
+    source = str(path)
+    try:
+        raw = yaml.safe_load(Path(path).read_text()) or {}
+    except OSError as exc:
+        raise BadInputError(f"cannot read file ({exc.strerror})", source=source) from exc
+    except yaml.YAMLError as exc:
+        raise BadInputError("not valid YAML", source=source) from exc
+    if not isinstance(raw, dict):
+        raise BadInputError("a configuration file must be a YAML mapping", source=source)
+    known = {f.name for f in fields(AppConfig)}
+    unknown = sorted(set(raw) - known)
+    if unknown:
+        raise BadInputError(f"unknown section (known: {', '.join(sorted(known))})", source=source,
+                            field=unknown[0])
+    return AppConfig(planning=_section(config.planning, raw.get("planning"), source, "planning"),
+                     robot_time=_section(config.robot_time, raw.get("robot_time"), source,
+                                         "robot_time"))

@@ -1,0 +1,160 @@
+"""Action costs in the paper's units and robot time from a kinematic model of the UR5e.
+
+Paper cost (unitless; distances in metres, angles in radians):
+- pick-n-place: ``max(0.3 + 0.06 * d_xy, 0.3 + 0.06 * 0.6 * |dyaw|)``
+- push: ``0.2 + 0.1 * L`` with ``L`` the translation length of the path (m).
+
+Robot time (seconds) is not the paper's PyBullet wall-clock but a documented
+model: the tool moves between rest points with trapezoidal speed profiles
+(:func:`trapezoid_time`); each action starts and ends at the home (observe)
+pose, as the percept-plan-act loop does. The phases are listed by
+:meth:`RobotTimeModel.phases`; the simulator times its motions with the same
+model, so planner, benchmark and simulation agree.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from planning.actions import Action, translation_length
+from planning.case import PICK_PLACE, Case
+from planning.geometry import wrap_angle
+
+PICK_BASE_COST = 0.3
+PICK_DISTANCE_COST = 0.06      # per metre
+PICK_ROTATION_WEIGHT = 0.6     # metres-equivalent per radian in the pick cost
+PUSH_BASE_COST = 0.2
+PUSH_LENGTH_COST = 0.1         # per metre of path
+
+
+def action_cost(action: Action) -> float:
+    """Cost of ``action`` in the paper's units."""
+    if action.kind == PICK_PLACE:
+        d_xy = float(np.linalg.norm(action.to_pose[:2] - action.from_pose[:2]))
+        d_yaw = abs(float(wrap_angle(action.to_pose[2] - action.from_pose[2])))
+        return max(PICK_BASE_COST + PICK_DISTANCE_COST * d_xy,
+                   PICK_BASE_COST + PICK_DISTANCE_COST * PICK_ROTATION_WEIGHT * d_yaw)
+    return PUSH_BASE_COST + PUSH_LENGTH_COST * translation_length(action.path)
+
+
+def pick_cost_estimate(from_poses: np.ndarray, to_poses: np.ndarray) -> np.ndarray:
+    """Vectorised pick-n-place cost for pose pairs ``(k, 3)``; ``(k,)``."""
+    d_xy = np.linalg.norm(to_poses[:, :2] - from_poses[:, :2], axis=1)
+    d_yaw = np.abs(wrap_angle(to_poses[:, 2] - from_poses[:, 2]))
+    return np.maximum(PICK_BASE_COST + PICK_DISTANCE_COST * d_xy,
+                      PICK_BASE_COST + PICK_DISTANCE_COST * PICK_ROTATION_WEIGHT * d_yaw)
+
+
+def push_cost_estimate(from_poses: np.ndarray, to_poses: np.ndarray) -> np.ndarray:
+    """Push cost of the straight path (a lower bound on the real path's cost); ``(k,)``."""
+    d_xy = np.linalg.norm(to_poses[:, :2] - from_poses[:, :2], axis=1)
+    return PUSH_BASE_COST + PUSH_LENGTH_COST * d_xy
+
+
+def trapezoid_time(distance: float, speed: float, accel: float) -> float:
+    """Seconds to travel ``distance`` from rest to rest at most ``speed`` with ``accel``.
+
+    Triangular profile when the distance is too short to reach ``speed``.
+    """
+    distance = abs(float(distance))
+    if distance <= 0.0:
+        return 0.0
+    if distance >= speed * speed / accel:
+        return distance / speed + speed / accel
+    return 2.0 * math.sqrt(distance / accel)
+
+
+@dataclass(frozen=True)
+class RobotTimeModel:
+    """Kinematic timing of the UR5e with a suction cup (all fields documented with units).
+
+    Attributes:
+        home: tool position ``(x, y, z)`` (m, base frame) where every action starts and
+            ends; also the camera's observe pose.
+        tool_speed: free-motion tool speed (m/s).
+        tool_accel: free-motion tool acceleration (m/s^2).
+        push_speed: tool speed while dragging an object on the table (m/s).
+        push_accel: tool acceleration while dragging (m/s^2).
+        wrist_speed: tool yaw rate (rad/s).
+        wrist_accel: tool yaw acceleration (rad/s^2).
+        approach_height: height (m) above the table of the pre-grasp point.
+        lift_clearance: clearance (m) above the tallest object while transferring.
+        suction_on_s: time (s) to build vacuum after contact.
+        suction_off_s: time (s) to release.
+        table_z: height (m) of the table surface in the base frame.
+    """
+
+    home: tuple[float, float, float] = (0.03, -0.50, 0.45)
+    tool_speed: float = 0.5
+    tool_accel: float = 1.0
+    push_speed: float = 0.1
+    push_accel: float = 0.5
+    wrist_speed: float = 1.5
+    wrist_accel: float = 3.0
+    approach_height: float = 0.13
+    lift_clearance: float = 0.05
+    suction_on_s: float = 0.3
+    suction_off_s: float = 0.2
+    table_z: float = 0.0
+
+    def _free(self, distance: float) -> float:
+        return trapezoid_time(distance, self.tool_speed, self.tool_accel)
+
+    def _rot(self, angle: float) -> float:
+        return trapezoid_time(angle, self.wrist_speed, self.wrist_accel)
+
+    def phases(self, action: Action, case: Case) -> list[tuple[str, float]]:
+        """The action's phases ``(name, seconds)`` in execution order."""
+        obj = case.objects[action.obj]
+        top = self.table_z + obj.height
+        above = self.table_z + self.approach_height
+        home = np.asarray(self.home, dtype=float)
+        start = np.array([*action.from_pose[:2], above])
+        end = np.array([*action.to_pose[:2], above])
+        out = [("approach", self._free(float(np.linalg.norm(start - home)))),
+               ("descend", self._free(above - top)),
+               ("suction_on", self.suction_on_s)]
+        if action.kind == PICK_PLACE:
+            tallest = max(o.height for o in case.objects)
+            transfer_z = max(above, self.table_z + tallest + obj.height + self.lift_clearance)
+            d_xy = float(np.linalg.norm(action.to_pose[:2] - action.from_pose[:2]))
+            d_yaw = abs(float(wrap_angle(action.to_pose[2] - action.from_pose[2])))
+            out += [("lift", self._free(transfer_z - top)),
+                    ("transfer", max(self._free(d_xy), self._rot(d_yaw))),
+                    ("place", self._free(transfer_z - top)),
+                    ("release", self.suction_off_s)]
+        else:
+            drag = 0.0
+            for a, b in zip(action.path[:-1], action.path[1:]):
+                d = float(np.linalg.norm(b[:2] - a[:2]))
+                r = abs(float(wrap_angle(b[2] - a[2])))
+                drag += max(trapezoid_time(d, self.push_speed, self.push_accel), self._rot(r))
+            out += [("drag", drag), ("release", self.suction_off_s)]
+        out += [("retreat", self._free(above - top)),
+                ("return", self._free(float(np.linalg.norm(home - end))))]
+        return out
+
+    def action_time(self, action: Action, case: Case) -> float:
+        """Total robot time (s) of ``action``."""
+        return float(sum(t for _, t in self.phases(action, case)))
+
+
+@dataclass(frozen=True)
+class CostSummary:
+    """Totals of a plan: action count, paper cost, robot seconds."""
+
+    actions: int
+    cost: float
+    robot_time_s: float
+    per_action_cost: list[float] = field(default_factory=list)
+    per_action_time: list[float] = field(default_factory=list)
+
+
+def summarise(actions: list[Action], case: Case, model: RobotTimeModel) -> CostSummary:
+    """Cost and robot time of a list of actions."""
+    costs = [action_cost(a) for a in actions]
+    times = [model.action_time(a, case) for a in actions]
+    return CostSummary(len(actions), float(sum(costs)), float(sum(times)), costs, times)
+

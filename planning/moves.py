@@ -1,0 +1,86 @@
+"""Turning candidate target poses into valid actions for one state.
+
+:class:`MoveChecker` is what every planner uses to ask "where may object ``i``
+go from this state?" and "give me the executable action". Placement validity:
+the moved object's footprint inflated by ``margin`` overlaps no other object's
+true footprint, and its true footprint is inside the workspace. Pushes also need
+a collision-free path (:class:`planning.motion.push_planner.PushMotion`).
+
+Primitive choice: an object that allows pick-n-place is picked (it needs no
+path); push is used for push-only objects.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from planning.actions import Action
+from planning.case import Case
+from planning.cost import pick_cost_estimate, push_cost_estimate
+from planning.geometry import any_collision, inflate, inside_workspace
+from planning.motion.push_planner import PushMotion
+
+#: Default safety margin (m) by which planners inflate the moved footprint.
+DEFAULT_MARGIN = 0.004
+
+
+class MoveChecker:
+    """Validity of target poses and construction of actions, for one case.
+
+    Args:
+        case: the case (static geometry).
+        margin: inflation (m) of the moved footprint in placement checks.
+        push_motion: push feasibility and paths; built from ``case`` when omitted.
+        seed: seed of the push planner's randomness (OMPL), when it is built here.
+    """
+
+    def __init__(self, case: Case, margin: float = DEFAULT_MARGIN,
+                 push_motion: PushMotion | None = None, seed: int = 0):
+        self.case = case
+        self.margin = margin
+        self.push = push_motion or PushMotion(case, margin=margin, seed=seed)
+
+    def uses_push(self, obj: int) -> bool:
+        """Whether object ``obj`` is moved by pushing (it cannot be picked)."""
+        return not self.case.objects[obj].can_pick
+
+    def free_mask(self, state: np.ndarray, obj: int, poses: np.ndarray) -> np.ndarray:
+        """``(k,)`` bool: target poses where ``obj`` fits (inflated, vs the others' true footprints)."""
+        poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+        if len(poses) == 0:
+            return np.zeros(0, dtype=bool)
+        spec = self.case.objects[obj]
+        polys = spec.footprints(poses)
+        ok = inside_workspace(polys, self.case.workspace.bounds)
+        others = [self.case.objects[j].footprint(state[j]) for j in range(self.case.n) if j != obj]
+        grown = inflate(polys, self.margin) if self.margin > 0 else polys
+        hit = any_collision(grown, others, area_tol=0.0 if self.margin > 0 else 1e-8)
+        return ok & ~hit
+
+    def feasible_mask(self, state: np.ndarray, obj: int, poses: np.ndarray) -> np.ndarray:
+        """``(k,)`` bool: free targets that the object's primitive can reach (push: C-space grid)."""
+        ok = self.free_mask(state, obj, poses)
+        if self.uses_push(obj) and ok.any():
+            idx = np.flatnonzero(ok)
+            reach = self.push.reachable(state, obj, np.asarray(poses)[idx])
+            ok[idx[~reach]] = False
+        return ok
+
+    def cost_estimate(self, state: np.ndarray, obj: int, poses: np.ndarray) -> np.ndarray:
+        """Paper cost of moving ``obj`` to each pose (pushes: straight-line lower bound); ``(k,)``."""
+        poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+        start = np.repeat(state[obj][None, :], len(poses), axis=0)
+        if self.uses_push(obj):
+            return push_cost_estimate(start, poses)
+        return pick_cost_estimate(start, poses)
+
+    def make_action(self, state: np.ndarray, obj: int, pose: np.ndarray) -> Action | None:
+        """The executable action moving ``obj`` to ``pose``, or ``None`` if no push path exists.
+
+        The caller has checked that ``pose`` is free (``free_mask``).
+        """
+        if not self.uses_push(obj):
+            return Action.pick_place(obj, state[obj], pose)
+        result = self.push.plan_path(state, obj, np.asarray(pose, dtype=float))
+        if result.path is None:
+            return None
+        return Action.push(obj, result.path)

@@ -1,0 +1,114 @@
+"""Independent plan validator: replays a plan with the true footprints.
+
+It shares no code with the planners beyond the case model, the geometry
+primitives and the swept-path sampler, and checks every rule of
+``outputs.md``: each action moves an object that exists, with a primitive the
+object allows, from the pose the object is at; a pick-n-place lands on a free
+pose inside the workspace; every sampled pose of every push segment is free;
+the declared ``solved`` flag, costs and totals are true.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from planning.actions import Action
+from planning.case import PICK_PLACE, Case
+from planning.cost import action_cost
+from planning.geometry import any_collision, inside_workspace, wrap_angle
+from planning.motion.sweep import SWEEP_STEP, first_collision
+
+#: How far (m) an action's ``from`` may be from the object's current position.
+FROM_POSITION_TOL = 1e-6
+#: How far (rad) an action's ``from`` yaw may be from the object's current yaw.
+FROM_YAW_TOL = 1e-6
+#: Allowed difference between a declared and a recomputed cost (paper units).
+COST_TOL = 1e-6
+
+
+@dataclass
+class ValidationReport:
+    """Outcome of :func:`validate_actions`. ``errors`` are one-line messages."""
+
+    valid: bool
+    solved: bool
+    final_state: np.ndarray
+    errors: list[str] = field(default_factory=list)
+    actions_checked: int = 0
+
+
+def _check_action(case: Case, state: np.ndarray, k: int, action: Action,
+                  max_step: float) -> str | None:
+    obj = case.objects[action.obj]
+    name = obj.name
+    if action.kind not in obj.primitives:
+        return (f"action {k} ({action.kind} {name}): object allows only "
+                f"{', '.join(obj.primitives)}")
+    cur = state[action.obj]
+    d_pos = float(np.max(np.abs(action.from_pose[:2] - cur[:2])))
+    d_yaw = abs(float(wrap_angle(action.from_pose[2] - cur[2])))
+    if d_pos > FROM_POSITION_TOL or d_yaw > FROM_YAW_TOL:
+        return (f"action {k} ({action.kind} {name}): 'from' {np.round(action.from_pose, 6).tolist()} "
+                f"is not where the object is, {np.round(cur, 6).tolist()}")
+    others = [case.objects[j].footprint(state[j]) for j in range(case.n) if j != action.obj]
+    if action.kind == PICK_PLACE:
+        poly = obj.footprint(action.to_pose)
+        if not inside_workspace(poly, case.workspace.bounds):
+            return f"action {k} (pick_place {name}): 'to' pose leaves the workspace"
+        if any_collision(np.array([poly], dtype=object), others)[0]:
+            return f"action {k} (pick_place {name}): 'to' pose overlaps another object"
+        return None
+    hit = first_collision(obj.polygon, action.path, others, case.workspace.bounds,
+                          margin=0.0, max_step=max_step)
+    if hit is not None:
+        return (f"action {k} (push {name}): swept pose {hit[0]} along the path is in "
+                f"{'collision' if hit[1] == 'collision' else 'the workspace border'}"
+                f" ({hit[1]})")
+    return None
+
+
+def validate_actions(case: Case, actions: list[Action], start: np.ndarray | None = None,
+                     max_step: float = SWEEP_STEP) -> ValidationReport:
+    """Replay ``actions`` from ``start`` (default: the case's start) with true footprints.
+
+    Stops at the first invalid action; ``final_state`` is the state reached so far.
+    """
+    state = np.array(case.start if start is None else start, dtype=float)
+    errors: list[str] = []
+    checked = 0
+    for k, action in enumerate(actions):
+        if not 0 <= action.obj < case.n:
+            errors.append(f"action {k}: object index {action.obj} out of range")
+            break
+        err = _check_action(case, state, k, action, max_step)
+        checked += 1
+        if err:
+            errors.append(err)
+            break
+        state = action.apply(state)
+    return ValidationReport(valid=not errors, solved=case.is_solved(state), final_state=state,
+                            errors=errors, actions_checked=checked)
+
+
+def validate_plan_document(case: Case, doc: dict[str, Any], actions: list[Action],
+                           max_step: float = SWEEP_STEP) -> ValidationReport:
+    """Validate a parsed ``remp-plan/1`` document: geometry plus its declared facts."""
+    report = validate_actions(case, actions, max_step=max_step)
+    if doc.get("case") not in (None, case.name):
+        report.errors.append(f"plan is for case {doc.get('case')!r}, not {case.name!r}")
+    declared = doc.get("solved")
+    if report.valid and declared is not None and bool(declared) != report.solved:
+        report.errors.append(f"plan declares solved={declared} but the final state "
+                             f"{'is' if report.solved else 'is not'} at the goal")
+    for k, (entry, action) in enumerate(zip(doc.get("actions", []), actions)):
+        if isinstance(entry, dict) and "cost" in entry:
+            real = action_cost(action)
+            if abs(float(entry["cost"]) - real) > COST_TOL:
+                report.errors.append(f"action {k}: declared cost {entry['cost']} != {real:.6f}")
+    totals = doc.get("totals")
+    if isinstance(totals, dict) and "actions" in totals and totals["actions"] != len(actions):
+        report.errors.append(f"totals.actions {totals['actions']} != {len(actions)} actions")
+    report.valid = not report.errors
+    return report
