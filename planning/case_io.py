@@ -242,6 +242,8 @@ def load_case(path: str | Path) -> Case:
 def builtin_case_names() -> list[str]:
     """Names of the cases shipped inside the package (``planning/data/cases``)."""
     root = resources.files("planning") / "data" / "cases"
+    if not root.is_dir():
+        return []
     return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".yaml"))
 
 
