@@ -1,0 +1,102 @@
+"""The remp-app command line end to end on real files: exit codes, outputs, errors."""
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+import yaml
+
+from app.cli import main
+from planning.case_io import load_case
+
+
+@pytest.fixture
+def small_yaml(tmp_path, case_dict):
+    p = tmp_path / "small.yaml"
+    p.write_text(yaml.safe_dump(case_dict))
+    return p
+
+
+def test_cases_import_and_validate_paper(paper_dir, tmp_path, capsys):
+    sources = [str(p) for p in sorted(paper_dir.glob("*.txt"))]
+    assert main(["cases", "import", *sources, "--out", str(tmp_path / "yaml")]) == 0
+    written = sorted((tmp_path / "yaml").glob("*.yaml"))
+    assert len(written) == 40
+    assert main(["cases", "validate", *map(str, written)]) == 0
+    assert capsys.readouterr().out.count(": ok (") == 40
+
+
+def test_cases_validate_reports_one_line(tmp_path, case_dict, capsys):
+    case_dict["objects"][1]["polygon"][0] = ["x", 0]
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(case_dict))
+    assert main(["cases", "validate", str(bad)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0
+    assert "bad.yaml" in err and "object 'b'" in err and "field 'polygon'" in err
+
+
+def test_usage_error_exit_code(small_yaml):
+    with pytest.raises(SystemExit) as info:
+        main(["plan", str(small_yaml), "--workers", "two"])
+    assert info.value.code == 2
+    assert main(["plan", str(small_yaml), "--workers", "0"]) == 2
+    assert main(["plan", str(small_yaml), "--planner", "nope"]) == 2
+
+
+def test_plan_then_validate(small_yaml, tmp_path, capsys):
+    plan_path = tmp_path / "plan.json"
+    png = tmp_path / "plan.png"
+    assert main(["plan", str(small_yaml), "--json", str(plan_path), "--out", str(png),
+                 "--restarts", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "SOLVED" in out and "push" in out
+    doc = json.loads(plan_path.read_text())
+    assert doc["format"] == "remp-plan/1" and doc["solved"] is True
+    assert doc["totals"]["actions"] == len(doc["actions"]) >= 4
+    assert png.stat().st_size > 1000
+    assert main(["validate", str(small_yaml), str(plan_path)]) == 0
+    # tamper: teleport box a onto box b's start
+    doc["actions"][0]["to"] = [0.3, 0.1, 0.0]
+    plan_path.write_text(json.dumps(doc))
+    assert main(["validate", str(small_yaml), str(plan_path)]) == 1
+    assert "overlaps" in capsys.readouterr().err
+
+
+def test_validate_rejects_malformed_plan(small_yaml, tmp_path, capsys):
+    p = tmp_path / "p.json"
+    p.write_text(json.dumps({"format": "remp-plan/1", "actions": [
+        {"type": "pick_place", "object": "zz", "from": [0, 0, 0], "to": [0, 0, 0]}]}))
+    assert main(["validate", str(small_yaml), str(p)]) == 2
+    err = capsys.readouterr().err
+    assert "p.json" in err and "actions[0].object" in err
+
+
+def test_bench_writes_table(tmp_path, small_yaml, capsys):
+    out = tmp_path / "bench"
+    assert main(["bench", str(small_yaml), "demo", "--trials", "2", "--restarts", "2",
+                 "--out", str(out)]) == 0
+    rows = list(csv.DictReader((out / "results.csv").open()))
+    assert len(rows) == 4
+    assert list(rows[0])[:14] == ["case", "n_objects", "planner", "params", "trial", "seed",
+                                  "solved", "actions", "lower_bound", "cost", "robot_time_s",
+                                  "plan_time_s", "max_step_time_s", "error"]
+    assert {r["seed"] for r in rows} == {"0", "1"}
+    assert all(r["valid"] == "True" for r in rows)
+    assert len(list((out / "plans").glob("*.json"))) == 4
+    summary = (out / "summary.md").read_text()
+    assert "| hbfs |" in summary and "actions / lower bound" in summary
+    assert (out / "actions.png").stat().st_size > 1000
+
+
+def test_cases_generate_and_show(tmp_path):
+    out = tmp_path / "gen"
+    assert main(["cases", "generate", "--objects", "5", "--count", "2", "--seed", "3",
+                 "--out", str(out)]) == 0
+    files = sorted(out.glob("*.yaml"))
+    assert len(files) == 2 and all(load_case(f).n == 5 for f in files)
+    png = tmp_path / "c.png"
+    assert main(["cases", "show", str(files[0]), "--out", str(png)]) == 0
+    assert png.stat().st_size > 1000
+    assert main(["cases", "generate", "--objects", "0", "--count", "1", "--out", str(out)]) == 2
