@@ -1,0 +1,554 @@
+"""Random rearrangement cases that are feasible by construction.
+
+``generate_case(n_objects, seed)`` returns a :class:`~planning.case.Case` whose
+goal was *reached* from its start by a recorded sequence of valid actions (the
+witness), so every generated case is solvable. The distribution (all lengths in
+metres, angles in radians, defaults of :class:`GeneratorParams`):
+
+Objects
+    - Shape family, drawn with weights ``family_weights``: rectangles 0.25,
+      ellipses (16-24-gons) 0.20, random convex hulls 0.20, L-shapes 0.10,
+      T-shapes 0.10, random star-shaped polygons 0.15 (so 35 % non-convex).
+      See :mod:`planning.shapes`.
+    - Largest dimension (diameter: largest vertex-to-vertex distance)
+      ``0.05 + 0.25 * Beta(1.5, 2.5)``: 5-30 cm, median about 14 cm; every
+      footprint is at least 3 cm wide (minimum-area bounding rectangle).
+    - Object-frame origin (suction point): the area centroid, or the pole of
+      inaccessibility when the centroid is less than 12 mm inside the polygon.
+    - Height uniform in [0.03, 0.08].
+    - Push-only rule (heavy or long objects): an object is push-only when its
+      estimated mass ``density * area * height`` (600 kg/m^3) exceeds the
+      suction payload 0.30 kg, or its largest dimension exceeds 0.22 m. This
+      makes about 42 % of objects push-only (the paper: 2.75 of 6.0 per case,
+      46 %). Push-only objects get ``primitives: [push]``; the others
+      ``[pick_place]`` as in the paper (``[pick_place, push]`` with
+      ``light_can_push``).
+    - Symmetry order 2 for rectangles and ellipses, 1 otherwise; a random
+      muted colour per object.
+    - If the footprints' total area exceeds ``max_fill`` (35 %) of the
+      workspace, the object set is drawn again.
+
+Start
+    Objects are placed largest first at uniform random poses (yaw uniform), by
+    rejection sampling on the true footprints: inside the workspace shrunk by
+    ``wall_clearance`` (5 mm) and at least ``clearance`` (1 cm) from every other
+    footprint, so a planner's 4 mm inflation never starts in collision.
+
+Goal (the witness)
+    Every object gets a *final* move; a share ``buffer_share`` (35 %) of them
+    first gets an extra *buffer* move to a random free pose, early in the
+    sequence, so that the others can take its start place and cycles appear
+    in the dependency graph. The moves run in random order against the
+    current state:
+
+    - Target poses: for final moves, with probability ``anchor_prob`` (0.8),
+      around the start pose of an object that has already moved away (normal
+      offsets of ``anchor_spread`` = 3 cm per axis); otherwise uniform. Anchors
+      are weighted: ``cycle_anchor_weight`` (6) for the start of an object now in
+      its buffer, or of an object whose goal overlaps the mover's start (either
+      makes a dependency cycle), 1 for the others. Yaw uniform. Every target keeps
+      ``clearance`` from the other footprints and ``wall_clearance`` from the
+      walls, and is at least ``min_move`` (4 cm) or ``min_turn`` (25 deg, modulo
+      symmetry) away from the object's current pose and, for the final move,
+      from its start (so no object starts at its goal).
+    - Pick-n-place objects jump to the target. Push-only objects are pushed
+      along a straight path (position and yaw interpolated together) or a
+      rotate-in-place-then-translate path, to a target within ``push_reach``
+      (35 cm); the path must pass :func:`planning.motion.sweep.path_is_free`
+      with margin ``push_margin`` (4 mm, the planners' inflation).
+    - A move that finds no valid target is retried later in the sequence
+      (buffer moves are dropped instead); a candidate where some object never
+      moves is rejected.
+
+    The goal is the state after the last move. ``meta.witness`` holds the
+    moves (``object``, ``kind``, ``path`` ``(k, 3)``), ``meta.witness_actions``
+    their number, an upper bound on the optimal plan length.
+
+Non-triviality filter (``n >= 2``)
+    A candidate is rejected, and the next sub-seed tried, when the dependency
+    graph on the start (:func:`planning.lower_bound.dependency_graph`: ``i -> j``
+    when goal_i overlaps start_j) has fewer than ``max(1, n // 3)`` edges, or
+    when fewer than half of the objects have a goal overlapping another
+    object's start.
+
+Determinism
+    Attempt ``a`` of ``generate_case(n, seed)`` draws from
+    ``numpy.random.default_rng(SeedSequence(seed, spawn_key=(0, a)))``; case ``k``
+    of ``generate_cases(n, count, seed)`` is ``generate_case(n, seed_k)`` with
+    ``seed_k`` the first 63-bit word of ``SeedSequence(seed, spawn_key=(1, k))``.
+    ``meta.generator`` records ``seed``, ``attempt`` and every parameter, so a
+    case can be regenerated from its own file.
+"""
+from __future__ import annotations
+
+import colorsys
+import math
+from dataclasses import asdict, dataclass, field, replace
+from typing import Sequence
+
+import numpy as np
+import shapely
+
+from planning.actions import Action
+from planning.case import PAPER_WORKSPACE, PICK_PLACE, PUSH, Case, yaw_error
+from planning.case_io import FORMAT, case_from_dict
+from planning.errors import BadInputError
+from planning.geometry import footprint, footprints_batch, inside_workspace, wrap_angle
+from planning.lower_bound import action_lower_bound, dependency_graph
+from planning.motion.sweep import path_is_free
+from planning.shapes import FAMILIES, SYMMETRY, area, sample_footprint
+
+GENERATOR_VERSION = 1
+#: Pose coordinates are rounded to this many decimals (1 micrometre / microradian).
+POSE_DECIMALS = 6
+
+
+@dataclass(frozen=True)
+class GeneratorParams:
+    """Parameters of the case distribution (see the module docstring).
+
+    Attributes:
+        family_weights: relative weight of each shape family in ``planning.shapes.FAMILIES``.
+        diameter_range: ``(min, max)`` largest dimension, metres.
+        diameter_beta: ``(a, b)`` of the Beta law that spreads diameters over the range.
+        min_side: smallest allowed width of a footprint, metres.
+        height_range: ``(min, max)`` object height, metres.
+        density: assumed density, kg/m^3, for the mass estimate ``density * area * height``.
+        payload: largest mass, kg, that may be lifted; heavier objects are push-only.
+        max_lift_dimension: objects whose largest dimension exceeds this (m) are push-only.
+        light_can_push: whether liftable objects may also be pushed (paper: no).
+        max_fill: largest total footprint area as a fraction of the workspace area.
+        clearance: smallest gap, metres, between footprints at every placement.
+        wall_clearance: smallest gap, metres, between a placed footprint and the workspace edge.
+        push_margin: inflation, metres, of a pushed footprint along its path.
+        push_reach: largest push displacement, metres.
+        min_move: smallest displacement, metres, that counts as a move ...
+        min_turn_deg: ... unless the yaw changes by at least this many degrees.
+        buffer_share: expected fraction of objects that get an extra buffer move.
+        anchor_prob: probability that a final move targets a vacated start pose.
+        anchor_spread: standard deviation, metres, of targets around an anchor, per axis.
+        cycle_anchor_weight: anchor weight (others: 1) of the start of an object in its
+            buffer, or of one whose goal overlaps the mover's start (both make cycles).
+        batch: candidate poses drawn per sampling round.
+        rounds: sampling rounds per move (and per start placement) before giving up.
+        path_checks: swept-path checks per push move and round.
+        max_attempts: candidates tried before :func:`generate_case` gives up.
+    """
+
+    family_weights: tuple[float, ...] = (0.25, 0.20, 0.20, 0.10, 0.10, 0.15)
+    diameter_range: tuple[float, float] = (0.05, 0.30)
+    diameter_beta: tuple[float, float] = (1.5, 2.5)
+    min_side: float = 0.03
+    height_range: tuple[float, float] = (0.03, 0.08)
+    density: float = 600.0
+    payload: float = 0.30
+    max_lift_dimension: float = 0.22
+    light_can_push: bool = False
+    max_fill: float = 0.35
+    clearance: float = 0.01
+    wall_clearance: float = 0.005
+    push_margin: float = 0.004
+    push_reach: float = 0.35
+    min_move: float = 0.04
+    min_turn_deg: float = 25.0
+    buffer_share: float = 0.35
+    anchor_prob: float = 0.8
+    anchor_spread: float = 0.03
+    cycle_anchor_weight: float = 6.0
+    batch: int = 48
+    rounds: int = 6
+    path_checks: int = 6
+    max_attempts: int = 200
+
+    def __post_init__(self):
+        if len(self.family_weights) != len(FAMILIES) or min(self.family_weights) < 0 \
+                or sum(self.family_weights) <= 0:
+            raise BadInputError(f"needs {len(FAMILIES)} non-negative weights",
+                                field="family_weights")
+        lo, hi = self.diameter_range
+        if not 0.0 < lo <= hi:
+            raise BadInputError(f"needs 0 < min <= max, got {self.diameter_range}",
+                                field="diameter_range")
+
+
+@dataclass
+class _Objects:
+    """The drawn object set: families, ``(m, 2)`` polygons, heights, push-only flags."""
+
+    families: list[str]
+    polygons: list[np.ndarray]
+    heights: np.ndarray
+    push_only: np.ndarray
+    colors: list[tuple[float, float, float]]
+    diameters: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+def is_push_only(poly_area: float, height: float, largest_dimension: float,
+                 params: GeneratorParams = GeneratorParams()) -> bool:
+    """The push-only rule: mass estimate above the payload, or too long to lift.
+
+    Args:
+        poly_area: footprint area, m^2.
+        height: object height, m.
+        largest_dimension: diameter of the footprint, m.
+    """
+    mass = params.density * poly_area * height
+    return bool(mass > params.payload or largest_dimension > params.max_lift_dimension)
+
+
+def _draw_objects(rng: np.random.Generator, n: int, ws_area: float,
+                  params: GeneratorParams) -> _Objects | None:
+    weights = np.asarray(params.family_weights, dtype=float)
+    weights = weights / weights.sum()
+    lo, hi = params.diameter_range
+    a, b = params.diameter_beta
+    families = [str(f) for f in rng.choice(FAMILIES, size=n, p=weights)]
+    diameters = lo + (hi - lo) * rng.beta(a, b, size=n)
+    polygons = [sample_footprint(rng, f, d, params.min_side) for f, d in zip(families, diameters)]
+    heights = np.round(rng.uniform(*params.height_range, size=n), 4)
+    areas = np.array([area(p) for p in polygons])
+    if areas.sum() > params.max_fill * ws_area:
+        return None
+    push_only = np.array([is_push_only(ar, h, d, params)
+                          for ar, h, d in zip(areas, heights, diameters)])
+    colors = []
+    for _ in range(n):
+        r, g, bl = colorsys.hsv_to_rgb(rng.uniform(), rng.uniform(0.35, 0.7), rng.uniform(0.75, 0.95))
+        colors.append((round(r, 3), round(g, 3), round(bl, 3)))
+    return _Objects(families, polygons, heights, push_only, colors, diameters)
+
+
+class _Scene:
+    """Current footprints of every object and the sampling/validity tests on them."""
+
+    def __init__(self, polygons: list[np.ndarray], bounds: Sequence[float],
+                 params: GeneratorParams):
+        self.polygons = polygons
+        self.bounds = tuple(float(v) for v in bounds)
+        x0, x1, y0, y1 = self.bounds
+        w = params.wall_clearance
+        self.inner = (x0 + w, x1 - w, y0 + w, y1 - w)
+        self.params = params
+        self.poses: list[np.ndarray | None] = [None] * len(polygons)
+        self.footprints: list = [None] * len(polygons)
+
+    def set_pose(self, i: int, pose: np.ndarray) -> None:
+        self.poses[i] = np.asarray(pose, dtype=float)
+        self.footprints[i] = footprint(self.polygons[i], pose)
+
+    def others(self, i: int) -> list:
+        return [f for k, f in enumerate(self.footprints) if k != i and f is not None]
+
+    def free_mask(self, i: int, poses: np.ndarray) -> np.ndarray:
+        """Which candidate poses ``(k, 3)`` of object ``i`` are inside and ``clearance``-free."""
+        polys = footprints_batch(self.polygons[i], poses)
+        ok = inside_workspace(polys, self.inner)
+        others = self.others(i)
+        if others and ok.any():
+            tree = shapely.STRtree(others)
+            cand, _ = tree.query(polys, predicate="dwithin", distance=self.params.clearance)
+            ok[np.unique(cand)] = False
+        return ok
+
+    def uniform_poses(self, rng: np.random.Generator, k: int) -> np.ndarray:
+        x0, x1, y0, y1 = self.inner
+        return np.column_stack([rng.uniform(x0, x1, k), rng.uniform(y0, y1, k),
+                                rng.uniform(-np.pi, np.pi, k)])
+
+
+def _round_poses(poses: np.ndarray) -> np.ndarray:
+    out = np.array(poses, dtype=float)
+    out[..., 2] = wrap_angle(out[..., 2])
+    return np.round(out, POSE_DECIMALS) + 0.0
+
+
+def _place_start(rng: np.random.Generator, scene: _Scene, objs: _Objects,
+                 params: GeneratorParams) -> bool:
+    order = np.argsort([-area(p) for p in objs.polygons], kind="stable")
+    for i in order:
+        for _ in range(params.rounds * 3):
+            poses = _round_poses(scene.uniform_poses(rng, params.batch))
+            ok = np.flatnonzero(scene.free_mask(i, poses))
+            if len(ok):
+                scene.set_pose(i, poses[ok[0]])
+                break
+        else:
+            return False
+    return True
+
+
+def _far_enough(poses: np.ndarray, ref: np.ndarray, symmetry: int,
+                params: GeneratorParams) -> np.ndarray:
+    d = np.hypot(poses[:, 0] - ref[0], poses[:, 1] - ref[1])
+    turn = yaw_error(poses[:, 2], ref[2], symmetry)
+    return (d >= params.min_move) | (turn >= math.radians(params.min_turn_deg))
+
+
+class _Witness:
+    """Builds the goal by moving objects one at a time from the start."""
+
+    def __init__(self, rng: np.random.Generator, scene: _Scene, objs: _Objects,
+                 params: GeneratorParams):
+        self.rng, self.scene, self.objs, self.params = rng, scene, objs, params
+        n = len(objs.polygons)
+        self.start = np.array([scene.poses[i] for i in range(n)])
+        self.start_polys = list(scene.footprints)
+        self.moved = np.zeros(n, dtype=bool)
+        self.final = np.zeros(n, dtype=bool)
+        self.actions: list[Action] = []
+
+    def _anchor_weights(self, i: int) -> np.ndarray:
+        w = np.where(self.moved, 1.0, 0.0)
+        w[i] = 0.0
+        for j in np.flatnonzero(w):
+            waiting = not self.final[j]          # in its buffer: its start invites a cycle
+            closes = self.final[j] and shapely.intersects(self.scene.footprints[j],
+                                                          self.start_polys[i])
+            if waiting or closes:
+                w[j] = self.params.cycle_anchor_weight
+        return w
+
+    def _candidates(self, i: int, final: bool) -> np.ndarray:
+        rng, p, scene = self.rng, self.params, self.scene
+        k = p.batch
+        cur = scene.poses[i]
+        poses = None
+        if final and rng.uniform() < p.anchor_prob:
+            w = self._anchor_weights(i)
+            if w.sum() > 0:
+                j = rng.choice(len(w), p=w / w.sum())
+                poses = np.column_stack([self.start[j, 0] + rng.normal(0, p.anchor_spread, k),
+                                         self.start[j, 1] + rng.normal(0, p.anchor_spread, k),
+                                         rng.uniform(-np.pi, np.pi, k)])
+        if poses is None:
+            if self.objs.push_only[i]:
+                r = p.push_reach * np.sqrt(rng.uniform(0, 1, k))
+                t = rng.uniform(0, 2 * np.pi, k)
+                poses = np.column_stack([cur[0] + r * np.cos(t), cur[1] + r * np.sin(t),
+                                         rng.uniform(-np.pi, np.pi, k)])
+            else:
+                poses = scene.uniform_poses(rng, k)
+        poses = _round_poses(poses)
+        sym = SYMMETRY[self.objs.families[i]]
+        ok = _far_enough(poses, cur, sym, p)
+        if final:
+            ok &= _far_enough(poses, self.start[i], sym, p)
+        if self.objs.push_only[i]:
+            ok &= np.hypot(poses[:, 0] - cur[0], poses[:, 1] - cur[1]) <= p.push_reach
+        poses = poses[ok]
+        if len(poses):
+            poses = poses[scene.free_mask(i, poses)]
+        return poses
+
+    def _push_path(self, i: int, target: np.ndarray) -> np.ndarray | None:
+        cur = self.scene.poses[i]
+        straight = np.array([cur, target])
+        turn_first = np.array([cur, [cur[0], cur[1], target[2]], target])
+        paths = [straight, turn_first] if self.rng.uniform() < 0.5 else [turn_first, straight]
+        others = self.scene.others(i)
+        for path in paths:
+            if path_is_free(self.objs.polygons[i], path, others, self.scene.bounds,
+                            margin=self.params.push_margin):
+                return path
+        return None
+
+    def move(self, i: int, final: bool) -> bool:
+        """Try to move object ``i``; on success record the action and return True."""
+        for _ in range(self.params.rounds):
+            cands = self._candidates(i, final)
+            if not len(cands):
+                continue
+            if self.objs.push_only[i]:
+                for target in cands[:self.params.path_checks]:
+                    path = self._push_path(i, target)
+                    if path is not None:
+                        self._commit(Action.push(i, path), final)
+                        return True
+            else:
+                self._commit(Action.pick_place(i, self.scene.poses[i], cands[0]), final)
+                return True
+        return False
+
+    def _commit(self, action: Action, final: bool) -> None:
+        self.actions.append(action)
+        self.scene.set_pose(action.obj, action.to_pose)
+        self.moved[action.obj] = True
+        self.final[action.obj] |= final
+
+    def run(self) -> bool:
+        """Execute the random move schedule; False if some object never got its final move."""
+        rng = self.rng
+        n = len(self.moved)
+        tasks = [(int(i), True) for i in rng.permutation(n)]
+        for b in np.flatnonzero(rng.uniform(size=n) < self.params.buffer_share):
+            tasks.remove((int(b), True))
+            pos = int(rng.integers(len(tasks) // 2, len(tasks) + 1))
+            tasks.insert(pos, (int(b), True))
+            tasks.insert(int(rng.integers(0, pos + 1)), (int(b), False))
+        budget = 2 * len(tasks)
+        while tasks and budget > 0:
+            i, final = tasks.pop(0)
+            if self.move(i, final):
+                continue
+            if final:
+                tasks.append((i, final))
+                budget -= 1
+        return bool(self.final.all())
+
+
+def _derived_seed(seed: int, k: int) -> int:
+    """The 63-bit seed of case ``k`` of :func:`generate_cases` with root ``seed``."""
+    word = np.random.SeedSequence(seed, spawn_key=(1, k)).generate_state(1, np.uint64)[0]
+    return int(word >> np.uint64(1))
+
+
+def _check_args(n_objects, seed, workspace) -> tuple[float, float, float, float]:
+    if isinstance(n_objects, bool) or not isinstance(n_objects, (int, np.integer)) \
+            or not 1 <= n_objects <= 32:
+        raise BadInputError(f"needs an integer in 1..32, got {n_objects!r}", field="n_objects")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise BadInputError(f"needs a non-negative integer, got {seed!r}", field="seed")
+    ws = tuple(float(v) for v in workspace)
+    if len(ws) != 4 or not (ws[0] < ws[1] and ws[2] < ws[3]):
+        raise BadInputError(f"needs (x_min, x_max, y_min, y_max) with min < max, got {workspace!r}",
+                            field="workspace")
+    return ws
+
+
+def nontrivial(case: Case) -> bool:
+    """The non-triviality filter on the start (module docstring); always True for one object."""
+    n = case.n
+    if n < 2:
+        return True
+    adj = dependency_graph(case, case.start)
+    edges = int(adj.sum())
+    blocked = int(adj.any(axis=1).sum())
+    return edges >= max(1, n // 3) and 2 * blocked >= n
+
+
+def _build_case(name: str, ws, objs: _Objects, start: np.ndarray, goal: np.ndarray,
+                witness: list[Action], meta_gen: dict, light_can_push: bool) -> Case:
+    names = [f"{f}{k}" for k, f in enumerate(objs.families)]
+    objects = []
+    for k, name_k in enumerate(names):
+        prims = [PUSH] if objs.push_only[k] else ([PICK_PLACE, PUSH] if light_can_push
+                                                   else [PICK_PLACE])
+        objects.append({
+            "name": name_k,
+            "primitives": prims,
+            "polygon": objs.polygons[k].tolist(),
+            "height": float(objs.heights[k]),
+            "symmetry": SYMMETRY[objs.families[k]],
+            "color": list(objs.colors[k]),
+            "start": [float(v) for v in start[k]],
+            "goal": [float(v) for v in goal[k]],
+        })
+    meta = {
+        "source": "planning.generator",
+        "generator": meta_gen,
+        "witness_actions": len(witness),
+        "witness": [{"object": names[a.obj], "kind": a.kind,
+                     "path": [[float(v) for v in p] for p in a.path]} for a in witness],
+    }
+    data = {"format": FORMAT, "name": name,
+            "workspace": {"x": [ws[0], ws[1]], "y": [ws[2], ws[3]]},
+            "objects": objects, "meta": meta}
+    return case_from_dict(data, source=f"<generated case {name}>")
+
+
+def generate_case_with_witness(n_objects: int, seed: int,
+                               workspace: Sequence[float] = PAPER_WORKSPACE,
+                               name: str | None = None,
+                               params: GeneratorParams | None = None) -> tuple[Case, list[Action]]:
+    """A feasible, non-trivial random case and the witness plan that built its goal.
+
+    Args:
+        n_objects: number of objects, 1..32.
+        seed: non-negative integer; the result is a pure function of the arguments.
+        workspace: ``(x_min, x_max, y_min, y_max)`` in metres.
+        name: case name (default ``gen_<n>_<seed>``).
+        params: the distribution (default :class:`GeneratorParams`).
+
+    Returns:
+        ``(case, witness)``: the witness is a list of :class:`~planning.actions.Action`
+        that turns ``case.start`` into ``case.goal`` and is valid (pick-n-place targets
+        free, push paths free with ``params.push_margin``).
+
+    Raises:
+        BadInputError: bad arguments, or no candidate passed after ``params.max_attempts``
+            (too many or too large objects for the workspace).
+    """
+    params = params or GeneratorParams()
+    ws = _check_args(n_objects, seed, workspace)
+    n = int(n_objects)
+    ws_area = (ws[1] - ws[0]) * (ws[3] - ws[2])
+    name = name or f"gen_{n}_{seed}"
+    for attempt in range(params.max_attempts):
+        rng = np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(0, attempt)))
+        objs = _draw_objects(rng, n, ws_area, params)
+        if objs is None:
+            continue
+        scene = _Scene(objs.polygons, ws, params)
+        if not _place_start(rng, scene, objs, params):
+            continue
+        witness = _Witness(rng, scene, objs, params)
+        if not witness.run():
+            continue
+        goal = np.array(scene.poses)
+        meta_gen = {"version": GENERATOR_VERSION, "n_objects": n, "seed": int(seed),
+                    "attempt": attempt, "workspace": list(ws),
+                    "params": _params_to_meta(params)}
+        case = _build_case(name, ws, objs, witness.start, goal, witness.actions, meta_gen,
+                           params.light_can_push)
+        if not nontrivial(case):
+            continue
+        bound = action_lower_bound(case).actions
+        return replace(case, meta={**case.meta, "lower_bound_actions": bound}), witness.actions
+    raise BadInputError(f"no feasible non-trivial case of {n} objects after "
+                        f"{params.max_attempts} attempts; use fewer objects or a larger workspace",
+                        field="n_objects")
+
+
+def generate_case(n_objects: int, seed: int, workspace: Sequence[float] = PAPER_WORKSPACE,
+                  name: str | None = None, params: GeneratorParams | None = None) -> Case:
+    """A feasible, non-trivial random case (see :func:`generate_case_with_witness`)."""
+    return generate_case_with_witness(n_objects, seed, workspace, name, params)[0]
+
+
+def generate_cases(n_objects: int, count: int, seed: int,
+                   workspace: Sequence[float] = PAPER_WORKSPACE,
+                   params: GeneratorParams | None = None,
+                   prefix: str | None = None) -> list[Case]:
+    """``count`` cases; case ``k`` is ``generate_case(n_objects, seed_k)`` named ``<prefix>_<k>``.
+
+    ``seed_k`` is derived from ``(seed, k)`` by ``numpy.random.SeedSequence`` (module
+    docstring), so case ``k`` does not depend on ``count``. ``prefix`` defaults to
+    ``gen_<n>_s<seed>``.
+    """
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 0:
+        raise BadInputError(f"needs a non-negative integer, got {count!r}", field="count")
+    _check_args(n_objects, seed, workspace)
+    prefix = prefix or f"gen_{int(n_objects)}_s{int(seed)}"
+    return [generate_case(n_objects, _derived_seed(int(seed), k), workspace,
+                          name=f"{prefix}_{k:03d}", params=params) for k in range(count)]
+
+
+def _params_to_meta(params: GeneratorParams) -> dict:
+    out = {}
+    for key, value in asdict(params).items():
+        out[key] = list(value) if isinstance(value, tuple) else value
+    return out
+
+
+def params_from_meta(meta: dict) -> GeneratorParams:
+    """The :class:`GeneratorParams` recorded in a generated case's ``meta.generator.params``."""
+    raw = dict(meta["generator"]["params"])
+    return GeneratorParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in raw.items()})
+
+
+def witness_from_meta(case: Case) -> list[Action]:
+    """The witness plan stored in ``case.meta['witness']`` as :class:`~planning.actions.Action`."""
+    if "witness" not in case.meta:
+        raise BadInputError("case has no witness plan in meta", source=case.name, field="meta")
+    return [Action(entry["kind"], case.index(entry["object"]), np.asarray(entry["path"]))
+            for entry in case.meta["witness"]]
