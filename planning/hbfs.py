@@ -94,7 +94,8 @@ class HBFSEpisode:
     def direct_to_goal(self, state: np.ndarray, off: np.ndarray) -> Action | None:
         options = []
         for i in np.flatnonzero(off):
-            poses = goal_variants(self.case.goal[i], self.case.tolerance.position)
+            poses = goal_variants(self.case.goal[i], self.case.tolerance.position,
+                                  self.case.objects[i].symmetry, float(state[i, 2]))
             ok = self.checker.feasible_mask(state, i, poses)
             if ok.any():
                 cand = poses[ok]

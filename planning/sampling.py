@@ -63,11 +63,19 @@ def uniform(case: Case, obj: ObjectSpec, count: int, rng: np.random.Generator) -
     return out
 
 
-def goal_variants(goal: np.ndarray, tolerance_position: float) -> np.ndarray:
-    """The goal and poses shifted inside the goal tolerance (same yaw): ``(1 + 8 * f, 3)``.
+def goal_variants(goal: np.ndarray, tolerance_position: float, symmetry: int = 1,
+                  current_yaw: float | None = None) -> np.ndarray:
+    """The goal and poses shifted inside the goal tolerance: ``(1 + 8 * f, 3)``.
 
-    Used when the exact goal is blocked by the safety margin only.
+    Used when the exact goal is blocked by the safety margin only. For an object
+    with rotational ``symmetry`` > 1, the goal yaw is replaced by the equivalent
+    yaw (``goal + k 2 pi / symmetry``) closest to ``current_yaw``.
     """
+    goal = np.array(goal, dtype=float)
+    if symmetry > 1 and current_yaw is not None:
+        period = 2.0 * np.pi / symmetry
+        d = np.mod(current_yaw - goal[2] + period / 2.0, period) - period / 2.0
+        goal[2] = np.mod(current_yaw - d + np.pi, 2.0 * np.pi) - np.pi
     out = [goal]
     for frac in GOAL_VARIANT_FRACTIONS:
         d = frac * tolerance_position

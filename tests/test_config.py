@@ -1,0 +1,37 @@
+"""The YAML configuration: defaults, overrides, one-line errors naming file and field."""
+from __future__ import annotations
+
+import pytest
+
+from app.config import load_config
+from planning.errors import BadInputError
+
+
+def test_defaults():
+    cfg = load_config(None)
+    assert cfg.planning.margin == 0.004 and cfg.planning.max_actions == 20
+    assert cfg.robot_time.push_speed < cfg.robot_time.tool_speed
+
+
+def test_overrides(tmp_path):
+    p = tmp_path / "c.yaml"
+    p.write_text("planning: {margin: 0.002}\nrobot_time: {home: [0.0, -0.4, 0.5], push_speed: 0.05}\n")
+    cfg = load_config(p)
+    assert cfg.planning.margin == 0.002 and cfg.planning.max_actions == 20
+    assert cfg.robot_time.home == (0.0, -0.4, 0.5) and cfg.robot_time.push_speed == 0.05
+
+
+@pytest.mark.parametrize("text, field", [
+    ("planing: {}\n", "planing"),
+    ("planning: {margn: 1}\n", "planning.margn"),
+    ("planning: {margin: fast}\n", "planning.margin"),
+    ("planning: {max_actions: 2.5}\n", "planning.max_actions"),
+    ("robot_time: {home: [0, 1]}\n", "robot_time.home"),
+])
+def test_errors_name_file_and_field(tmp_path, text, field):
+    p = tmp_path / "bad.yaml"
+    p.write_text(text)
+    with pytest.raises(BadInputError) as info:
+        load_config(p)
+    msg = info.value.one_line()
+    assert "bad.yaml" in msg and f"field '{field}'" in msg
