@@ -45,7 +45,7 @@ def walled_scene() -> Case:
 
 def detour_scene() -> Case:
     """A 6 cm square and a block between it and its target: no straight or L-shaped push."""
-    return scene([rect(0.06, 0.06), rect(0.08, 0.16)], [[0.1, 0.15, 0.0], [0.25, 0.15, 0.0]])
+    return scene([rect(0.06, 0.06), rect(0.08, 0.12)], [[0.1, 0.15, 0.0], [0.25, 0.15, 0.0]])
 
 
 def assert_valid_push(case: Case, state: np.ndarray, obj: int, target, result: PushResult):
