@@ -57,11 +57,18 @@ def test_plan_then_validate(small_yaml, tmp_path, capsys):
     assert doc["totals"]["actions"] == len(doc["actions"]) >= 4
     assert png.stat().st_size > 1000
     assert main(["validate", str(small_yaml), str(plan_path)]) == 0
-    # tamper: teleport box a onto box b's start
-    doc["actions"][0]["to"] = [0.3, 0.1, 0.0]
+    # tamper: the first action lands its object on another object's start pose
+    first = doc["actions"][0]
+    other = next(o for o in yaml.safe_load(small_yaml.read_text())["objects"]
+                 if o["name"] != first["object"])
+    if first["type"] == "pick_place":
+        first["to"] = other["start"]
+    else:
+        first["path"][-1] = other["start"]
     plan_path.write_text(json.dumps(doc))
     assert main(["validate", str(small_yaml), str(plan_path)]) == 1
-    assert "overlaps" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "overlaps" in err or "collision" in err
 
 
 def test_validate_rejects_malformed_plan(small_yaml, tmp_path, capsys):
