@@ -11,22 +11,23 @@ from planning.plan_io import Plan
 
 
 def _pose(p) -> str:
-    return f"({p[0]:+.3f}, {p[1]:+.3f}, {np.degrees(p[2]):+6.1f}°)"
+    """``x y yaw`` in metres and degrees, compact enough for an 80-column terminal."""
+    return f"{p[0]:+.3f} {p[1]:+.3f} {np.degrees(p[2]):+4.0f}°"
 
 
 def plan_table(plan: Plan, case: Case, model: RobotTimeModel) -> Table:
     """A rich table: one row per action, then totals in the caption."""
     table = Table(title=f"{plan.planner} plan for {case.name} ({case.n} objects)")
-    for col in ("#", "primitive", "object", "from (x, y, yaw)", "to (x, y, yaw)", "waypoints",
-                "cost", "robot s"):
-        table.add_column(col, justify="right" if col in ("#", "cost", "robot s", "waypoints")
-                         else "left")
+    for col in ("#", "primitive", "object", "from x y yaw", "to x y yaw", "pts", "cost",
+                "robot s"):
+        table.add_column(col, justify="right" if col in ("#", "cost", "robot s", "pts")
+                         else "left", no_wrap=col != "object")
     total_cost = total_time = 0.0
     for k, a in enumerate(plan.actions, 1):
         cost, t = action_cost(a), model.action_time(a, case)
         total_cost += cost
         total_time += t
-        table.add_row(str(k), "pick-n-place" if a.kind == PICK_PLACE else "push",
+        table.add_row(str(k), "pick" if a.kind == PICK_PLACE else "push",
                       case.objects[a.obj].name, _pose(a.from_pose), _pose(a.to_pose),
                       str(len(a.path)), f"{cost:.3f}", f"{t:.1f}")
     lb = plan.extra.get("lower_bound")

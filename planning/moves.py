@@ -6,6 +6,10 @@ the moved object's footprint inflated by ``margin`` overlaps no other object's
 true footprint, and its true footprint is inside the workspace. Pushes also need
 a collision-free path (:class:`planning.motion.push_planner.PushMotion`).
 
+Goals in tight arrangements may lie closer than the margin to each other; a
+planner may then place an object at its goal region with the margin waived
+(``margin=0``: true footprints only), never a buffer pose.
+
 Primitive choice: an object that allows pick-n-place is picked (it needs no
 path); push is used for push-only objects.
 """
@@ -16,7 +20,7 @@ import numpy as np
 from planning.actions import Action
 from planning.case import Case
 from planning.cost import pick_cost_estimate, push_cost_estimate
-from planning.geometry import any_collision, inflate, inside_workspace
+from planning.geometry import OVERLAP_AREA_TOL, any_collision, inflate, inside_workspace
 from planning.motion.push_planner import PushMotion
 
 #: Default safety margin (m) by which planners inflate the moved footprint.
@@ -43,8 +47,11 @@ class MoveChecker:
         """Whether object ``obj`` is moved by pushing (it cannot be picked)."""
         return not self.case.objects[obj].can_pick
 
-    def free_mask(self, state: np.ndarray, obj: int, poses: np.ndarray) -> np.ndarray:
-        """``(k,)`` bool: target poses where ``obj`` fits (inflated, vs the others' true footprints)."""
+    def free_mask(self, state: np.ndarray, obj: int, poses: np.ndarray,
+                  margin: float | None = None) -> np.ndarray:
+        """``(k,)`` bool: target poses where ``obj`` fits (inflated by ``margin``, default the
+        checker's, vs the others' true footprints; true footprint inside the workspace)."""
+        margin = self.margin if margin is None else margin
         poses = np.asarray(poses, dtype=float).reshape(-1, 3)
         if len(poses) == 0:
             return np.zeros(0, dtype=bool)
@@ -52,18 +59,37 @@ class MoveChecker:
         polys = spec.footprints(poses)
         ok = inside_workspace(polys, self.case.workspace.bounds)
         others = [self.case.objects[j].footprint(state[j]) for j in range(self.case.n) if j != obj]
-        grown = inflate(polys, self.margin) if self.margin > 0 else polys
-        hit = any_collision(grown, others, area_tol=0.0 if self.margin > 0 else 1e-8)
+        grown = inflate(polys, margin) if margin > 0 else polys
+        hit = any_collision(grown, others, area_tol=0.0 if margin > 0 else OVERLAP_AREA_TOL)
         return ok & ~hit
 
-    def feasible_mask(self, state: np.ndarray, obj: int, poses: np.ndarray) -> np.ndarray:
-        """``(k,)`` bool: free targets that the object's primitive can reach (push: C-space grid)."""
-        ok = self.free_mask(state, obj, poses)
+    def feasible_mask(self, state: np.ndarray, obj: int, poses: np.ndarray,
+                      conservative: bool = False, margin: float | None = None) -> np.ndarray:
+        """``(k,)`` bool: free targets (see :meth:`free_mask`) that the object's primitive can
+        reach (push: C-space grid; ``conservative`` uses the push planner's conservative
+        path grid)."""
+        ok = self.free_mask(state, obj, poses, margin)
         if self.uses_push(obj) and ok.any():
             idx = np.flatnonzero(ok)
-            reach = self.push.reachable(state, obj, np.asarray(poses)[idx])
+            reach = self.push.reachable(state, obj, np.asarray(poses)[idx], conservative)
             ok[idx[~reach]] = False
         return ok
+
+    def reachable_without(self, state: np.ndarray, obj: int, targets: np.ndarray,
+                          removed: int, conservative: bool = True) -> np.ndarray:
+        """``(k,)`` bool: push reachability of ``targets`` for ``obj`` if object ``removed``
+        were not on the table (it is parked far outside the workspace for the query)."""
+        parked = np.array(state, dtype=float, copy=True)
+        x0, x1, y0, y1 = self.case.workspace.bounds
+        parked[removed] = (x1 + 10.0 * (x1 - x0 + y1 - y0), y1, 0.0)
+        return self.push.reachable(parked, obj, np.asarray(targets, dtype=float).reshape(-1, 3),
+                                   conservative)
+
+    def free_samples(self, state: np.ndarray, obj: int, count: int,
+                     rng: np.random.Generator) -> np.ndarray:
+        """Up to ``count`` target poses sampled from the free configuration space of ``obj``
+        (only the part its push can reach, for push-only objects); ``(k, 3)``."""
+        return self.push.sample_free(state, obj, count, rng, reachable_only=self.uses_push(obj))
 
     def cost_estimate(self, state: np.ndarray, obj: int, poses: np.ndarray) -> np.ndarray:
         """Paper cost of moving ``obj`` to each pose (pushes: straight-line lower bound); ``(k,)``."""

@@ -343,8 +343,9 @@ class PushMotion:
                 found[lab] = (cells[i], float(dist[i]))
         return found
 
-    def _start_attachments(self, state: np.ndarray, obj: int, grid: CSpaceGrid) -> dict:
-        key = (self._grid_key(state, obj), state[obj].tobytes())
+    def _start_attachments(self, state: np.ndarray, obj: int, grid: CSpaceGrid,
+                           conservative: bool = False) -> dict:
+        key = (self._grid_key(state, obj), state[obj].tobytes(), conservative)
         att = self._attach_cache.get(key)
         if att is None:
             start = state[obj]
@@ -356,7 +357,8 @@ class PushMotion:
         return att
 
     # --------------------------------------------------------------- reachable
-    def reachable(self, state: np.ndarray, obj: int, targets: np.ndarray) -> np.ndarray:
+    def reachable(self, state: np.ndarray, obj: int, targets: np.ndarray,
+                  conservative: bool = False) -> np.ndarray:
         """(k,) bool: whether object `obj` can be pushed from state[obj] to each target (k,3),
         with the other objects fixed at `state`. Answered from the C-space grid of (state, obj),
         which is built once and cached keyed by the obstacle poses (rounded to 1e-6) + obj; MCTS
@@ -367,6 +369,10 @@ class PushMotion:
         allowed and is entered with the margin waived near it (see the module docstring).
         Free target cells are answered by label lookup (slightly optimistic); targets on
         occupied cells are attached by exact local connections.
+
+        With ``conservative=True`` the answer comes from the yaw-swept, shrunk path grid
+        (:meth:`path_grid`) instead: fewer false positives, some false negatives; a yes
+        there almost always yields a grid path in :meth:`plan_path`.
         """
         state = np.asarray(state, dtype=float).reshape(-1, 3)
         targets = np.asarray(targets, dtype=float).reshape(-1, 3)
@@ -379,8 +385,8 @@ class PushMotion:
         valid = self._end_valid(obj, targets, obstacles)
         if not valid.any():
             return out
-        grid = self.grid(state, obj)
-        comps = set(self._start_attachments(state, obj, grid))
+        grid = self.path_grid(state, obj) if conservative else self.grid(state, obj)
+        comps = set(self._start_attachments(state, obj, grid, conservative))
         if not comps:
             return out
         lab = grid.component_of(targets)
@@ -392,6 +398,27 @@ class PushMotion:
             att = self._attach(grid, policy, targets[i], radius)
             out[i] = bool(comps.intersection(att))
         return out
+
+    def sample_free(self, state: np.ndarray, obj: int, count: int, rng: np.random.Generator,
+                    reachable_only: bool = True) -> np.ndarray:
+        """Up to ``count`` poses ``(k, 3)`` drawn uniformly from the free cells of the
+        conservative path grid of ``(state, obj)``; with ``reachable_only`` only from the
+        components the start attaches to (push targets), else from every free cell
+        (pick-n-place targets). Cell-centre poses: check them like any candidate."""
+        state = np.asarray(state, dtype=float).reshape(-1, 3)
+        grid = self.path_grid(state, obj)
+        if reachable_only:
+            comps = list(self._start_attachments(state, obj, grid, True))
+            if not comps:
+                return np.zeros((0, 3))
+            mask = np.isin(grid.labels, comps)
+        else:
+            mask = grid.labels > 0
+        cells = np.argwhere(mask)
+        if len(cells) == 0:
+            return np.zeros((0, 3))
+        pick = rng.choice(len(cells), size=min(count, len(cells)), replace=False)
+        return grid.spec.cell_poses(cells[np.sort(pick)])
 
     # --------------------------------------------------------------- plan_path
     def plan_path(self, state, obj, target) -> PushResult:
