@@ -3,7 +3,9 @@
 Writes into ``--out DIR`` (``outputs.md``): ``results.csv`` (one row per case,
 planner and trial, appended and flushed row by row), ``plans/`` (one
 ``remp-plan/1`` file per row), ``summary.md`` (the paper's columns plus actions
-over the lower bound) and ``actions.png`` (actions per case against the bound).
+over the lower bound), ``per_case.png`` (actions and robot time per case and
+planner, like the paper's Fig. 3) and, for a budget sweep (``--budget 1,2,4,8``),
+``budget_sweep.png`` (completion and actions against the budget, like its Fig. 5).
 Every plan is replayed by :mod:`planning.validator`; an invalid plan counts as
 unsolved and its first error goes in the ``error`` column.
 """
@@ -17,6 +19,7 @@ import traceback
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -28,12 +31,12 @@ from planning.cost import summarise
 from planning.errors import BadInputError
 from planning.lower_bound import action_lower_bound
 from planning.plan_io import write_plan
-from planning.planners import PLANNERS, PlannerOptions, run_planner
+from planning.planners import PlannerOptions, run_planner
 from planning.validator import validate_actions
 
 COLUMNS = ["case", "n_objects", "planner", "params", "trial", "seed", "solved", "actions",
            "lower_bound", "cost", "robot_time_s", "plan_time_s", "max_step_time_s", "error",
-           "valid"]
+           "valid", "budget_s", "label"]
 CASE_SUFFIXES = (".yaml", ".yml", ".txt")
 
 
@@ -75,20 +78,29 @@ class Row:
     max_step_time_s: float
     error: str
     valid: bool
+    budget_s: float | None = None
+    label: str = ""
 
     def as_csv(self) -> dict:
         d = dict(self.__dict__)
         for k in ("cost", "robot_time_s", "plan_time_s", "max_step_time_s"):
             d[k] = f"{d[k]:.4f}"
+        d["budget_s"] = "" if self.budget_s is None else f"{self.budget_s:g}"
         return d
 
 
+def planner_label(planner: str, budget: float | None, sweep: bool) -> str:
+    """``pmmr-4`` for a budget sweep ("PMMR-X"), else the planner's name."""
+    return f"{planner}-{budget:g}" if sweep and budget is not None else planner
+
+
 def run_one(case: Case, planner: str, options: PlannerOptions, trial: int, config: AppConfig,
-            plans_dir: Path) -> Row:
+            plans_dir: Path, label: str | None = None) -> Row:
     """Plan, validate and record one (case, planner, trial)."""
     bound = action_lower_bound(case).actions
+    label = label or planner
     base = dict(case=case.name, n_objects=case.n, planner=planner, trial=trial, seed=options.seed,
-                lower_bound=bound)
+                lower_bound=bound, budget_s=options.budget_s, label=label)
     try:
         plan = run_planner(planner, case, options)
     except Exception as exc:  # a planner crash is a result to record, not the end of the run
@@ -97,7 +109,7 @@ def run_one(case: Case, planner: str, options: PlannerOptions, trial: int, confi
                    error=f"{type(exc).__name__}: {exc}".replace("\n", " ")[:300], **base)
     report = validate_actions(case, plan.actions)
     totals = summarise(plan.actions, case, config.robot_time)
-    write_plan(plan, case, config.robot_time, plans_dir / f"{case.name}__{planner}__t{trial}.json")
+    write_plan(plan, case, config.robot_time, plans_dir / f"{case.name}__{label}__t{trial}.json")
     error = "" if report.valid else report.errors[0]
     return Row(params=json.dumps(plan.params, sort_keys=True), solved=plan.solved and report.valid,
                actions=totals.actions, cost=totals.cost, robot_time_s=totals.robot_time_s,
@@ -116,8 +128,8 @@ def summary_markdown(rows: list[Row], command: str) -> str:
              "| lower bound | robot time s (solved) | cost (solved) | plan time per case: mean "
              "| median | max | invalid plans |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for planner in sorted({r.planner for r in rows}):
-        rs = [r for r in rows if r.planner == planner]
+    for planner in _labels(rows):
+        rs = [r for r in rows if r.label == planner]
         ok = [r for r in rs if r.solved]
         times = [r.plan_time_s for r in rs]
         lines.append(
@@ -131,9 +143,9 @@ def summary_markdown(rows: list[Row], command: str) -> str:
     lines += ["", "Per case (mean over trials):", "",
               "| case | n | planner | solved | actions | lower bound | plan time s |",
               "|---|---|---|---|---|---|---|"]
-    keys = sorted({(r.case, r.planner) for r in rows})
+    keys = sorted({(r.case, r.label) for r in rows})
     for case, planner in keys:
-        rs = [r for r in rows if r.case == case and r.planner == planner]
+        rs = [r for r in rows if r.case == case and r.label == planner]
         ok = [r for r in rs if r.solved]
         lines.append(f"| {case} | {rs[0].n_objects} | {planner} | {len(ok)}/{len(rs)} | "
                      f"{_mean([r.actions for r in ok]):.2f} | {rs[0].lower_bound} | "
@@ -141,48 +153,98 @@ def summary_markdown(rows: list[Row], command: str) -> str:
     errors = [r for r in rows if r.error]
     if errors:
         lines += ["", "Errors:", ""]
-        lines += [f"- {r.case} {r.planner} trial {r.trial}: {r.error}" for r in errors]
+        lines += [f"- {r.case} {r.label} trial {r.trial}: {r.error}" for r in errors]
+    unsolved = [r for r in rows if not r.solved]
+    if unsolved:
+        lines += ["", "Unsolved trials:", ""]
+        lines += [f"- {r.case} {r.label} trial {r.trial} (seed {r.seed}): {r.actions} actions"
+                  for r in unsolved]
     return "\n".join(lines) + "\n"
 
 
-def plot_actions(rows: list[Row], path: Path) -> None:
-    """Mean actions per case for each planner, with the lower bound (like the paper's Fig. 3)."""
+def _labels(rows: list[Row]) -> list[str]:
+    """Row labels in first-seen order (planner order, then budget order)."""
+    return list(dict.fromkeys(r.label for r in rows))
+
+
+def _case_order(rows: list[Row]) -> list[str]:
+    return sorted({r.case for r in rows}, key=lambda c: (next(r.n_objects for r in rows
+                                                              if r.case == c), c))
+
+
+def plot_per_case(rows: list[Row], path: Path) -> None:
+    """Per case: mean actions (with the lower bound) and mean robot time of each planner
+    over its solved trials (like the paper's Fig. 3)."""
     from matplotlib.figure import Figure
-    cases = sorted({r.case for r in rows}, key=lambda c: (len(c), c))
-    fig = Figure(figsize=(max(6.0, 0.25 * len(cases) + 2), 4.0))
-    ax = fig.add_subplot(1, 1, 1)
-    xs = range(len(cases))
+    cases = _case_order(rows)
+    fig = Figure(figsize=(max(7.0, 0.28 * len(cases) + 2), 6.5))
+    ax_a, ax_t = fig.add_subplot(2, 1, 1), fig.add_subplot(2, 1, 2)
+    xs = np.arange(len(cases))
     bounds = [next(r.lower_bound for r in rows if r.case == c) for c in cases]
-    ax.plot(xs, bounds, "k_", markersize=12, label="lower bound")
-    for planner in sorted({r.planner for r in rows}):
-        means = [_mean([r.actions for r in rows if r.case == c and r.planner == planner
-                        and r.solved]) for c in cases]
-        ax.plot(xs, means, "o", label=planner, alpha=0.8)
-    ax.set_xticks(list(xs))
-    ax.set_xticklabels(cases, rotation=90, fontsize=6)
-    ax.set_ylabel("actions (solved trials, mean)")
-    ax.legend()
+    ax_a.plot(xs, bounds, "k_", markersize=12, label="lower bound")
+    for label in _labels(rows):
+        sel = [[r for r in rows if r.case == c and r.label == label and r.solved] for c in cases]
+        ax_a.plot(xs, [_mean([r.actions for r in s]) for s in sel], "o", label=label, alpha=0.8)
+        ax_t.plot(xs, [_mean([r.robot_time_s for r in s]) for s in sel], "o", label=label,
+                  alpha=0.8)
+    ax_a.set_ylabel("actions (solved, mean)")
+    ax_t.set_ylabel("robot time s (solved, mean)")
+    for ax in (ax_a, ax_t):
+        ax.set_xticks(xs)
+        ax.set_xticklabels(cases, rotation=90, fontsize=6)
+        ax.grid(alpha=0.3)
+    ax_a.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
+
+
+def plot_budget_sweep(rows: list[Row], path: Path) -> bool:
+    """Completion and mean actions against the budget per planner (like the paper's Fig. 5).
+    Returns False (and writes nothing) when no planner ran with several budgets."""
+    from matplotlib.figure import Figure
+    planners = [p for p in dict.fromkeys(r.planner for r in rows)
+                if len({r.budget_s for r in rows if r.planner == p}) > 1]
+    if not planners:
+        return False
+    fig = Figure(figsize=(8.0, 3.5))
+    ax_c, ax_a = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    for p in planners:
+        budgets = sorted({r.budget_s for r in rows if r.planner == p})
+        comp, acts = [], []
+        for b in budgets:
+            rs = [r for r in rows if r.planner == p and r.budget_s == b]
+            comp.append(100.0 * sum(r.solved for r in rs) / len(rs))
+            acts.append(_mean([r.actions for r in rs if r.solved]))
+        ax_c.plot(budgets, comp, "o-", label=p)
+        ax_a.plot(budgets, acts, "o-", label=p)
+    ax_c.set_xlabel("budget s")
+    ax_c.set_ylabel("completion %")
+    ax_a.set_xlabel("budget s")
+    ax_a.set_ylabel("actions (solved, mean)")
+    for ax in (ax_c, ax_a):
+        ax.set_xscale("log", base=2)
+        ax.grid(alpha=0.3)
+    ax_a.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    return True
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
     config = config_from(args)
     check_positive(args.trials, "--trials")
     planners = [p.strip() for p in args.planner.split(",") if p.strip()]
-    for p in planners:
-        if p not in PLANNERS:
-            raise BadInputError(f"unknown planner {p!r} (known: {', '.join(sorted(PLANNERS))})",
-                                field="--planner")
+    base = planner_options(args, config)  # validates planner names and their options
     cases = collect_cases(args.cases)
-    base = planner_options(args, config)
+    budgets = args.budget if args.budget else [None]
+    sweep = len(budgets) > 1
     out = Path(args.out)
     plans_dir = out / "plans"
     plans_dir.mkdir(parents=True, exist_ok=True)
     command = "remp-app " + " ".join(getattr(args, "_argv", ["bench"]))
     rows: list[Row] = []
     console = Console(stderr=True)
-    total = len(cases) * len(planners) * args.trials
+    total = len(cases) * len(planners) * len(budgets) * args.trials
     with open(out / "results.csv", "w", newline="") as fh, Progress(
             TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
             TimeElapsedColumn(), TextColumn("{task.fields[status]}"), console=console) as bar:
@@ -190,22 +252,25 @@ def cmd_bench(args: argparse.Namespace) -> int:
         writer.writeheader()
         fh.flush()
         task = bar.add_task("bench", total=total, status="")
-        for case in cases:
-            for planner in planners:
-                for trial in range(args.trials):
-                    options = PlannerOptions(**{**base.__dict__, "seed": base.seed + trial})
-                    bar.update(task, description=f"{case.name} {planner} t{trial}")
-                    row = run_one(case, planner, options, trial, config, plans_dir)
-                    rows.append(row)
-                    writer.writerow(row.as_csv())
-                    fh.flush()
-                    solved = sum(r.solved for r in rows)
-                    bar.update(task, advance=1,
-                               status=f"solved {solved}/{len(rows)}, last {row.actions} actions "
-                                      f"(lb {row.lower_bound}) in {row.plan_time_s:.1f} s")
+        runs = [(case, planner, budget, trial) for case in cases for planner in planners
+                for budget in budgets for trial in range(args.trials)]
+        for case, planner, budget, trial in runs:
+            label = planner_label(planner, budget, sweep)
+            options = PlannerOptions(**{**base.__dict__, "seed": base.seed + trial,
+                                        "budget_s": budget})
+            bar.update(task, description=f"{case.name} {label} t{trial}")
+            row = run_one(case, planner, options, trial, config, plans_dir, label)
+            rows.append(row)
+            writer.writerow(row.as_csv())
+            fh.flush()
+            solved = sum(r.solved for r in rows)
+            bar.update(task, advance=1,
+                       status=f"solved {solved}/{len(rows)}, last {row.actions} actions "
+                              f"(lb {row.lower_bound}) in {row.plan_time_s:.1f} s")
     (out / "summary.md").write_text(summary_markdown(rows, command))
     try:
-        plot_actions(rows, out / "actions.png")
+        plot_per_case(rows, out / "per_case.png")
+        plot_budget_sweep(rows, out / "budget_sweep.png")
     except Exception:  # a plot failure must not lose the table
         traceback.print_exc()
     Console().print((out / "summary.md").read_text().split("\n\nPer case")[0])

@@ -29,12 +29,34 @@ def _add_planner_options(p: argparse.ArgumentParser, multi: bool = False) -> Non
                    + " (default: hbfs)")
     p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
-    p.add_argument("--budget", type=float, default=None,
-                   help="planning budget in seconds (HBFS: total; default: the planner's)")
+    if multi:
+        p.add_argument("--budget", type=_budget_list, default=None,
+                       help="planning budget in seconds, or a comma-separated sweep like 1,2,4,8 "
+                       "(HBFS: total; PMMR: per step)")
+    else:
+        p.add_argument("--budget", type=float, default=None,
+                       help="planning budget in seconds (HBFS: total; PMMR: per step, PMMR-X)")
     p.add_argument("--max-actions", type=int, default=None,
                    help="stop unsolved after this many actions (default 20)")
     p.add_argument("--restarts", type=int, default=None, help="HBFS restarts (default 6)")
+    p.add_argument("--iterations", type=int, default=None,
+                   help="PMMR simulations per step (deterministic with --workers 1)")
+    p.add_argument("--depth", type=int, default=None, help="PMMR tree depth limit (default 2N+2)")
+    p.add_argument("--c", type=float, default=None, help="PMMR exploration constant (default 1.5)")
+    p.add_argument("--top-k", type=int, default=None, help="PMMR rewards kept for Q (default 100)")
+    p.add_argument("--no-base-reward", action="store_true",
+                   help="PMMR ablation: do not subtract the base reward R_b")
     p.add_argument("--config", default=None, help="YAML configuration file")
+
+
+def _budget_list(text: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds or a list like 1,2,4,8, got {text!r}")
+    if not values:
+        raise argparse.ArgumentTypeError("empty budget list")
+    return values
 
 
 def build_parser() -> argparse.ArgumentParser:

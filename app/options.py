@@ -5,7 +5,7 @@ import argparse
 
 from app.config import AppConfig, load_config
 from planning.errors import BadInputError
-from planning.planners import PlannerOptions
+from planning.planners import PlannerOptions, check_options
 
 
 def check_positive(value, flag: str, allow_zero: bool = False) -> None:
@@ -20,16 +20,36 @@ def check_positive(value, flag: str, allow_zero: bool = False) -> None:
 def planner_options(args: argparse.Namespace, config: AppConfig) -> PlannerOptions:
     """PlannerOptions from the flags of ``plan``/``bench``, defaults from ``config``."""
     check_positive(args.workers, "--workers")
-    check_positive(args.budget, "--budget")
+    for b in (args.budget if isinstance(args.budget, list) else [args.budget]):
+        check_positive(b, "--budget")
     check_positive(args.max_actions, "--max-actions")
-    check_positive(args.restarts, "--restarts")
-    extra = {}
-    if args.restarts is not None:
-        extra["restarts"] = args.restarts
+    extra = planner_extra(args)
+    budget = args.budget
+    if isinstance(budget, list):
+        budget = budget[0]
     return PlannerOptions(
-        seed=args.seed, workers=args.workers, budget_s=args.budget,
+        seed=args.seed, workers=args.workers, budget_s=budget,
         max_actions=args.max_actions if args.max_actions is not None else config.planning.max_actions,
         margin=config.planning.margin, extra=extra)
+
+
+def planner_extra(args: argparse.Namespace) -> dict:
+    """The planner-specific flags the user set, validated; keys of ``PLANNER_OPTIONS``."""
+    extra = {}
+    for flag, key in (("--restarts", "restarts"), ("--iterations", "iterations"),
+                      ("--depth", "depth"), ("--top-k", "top_k")):
+        value = getattr(args, key, None)
+        if value is not None:
+            check_positive(value, flag)
+            extra[key] = value
+    if getattr(args, "c", None) is not None:
+        check_positive(args.c, "--c", allow_zero=True)
+        extra["c"] = args.c
+    if getattr(args, "no_base_reward", False):
+        extra["base_reward"] = False
+    planners = [p.strip() for p in args.planner.split(",") if p.strip()]
+    check_options(planners, extra)
+    return extra
 
 
 def config_from(args: argparse.Namespace) -> AppConfig:

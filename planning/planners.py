@@ -24,10 +24,11 @@ class PlannerOptions:
         seed: base seed of all randomness.
         workers: worker processes.
         budget_s: wall-clock budget in seconds (its meaning is the planner's: total for
-            HBFS; per step for PMMR), ``None`` for the planner's default.
+            HBFS; per step for PMMR, "PMMR-X"), ``None`` for the planner's default.
         max_actions: a plan stops unsolved after this many actions.
         margin: safety margin (m) of collision checks.
-        extra: planner-specific settings, e.g. ``{"restarts": 8}``.
+        extra: planner-specific settings, e.g. ``{"restarts": 8}`` (``PLANNER_OPTIONS``);
+            each planner takes its own and ignores the others'.
     """
 
     seed: int = 0
@@ -38,24 +39,50 @@ class PlannerOptions:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-def _hbfs(case: Case, opts: PlannerOptions, progress) -> Plan:
-    hbfs = import_module("planning.hbfs")
-    kwargs = dict(seed=opts.seed, workers=opts.workers, max_actions=opts.max_actions,
-                  margin=opts.margin)
+#: Planner-specific options (keys of ``PlannerOptions.extra``) each planner accepts.
+PLANNER_OPTIONS: dict[str, set[str]] = {
+    "hbfs": {"restarts", "step_budget_s"},
+    "pmmr": {"iterations", "depth", "base_reward", "c", "top_k", "rollouts_per_task",
+             "reuse_subtree"},
+}
+
+
+def _common(opts: PlannerOptions, planner: str) -> dict[str, Any]:
+    kwargs: dict[str, Any] = dict(seed=opts.seed, workers=opts.workers,
+                                  max_actions=opts.max_actions, margin=opts.margin)
     if opts.budget_s is not None:
         kwargs["budget_s"] = opts.budget_s
-    known = {"restarts", "step_budget_s"}
-    for key, value in opts.extra.items():
-        if key not in known:
-            raise BadInputError(f"unknown HBFS option (known: {', '.join(sorted(known))})",
-                                field=key)
-        kwargs[key] = value
-    return hbfs.plan_hbfs(case, hbfs.HBFSParams(**kwargs), progress=progress)
+    kwargs.update({k: v for k, v in opts.extra.items() if k in PLANNER_OPTIONS[planner]})
+    return kwargs
+
+
+def _hbfs(case: Case, opts: PlannerOptions, progress) -> Plan:
+    hbfs = import_module("planning.hbfs")
+    return hbfs.plan_hbfs(case, hbfs.HBFSParams(**_common(opts, "hbfs")), progress=progress)
+
+
+def _pmmr(case: Case, opts: PlannerOptions, progress) -> Plan:
+    pmmr = import_module("planning.pmmr")
+    return pmmr.plan_pmmr(case, pmmr.PMMRParams(**_common(opts, "pmmr")), progress=progress)
 
 
 PLANNERS: dict[str, Callable[[Case, PlannerOptions, Any], Plan]] = {
     "hbfs": _hbfs,
+    "pmmr": _pmmr,
 }
+
+
+def check_options(planners: list[str], extra: dict[str, Any]) -> None:
+    """Reject a planner-specific option that none of ``planners`` takes (names the option)."""
+    for name in planners:
+        if name not in PLANNERS:
+            raise BadInputError(f"unknown planner {name!r} (known: {', '.join(sorted(PLANNERS))})",
+                                field="--planner")
+    for key in extra:
+        if not any(key in PLANNER_OPTIONS[p] for p in planners):
+            takers = sorted(p for p, keys in PLANNER_OPTIONS.items() if key in keys)
+            raise BadInputError(f"option is for planner {', '.join(takers)}, not "
+                                f"{', '.join(planners)}", field="--" + key.replace("_", "-"))
 
 
 def run_planner(name: str, case: Case, options: PlannerOptions, progress=None) -> Plan:

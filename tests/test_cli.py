@@ -94,7 +94,8 @@ def test_bench_writes_table(tmp_path, small_yaml, capsys):
     assert len(list((out / "plans").glob("*.json"))) == 4
     summary = (out / "summary.md").read_text()
     assert "| hbfs |" in summary and "actions / lower bound" in summary
-    assert (out / "actions.png").stat().st_size > 1000
+    assert (out / "per_case.png").stat().st_size > 1000
+    assert not (out / "budget_sweep.png").exists()
 
 
 def test_cases_generate_and_show(tmp_path):
@@ -107,3 +108,23 @@ def test_cases_generate_and_show(tmp_path):
     assert main(["cases", "show", str(files[0]), "--out", str(png)]) == 0
     assert png.stat().st_size > 1000
     assert main(["cases", "generate", "--objects", "0", "--count", "1", "--out", str(out)]) == 2
+
+
+def test_planner_specific_flags(small_yaml, tmp_path, capsys):
+    assert main(["plan", str(small_yaml), "--iterations", "50"]) == 2
+    assert "--iterations" in capsys.readouterr().err
+    plan_path = tmp_path / "p.json"
+    assert main(["plan", str(small_yaml), "--planner", "pmmr", "--iterations", "120",
+                 "--budget", "30", "--json", str(plan_path)]) == 0
+    assert main(["validate", str(small_yaml), str(plan_path)]) == 0
+
+
+def test_bench_budget_sweep(tmp_path, small_yaml):
+    out = tmp_path / "sweep"
+    assert main(["bench", str(small_yaml), "--planner", "hbfs,pmmr", "--budget", "5,10",
+                 "--iterations", "60", "--restarts", "2", "--trials", "1",
+                 "--out", str(out)]) == 0
+    rows = list(csv.DictReader((out / "results.csv").open()))
+    assert sorted(r["label"] for r in rows) == ["hbfs-10", "hbfs-5", "pmmr-10", "pmmr-5"]
+    assert (out / "budget_sweep.png").stat().st_size > 1000
+    assert "| pmmr-5 |" in (out / "summary.md").read_text()

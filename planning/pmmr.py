@@ -1,0 +1,364 @@
+"""PMMR: parallel Monte Carlo tree search for rearrangement with two primitives.
+
+Each step searches from the current state (tree selection with virtual visits,
+progressive widening, biased rollouts; :mod:`planning.mcts_tree`,
+:mod:`planning.pmmr_rollout`), executes the root child with the highest Q in the
+planner's model, and searches again from the new state, reusing that child's
+subtree. The plan is the sequence of executed actions ("PMMR-X": X seconds of
+search per step).
+
+Tree parallelisation: the main process owns the tree and does selection and
+expansion; rollouts go to worker processes in tasks of ``rollouts_per_task``
+simulations. Workers build the case's static geometry once (pool initializer)
+and receive only pose arrays and a task seed, so a task's result does not
+depend on which worker ran it. In-flight simulations count as virtual visits.
+No ``multiprocessing.Manager``: the master counts its own futures. The pool is
+shut down, with its processes, on return, error and Ctrl-C.
+
+Beyond the paper: the executed child's subtree is reused; every goal node the
+tree reaches is a complete plan, the best one is kept (anytime), and the search
+ends as soon as a complete plan meets the lower bound from the current state
+(objects off goal + MFVS), which no plan can beat; push feasibility comes from
+the configuration-space grid. The release's bugs are not repeated: a child's
+goal flags are computed on the child's own state, every worker has its own
+seed, rewards use one formula everywhere.
+"""
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from planning.actions import Action
+from planning.case import Case
+from planning.cost import action_cost
+from planning.lower_bound import action_lower_bound
+from planning.mcts_tree import (Node, add_virtual, backpropagate, best_child_by_ucb,
+                                best_root_child, should_widen)
+from planning.moves import DEFAULT_MARGIN, MoveChecker
+from planning.plan_io import Plan
+from planning.pmmr_rollout import RewardModel, rollout
+from planning.sampling import EXPANSION_COUNTS, buffer_candidates, goal_variants
+
+#: Pending rollout tasks per worker (keeps workers busy while the master selects).
+TASKS_PER_WORKER = 2
+
+
+@dataclass(frozen=True)
+class PMMRParams:
+    """PMMR settings (DESIGN.md's values are the defaults).
+
+    Attributes:
+        seed: base seed of the master's and the tasks' randomness.
+        workers: rollout worker processes (1 = rollouts in this process).
+        budget_s: search seconds per step ("PMMR-X").
+        iterations: simulations per step; with ``workers=1`` the run is deterministic
+            when this, not the clock, ends each step (``budget_s`` then only caps it).
+        max_actions: the plan stops unsolved after this many executed actions.
+        c: exploration constant.
+        top_k: rewards kept per node for Q.
+        depth: tree depth limit below the root; ``None`` = ``2 N + 2``.
+        base_reward: subtract ``R_b`` (the ablation ``--no-base-reward`` turns it off).
+        beta, gamma: rollout return blend and discount.
+        fpu: first-play value of the widening rule.
+        rollouts_per_task: simulations per worker task (and per selected leaf).
+        margin: safety margin (m) of placement and push checks.
+        reuse_subtree: keep the executed child's subtree for the next step.
+    """
+
+    seed: int = 0
+    workers: int = 1
+    budget_s: float = 4.0
+    iterations: int | None = None
+    max_actions: int = 20
+    c: float = 1.5
+    top_k: int = 100
+    depth: int | None = None
+    base_reward: bool = True
+    beta: float = 0.5
+    gamma: float = 0.9
+    fpu: float = 0.7
+    rollouts_per_task: int = 4
+    margin: float = DEFAULT_MARGIN
+    reuse_subtree: bool = True
+
+
+# ----------------------------------------------------------------- workers
+_WORKER: dict = {}
+
+
+def _init_worker(case: Case, margin: float, seed: int) -> None:
+    """Pool initializer: the case's static geometry lives in the worker process."""
+    _WORKER["case"] = case
+    _WORKER["checker"] = MoveChecker(case, margin=margin, seed=seed)
+
+
+def _rollout_task(state, depth, cost, max_depth, rewards: RewardModel, count, task_seed):
+    """``count`` rollouts from one leaf in a worker; returns their returns and the worker's pid."""
+    case, checker = _WORKER["case"], _WORKER["checker"]
+    rng = np.random.default_rng(task_seed)
+    return [rollout(case, checker, rewards, state, depth, cost, max_depth, rng)
+            for _ in range(count)], os.getpid()
+
+
+def _pool_context():
+    return mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+
+
+# ----------------------------------------------------------------- search
+class PMMRSearch:
+    """The tree, the master's randomness and checker, and the step loop."""
+
+    def __init__(self, case: Case, params: PMMRParams, pool: ProcessPoolExecutor | None):
+        self.case = case
+        self.params = params
+        self.pool = pool
+        self.seeds = np.random.SeedSequence(params.seed)
+        self.rng = np.random.default_rng(self.seeds.spawn(1)[0])
+        self.checker = MoveChecker(case, margin=params.margin, seed=params.seed + 1)
+        self.max_rel_depth = params.depth if params.depth is not None else 2 * case.n + 2
+        self.task_counter = 0
+        self.best_complete: list[tuple[int, np.ndarray]] | None = None
+        self.best_complete_cost = np.inf
+        self.worker_pids: set[int] = set()
+        self.stats = {"simulations": 0, "expansions": 0, "steps": 0, "reused_visits": 0}
+
+    # -- tree construction --------------------------------------------------
+    def make_node(self, state, depth, cost, parent=None, action=None) -> Node:
+        at = self.case.at_goal(state)  # the child's own state (the release used the parent's)
+        return Node(state=state, depth=depth, cost=cost, at_goal=at, solved=bool(at.all()),
+                    parent=parent, action=action)
+
+    def _candidates(self, node: Node) -> list:
+        """Feasible moves from ``node``: direct-to-goal ones first, then the rest shuffled."""
+        direct, rest = [], []
+        for i in range(self.case.n):
+            if not node.at_goal[i]:
+                poses = goal_variants(self.case.goal[i], self.case.tolerance.position,
+                                      self.case.objects[i].symmetry, float(node.state[i, 2]))
+                ok = np.flatnonzero(self.checker.feasible_mask(node.state, i, poses))
+                if len(ok) == 0:
+                    ok = np.flatnonzero(self.checker.feasible_mask(node.state, i, poses,
+                                                                   margin=0.0))
+                if len(ok):
+                    direct.append((i, poses[ok[0]]))
+            cand = buffer_candidates(self.case, node.state, i, self.rng, EXPANSION_COUNTS)
+            ok = np.flatnonzero(self.checker.feasible_mask(node.state, i, cand))
+            rest += [(i, cand[k]) for k in ok]
+        order = self.rng.permutation(len(rest))
+        costs = [action_cost(Action.pick_place(0, node.state[i], p)) for i, p in direct]
+        direct = [direct[k] for k in np.argsort(costs, kind="stable")]
+        return direct + [rest[k] for k in order]
+
+    def expand(self, node: Node) -> Node | None:
+        if node.candidates is None:
+            node.candidates = self._candidates(node)
+        if not node.candidates:
+            node.exhausted = True
+            return None
+        obj, pose = node.candidates.pop(0)
+        if not node.candidates:
+            node.exhausted = True
+        state = node.state.copy()
+        state[obj] = pose
+        cost = float(self.checker.cost_estimate(node.state, obj, pose[None])[0])
+        child = self.make_node(state, node.depth + 1, node.cost + cost, node, (obj, pose))
+        node.children.append(child)
+        self.stats["expansions"] += 1
+        if child.solved:
+            self._record_complete(child)
+        return child
+
+    def _record_complete(self, node: Node) -> None:
+        moves = []
+        n = node
+        while n.parent is not None:
+            moves.append(n.action)
+            n = n.parent
+        moves = self.history_moves + moves[::-1]
+        if self.best_complete is None or (len(moves), node.cost) < (len(self.best_complete),
+                                                                     self.best_complete_cost):
+            self.best_complete = moves
+            self.best_complete_cost = node.cost
+
+    # -- one simulation -----------------------------------------------------
+    def select(self, root: Node) -> list[Node]:
+        node, path = root, [root]
+        while True:
+            if node.solved or node.depth - root.depth >= self.max_rel_depth:
+                return path
+            if should_widen(node, self.params.c, self.params.fpu):
+                child = self.expand(node)
+                if child is not None:
+                    path.append(child)
+                    return path
+            child, _ = best_child_by_ucb(node, self.params.c)
+            if child is None:
+                return path
+            node = child
+            path.append(node)
+
+    def terminal_value(self, leaf: Node, root: Node, rewards: RewardModel) -> float | None:
+        """The value of a leaf that is not simulated (solved, depth limit, dead end)."""
+        rel = leaf.depth - root.depth
+        if leaf.solved or rel >= self.max_rel_depth:
+            return rewards.state_reward(leaf.at_goal, leaf.cost - root.cost) * rewards.gamma ** rel
+        if leaf.exhausted and not leaf.children:
+            return 0.0
+        return None
+
+    def _task_args(self, leaf: Node, root: Node, rewards: RewardModel):
+        self.task_counter += 1
+        seed = int(np.random.SeedSequence([self.params.seed, 7, self.task_counter])
+                   .generate_state(1)[0])
+        return (leaf.state, leaf.depth - root.depth, leaf.cost - root.cost,
+                self.max_rel_depth, rewards, self.params.rollouts_per_task, seed)
+
+    # -- one step -----------------------------------------------------------
+    def search(self, root: Node, lower_bound_here: int) -> None:
+        """Grow the tree under ``root`` until the step's budget, iterations or an optimal plan."""
+        p = self.params
+        rewards = RewardModel.for_root(self.case, root.at_goal, p.base_reward, p.beta, p.gamma)
+        deadline = time.monotonic() + p.budget_s
+        done = 0
+        in_flight: dict = {}
+        limit = p.iterations if p.iterations is not None else float("inf")
+        try:
+            while done < limit and time.monotonic() < deadline:
+                if self._optimal_found(lower_bound_here):
+                    break
+                if self.pool is not None and len(in_flight) >= p.workers * TASKS_PER_WORKER:
+                    done += self._collect(in_flight, block=True)
+                    continue
+                path = self.select(root)
+                leaf = path[-1]
+                value = self.terminal_value(leaf, root, rewards)
+                if value is not None:
+                    backpropagate(path, [value], p.top_k, virtual=False)
+                    done += 1
+                    if not root.expandable and all(self._dead(c) for c in root.children):
+                        break
+                    continue
+                args = self._task_args(leaf, root, rewards)
+                if self.pool is None:
+                    rng = np.random.default_rng(args[-1])
+                    vals = [rollout(self.case, self.checker, rewards, *args[:4], rng)
+                            for _ in range(p.rollouts_per_task)]
+                    backpropagate(path, vals, p.top_k, virtual=False)
+                    done += len(vals)
+                else:
+                    add_virtual(path)
+                    in_flight[self.pool.submit(_rollout_task, *args)] = path
+                    done += self._collect(in_flight, block=False)
+        finally:
+            while in_flight:
+                self._collect(in_flight, block=True)
+        self.stats["simulations"] += done
+
+    def _dead(self, node: Node) -> bool:
+        return node.exhausted and all(self._dead(c) for c in node.children) and not node.solved
+
+    def _collect(self, in_flight: dict, block: bool) -> int:
+        if not in_flight:
+            return 0
+        done_set, _ = wait(list(in_flight), timeout=None if block else 0,
+                           return_when=FIRST_COMPLETED)
+        n = 0
+        for fut in done_set:
+            path = in_flight.pop(fut)
+            vals, pid = fut.result()
+            self.worker_pids.add(pid)
+            backpropagate(path, vals, self.params.top_k, virtual=True)
+            n += len(vals)
+        return n
+
+    def _optimal_found(self, lower_bound_here: int) -> bool:
+        return (self.best_complete is not None
+                and len(self.best_complete) <= len(self.history_moves) + lower_bound_here)
+
+    # -- the step loop ------------------------------------------------------
+    def run(self) -> tuple[list[Action], list[float]]:
+        """Search, execute, repeat; returns the executed actions and per-step seconds."""
+        case, p = self.case, self.params
+        self.history_moves: list[tuple[int, np.ndarray]] = []
+        actions: list[Action] = []
+        step_times: list[float] = []
+        root = self.make_node(case.start.copy(), 0, 0.0)
+        while not root.solved and len(actions) < p.max_actions:
+            t0 = time.monotonic()
+            bound = action_lower_bound(case, root.state).actions
+            self.search(root, bound)
+            self.stats["steps"] += 1
+            if self._optimal_found(bound):
+                step_times.append(time.monotonic() - t0)
+                tail = self._materialise(self.best_complete[len(self.history_moves):], root.state)
+                if tail is not None:
+                    actions += tail
+                    return actions, step_times
+                self.best_complete = None  # a push path failed: keep searching
+            child, action = self._execute_best(root)
+            step_times.append(time.monotonic() - t0)
+            if child is None:
+                break
+            actions.append(action)
+            self.history_moves.append(child.action)
+            if p.reuse_subtree:
+                child.parent = None
+                self.stats["reused_visits"] += child.visits
+                root = child
+            else:
+                root = self.make_node(child.state, child.depth, child.cost)
+        return actions, step_times
+
+    def _execute_best(self, root: Node) -> tuple[Node | None, Action | None]:
+        """Make the best root child executable (push path); drop children that cannot be."""
+        while True:
+            child = best_root_child(root)
+            if child is None:
+                child = self.expand(root) if root.expandable else None
+                if child is None:
+                    return None, None
+            obj, pose = child.action
+            action = self.checker.make_action(root.state, obj, pose)
+            if action is not None:
+                return child, action
+            root.children.remove(child)
+
+    def _materialise(self, moves, state) -> list[Action] | None:
+        out = []
+        s = state.copy()
+        for obj, pose in moves:
+            a = self.checker.make_action(s, obj, pose)
+            if a is None:
+                return None
+            out.append(a)
+            s = a.apply(s)
+        return out if self.case.is_solved(s) else None
+
+
+def plan_pmmr(case: Case, params: PMMRParams = PMMRParams(), progress=None) -> Plan:
+    """Plan ``case`` with PMMR and return the executed sequence as a :class:`Plan`."""
+    t0 = time.monotonic()
+    pool = None
+    if params.workers > 1:
+        pool = ProcessPoolExecutor(max_workers=params.workers, mp_context=_pool_context(),
+                                   initializer=_init_worker,
+                                   initargs=(case, params.margin, params.seed + 101))
+    try:
+        search = PMMRSearch(case, params, pool)
+        actions, step_times = search.run()
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+    state = case.start.copy()
+    for a in actions:
+        state = a.apply(state)
+    return Plan(case=case.name, planner="pmmr", params=asdict(params), actions=actions,
+                solved=case.is_solved(state), plan_time_s=time.monotonic() - t0,
+                max_step_time_s=max(step_times, default=0.0),
+                extra={"lower_bound": action_lower_bound(case).actions, **search.stats,
+                       "worker_pids": len(search.worker_pids)})

@@ -1,0 +1,124 @@
+"""PMMR: tree statistics, rewards, determinism, solving, real parallel workers."""
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+
+import numpy as np
+import pytest
+
+from planning.case_io import resolve_case
+from planning.mcts_tree import (Node, add_virtual, backpropagate, best_child_by_ucb,
+                                best_root_child, should_widen, ucb)
+from planning.pmmr import PMMRParams, plan_pmmr
+from planning.pmmr_rollout import RewardModel, theta_sim
+from planning.validator import validate_actions
+
+
+def node(visits=0, virtual=0, rewards=()):
+    n = Node(state=np.zeros((1, 3)), depth=0, cost=0.0, at_goal=np.array([False]), solved=False)
+    for r in rewards:
+        n.visits += 1
+        n.add_reward(r, top_k=100)
+    n.virtual = virtual
+    return n
+
+
+def test_ucb_with_virtual_visits_hand_computed():
+    parent = node()
+    parent.visits, parent.virtual = 10, 2
+    a = node(rewards=[1.0, 0.5, 0.0, 0.5])  # N = 4, Q = 0.5
+    a.virtual = 1
+    expected = 0.5 * 4 / 5 + 1.5 * math.sqrt(2 * math.log(12) / 5)
+    assert ucb(a, parent, 1.5) == pytest.approx(expected)
+    assert ucb(node(), parent, 1.5) == math.inf
+
+
+def test_virtual_visits_steer_selection_away():
+    parent = node()
+    parent.visits = 20
+    a, b = node(rewards=[1.0] * 5), node(rewards=[0.9] * 5)
+    parent.children = [a, b]
+    assert best_child_by_ucb(parent, 1.5)[0] is a
+    a.virtual = 5  # five simulations in flight below a
+    assert best_child_by_ucb(parent, 1.5)[0] is b
+
+
+def test_top_k_q_keeps_best_rewards():
+    n = node()
+    for r in [0.1, 0.9, 0.5, 0.7, 0.3]:
+        n.add_reward(r, top_k=3)
+    assert sorted(n.top) == [0.5, 0.7, 0.9]
+    assert n.q == pytest.approx((0.5 + 0.7 + 0.9) / 3)
+
+
+def test_backpropagate_and_virtual_bookkeeping():
+    root, child = node(), node()
+    path = [root, child]
+    add_virtual(path)
+    assert root.virtual == child.virtual == 1
+    backpropagate(path, [0.4, 0.6], top_k=100, virtual=True)
+    assert root.virtual == child.virtual == 0
+    assert root.visits == child.visits == 2 and child.q == pytest.approx(0.5)
+    root.children = [child, node(rewards=[0.2])]
+    assert best_root_child(root) is child
+
+
+def test_widening_rule():
+    parent = node()
+    parent.visits = 4
+    assert should_widen(parent, 1.5, 0.7)  # no children yet
+    parent.children = [node(rewards=[5.0] * 4)]
+    assert not should_widen(parent, 1.5, 0.7)  # a child far better than the first-play value
+    parent.exhausted = True
+    assert not should_widen(parent, 1.5, 0.7)
+
+
+def test_reward_values_hand_computed(small_case):
+    # objects a, b pick-n-place (0.7), slab push-only (0.77); root: nothing at goal
+    rm = RewardModel.for_root(small_case, np.array([False, False, False]))
+    assert rm.object_rewards.tolist() == pytest.approx([0.7, 0.7, 0.77])
+    assert rm.goal_reward == pytest.approx(2 * 0.7 * 3) and rm.base_reward == 0.0
+    assert rm.state_reward(np.array([True, False, True]), 0.6) == pytest.approx(1.47 - 0.6)
+    assert rm.state_reward(np.array([True, True, True]), 1.5) == pytest.approx(4.2 - 1.5)
+    assert rm.state_reward(np.array([False, False, False]), 0.3) == 0.0
+    with_base = RewardModel.for_root(small_case, np.array([True, False, False]))
+    assert with_base.base_reward == pytest.approx(0.7)
+    assert with_base.state_reward(np.array([True, True, False]), 0.3) == pytest.approx(1.4 - 0.3 - 0.7)
+    # max(beta * max earlier, last) * gamma^m
+    assert rm.rollout_return([0.0, 1.0, 0.2], 3) == pytest.approx(max(0.5, 0.2) * 0.9 ** 3)
+    assert rm.rollout_return([0.0, 0.3, 1.2], 2) == pytest.approx(1.2 * 0.81)
+
+
+def test_theta_sim_profile():
+    assert theta_sim(0) == 0.2 and theta_sim(1) == 0.2
+    assert theta_sim(3) == pytest.approx(-0.106 + 0.693 - 0.117)
+    assert theta_sim(9) == pytest.approx(-0.106 + 2.079 - 1.053)
+    assert theta_sim(17) == 0.2
+
+
+def test_solves_small_case_with_valid_plan(small_case):
+    plan = plan_pmmr(small_case, PMMRParams(seed=0, iterations=150, budget_s=30))
+    report = validate_actions(small_case, plan.actions)
+    assert report.valid, report.errors
+    assert plan.solved and report.solved
+
+
+def test_deterministic_with_one_worker_and_iterations():
+    case = resolve_case("demo")
+    params = PMMRParams(seed=3, iterations=60, budget_s=60)
+    a, b = plan_pmmr(case, params), plan_pmmr(case, params)
+    assert [(x.kind, x.obj) for x in a.actions] == [(y.kind, y.obj) for y in b.actions]
+    for x, y in zip(a.actions, b.actions):
+        assert np.array_equal(x.path, y.path)
+    assert a.extra["simulations"] == b.extra["simulations"]
+
+
+def test_parallel_run_uses_workers_and_leaves_none_behind():
+    case = resolve_case("demo")
+    before = set(p.pid for p in mp.active_children())
+    plan = plan_pmmr(case, PMMRParams(seed=1, workers=2, iterations=80, budget_s=30))
+    report = validate_actions(case, plan.actions)
+    assert report.valid and plan.solved, report.errors
+    assert plan.extra["worker_pids"] >= 2
+    assert set(p.pid for p in mp.active_children()) == before
