@@ -41,7 +41,7 @@ from planning.mcts_tree import (Node, add_virtual, backpropagate, best_child_by_
                                 best_root_child, should_widen)
 from planning.moves import DEFAULT_MARGIN, MoveChecker
 from planning.plan_io import Plan
-from planning.pmmr_rollout import RewardModel, rollout
+from planning.pmmr_rollout import RewardModel, rollouts
 from planning.sampling import EXPANSION_COUNTS, buffer_candidates, goal_variants
 
 #: Pending rollout tasks per worker (keeps workers busy while the master selects).
@@ -98,11 +98,11 @@ def _init_worker(case: Case, margin: float, seed: int) -> None:
 
 
 def _rollout_task(state, depth, cost, max_depth, rewards: RewardModel, count, task_seed):
-    """``count`` rollouts from one leaf in a worker; returns their returns and the worker's pid."""
+    """``count`` rollouts from one leaf in a worker: returns, a solving move list (or None), pid."""
     case, checker = _WORKER["case"], _WORKER["checker"]
     rng = np.random.default_rng(task_seed)
-    return [rollout(case, checker, rewards, state, depth, cost, max_depth, rng)
-            for _ in range(count)], os.getpid()
+    values, solution = rollouts(case, checker, rewards, state, depth, cost, max_depth, count, rng)
+    return values, solution, os.getpid()
 
 
 def _pool_context():
@@ -125,7 +125,8 @@ class PMMRSearch:
         self.best_complete: list[tuple[int, np.ndarray]] | None = None
         self.best_complete_cost = np.inf
         self.worker_pids: set[int] = set()
-        self.stats = {"simulations": 0, "expansions": 0, "steps": 0, "reused_visits": 0}
+        self.stats = {"simulations": 0, "expansions": 0, "steps": 0, "reused_visits": 0,
+                      "anytime_plan_used": 0}
 
     # -- tree construction --------------------------------------------------
     def make_node(self, state, depth, cost, parent=None, action=None) -> Node:
@@ -173,17 +174,35 @@ class PMMRSearch:
             self._record_complete(child)
         return child
 
-    def _record_complete(self, node: Node) -> None:
+    def _tree_moves(self, node: Node) -> list:
+        """The moves from the episode's start to ``node``: executed history + tree path."""
         moves = []
         n = node
         while n.parent is not None:
             moves.append(n.action)
             n = n.parent
-        moves = self.history_moves + moves[::-1]
-        if self.best_complete is None or (len(moves), node.cost) < (len(self.best_complete),
-                                                                     self.best_complete_cost):
+        return self.history_moves + moves[::-1]
+
+    def _record_complete(self, node: Node, tail: list | None = None, cost: float = 0.0) -> None:
+        """Keep the complete plan through ``node`` (plus a rollout's ``tail``) if it is the best."""
+        moves = self._tree_moves(node) + list(tail or [])
+        total = node.cost + cost
+        if self.best_complete is None or (len(moves), total) < (len(self.best_complete),
+                                                                 self.best_complete_cost):
             self.best_complete = moves
-            self.best_complete_cost = node.cost
+            self.best_complete_cost = total
+
+    def _record_rollout_solution(self, leaf: Node, solution: list | None) -> None:
+        if solution is None:
+            return
+        if self.best_complete is not None and \
+                len(self._tree_moves(leaf)) + len(solution) >= len(self.best_complete):
+            return
+        s, cost = leaf.state.copy(), 0.0
+        for obj, pose in solution:
+            cost += float(self.checker.cost_estimate(s, obj, pose[None])[0])
+            s[obj] = pose
+        self._record_complete(leaf, solution, cost)
 
     # -- one simulation -----------------------------------------------------
     def select(self, root: Node) -> list[Node]:
@@ -246,8 +265,9 @@ class PMMRSearch:
                 args = self._task_args(leaf, root, rewards)
                 if self.pool is None:
                     rng = np.random.default_rng(args[-1])
-                    vals = [rollout(self.case, self.checker, rewards, *args[:4], rng)
-                            for _ in range(p.rollouts_per_task)]
+                    vals, solution = rollouts(self.case, self.checker, rewards, *args[:4],
+                                              p.rollouts_per_task, rng)
+                    self._record_rollout_solution(leaf, solution)
                     backpropagate(path, vals, p.top_k, virtual=False)
                     done += len(vals)
                 else:
@@ -270,15 +290,21 @@ class PMMRSearch:
         n = 0
         for fut in done_set:
             path = in_flight.pop(fut)
-            vals, pid = fut.result()
+            vals, solution, pid = fut.result()
             self.worker_pids.add(pid)
+            self._record_rollout_solution(path[-1], solution)
             backpropagate(path, vals, self.params.top_k, virtual=True)
             n += len(vals)
         return n
 
     def _optimal_found(self, lower_bound_here: int) -> bool:
-        return (self.best_complete is not None
-                and len(self.best_complete) <= len(self.history_moves) + lower_bound_here)
+        """Whether the best complete plan cannot be beaten: it continues the executed history
+        and meets the bound from here, or it meets the bound from the start."""
+        if self.best_complete is None:
+            return False
+        n = len(self.best_complete)
+        return n <= self.start_bound or (self._same_prefix(self.best_complete)
+                                         and n <= len(self.history_moves) + lower_bound_here)
 
     # -- the step loop ------------------------------------------------------
     def run(self) -> tuple[list[Action], list[float]]:
@@ -288,6 +314,7 @@ class PMMRSearch:
         actions: list[Action] = []
         step_times: list[float] = []
         root = self.make_node(case.start.copy(), 0, 0.0)
+        self.start_bound = action_lower_bound(case).actions
         while not root.solved and len(actions) < p.max_actions:
             t0 = time.monotonic()
             bound = action_lower_bound(case, root.state).actions
@@ -295,10 +322,16 @@ class PMMRSearch:
             self.stats["steps"] += 1
             if self._optimal_found(bound):
                 step_times.append(time.monotonic() - t0)
-                tail = self._materialise(self.best_complete[len(self.history_moves):], root.state)
-                if tail is not None:
-                    actions += tail
-                    return actions, step_times
+                if self._same_prefix(self.best_complete):
+                    tail = self._materialise(self.best_complete[len(self.history_moves):],
+                                             root.state)
+                    if tail is not None:
+                        return actions + tail, step_times
+                else:
+                    whole = self._materialise(self.best_complete, case.start.copy())
+                    if whole is not None:
+                        self.stats["anytime_plan_used"] = 1
+                        return whole, step_times
                 self.best_complete = None  # a push path failed: keep searching
             child, action = self._execute_best(root)
             step_times.append(time.monotonic() - t0)
@@ -312,7 +345,21 @@ class PMMRSearch:
                 root = child
             else:
                 root = self.make_node(child.state, child.depth, child.cost)
-        return actions, step_times
+        return self._better_of(actions), step_times
+
+    def _better_of(self, actions: list[Action]) -> list[Action]:
+        """The executed plan, or the best complete plan seen if that is shorter (anytime)."""
+        state = self.case.start.copy()
+        for a in actions:
+            state = a.apply(state)
+        solved = self.case.is_solved(state)
+        if self.best_complete is None or (solved and len(self.best_complete) >= len(actions)):
+            return actions
+        alternative = self._materialise(self.best_complete, self.case.start.copy())
+        if alternative is None:
+            return actions
+        self.stats["anytime_plan_used"] = 1
+        return alternative
 
     def _execute_best(self, root: Node) -> tuple[Node | None, Action | None]:
         """Make the best root child executable (push path); drop children that cannot be."""
@@ -327,6 +374,13 @@ class PMMRSearch:
             if action is not None:
                 return child, action
             root.children.remove(child)
+
+    def _same_prefix(self, moves: list) -> bool:
+        """Whether ``moves`` starts with the executed history (same objects and poses)."""
+        if len(moves) < len(self.history_moves):
+            return False
+        return all(a[0] == b[0] and np.array_equal(a[1], b[1])
+                   for a, b in zip(moves, self.history_moves))
 
     def _materialise(self, moves, state) -> list[Action] | None:
         out = []

@@ -80,8 +80,13 @@ def theta_sim(depth: int) -> float:
 
 
 def rollout(case: Case, checker: MoveChecker, rewards: RewardModel, state: np.ndarray,
-            depth: int, cost: float, max_depth: int, rng: np.random.Generator) -> float:
-    """One simulation from ``state`` at ``depth`` below the root with ``cost`` so far."""
+            depth: int, cost: float, max_depth: int, rng: np.random.Generator,
+            moves: list | None = None) -> float:
+    """One simulation from ``state`` at ``depth`` below the root with ``cost`` so far.
+
+    If ``moves`` is a list, the simulated moves ``(obj, pose)`` are appended to it, so a
+    rollout that reaches the goal hands the planner a complete plan (anytime).
+    """
     s = np.array(state, dtype=float)
     at = case.at_goal(s)
     trace = [rewards.state_reward(at, cost)]
@@ -95,12 +100,30 @@ def rollout(case: Case, checker: MoveChecker, rewards: RewardModel, state: np.nd
         if move is None:
             break
         obj, pose, c = move
+        if moves is not None:
+            moves.append((obj, pose.copy()))
         s[obj] = pose
         cost += c
         d += 1
         at = case.at_goal(s)
         trace.append(rewards.state_reward(at, cost))
     return rewards.rollout_return(trace, d)
+
+
+def rollouts(case: Case, checker: MoveChecker, rewards: RewardModel, state: np.ndarray,
+             depth: int, cost: float, max_depth: int, count: int,
+             rng: np.random.Generator) -> tuple[list[float], list | None]:
+    """``count`` rollouts; their returns and the shortest move list that reached the goal."""
+    values, best = [], None
+    for _ in range(count):
+        moves: list = []
+        values.append(rollout(case, checker, rewards, state, depth, cost, max_depth, rng, moves))
+        end = np.array(state, dtype=float)
+        for obj, pose in moves:
+            end[obj] = pose
+        if case.is_solved(end) and (best is None or len(moves) < len(best)):
+            best = moves
+    return values, best
 
 
 def _straight_push_ok(case, checker, s, obj, pose) -> bool:
