@@ -7,9 +7,13 @@ simulations still in flight)::
 
 where ``Q`` is the mean of the node's ``top_k`` best backed-up rewards (so with
 ``N <= top_k`` the first term is the paper's ``sum / (N + N^)``). Unvisited
-children score ``+inf``. A node with untried actions grows a new child while it
-has none, or while its best child's score is below ``fpu + c sqrt(ln(N + N^))``
-(the release's widening rule; ``fpu`` = first-play value).
+children score ``+inf``. Widening: a node with untried actions grows a new child
+while it has fewer than ``ceil(widen_k * (N + N^ + 1) ** widen_alpha)`` children
+(progressive widening). The release instead widened while the best child's score
+was below a first-play value ``fpu + c sqrt(ln(N + N^))``; with rewards of order 1
+and the ~10^2 simulations per step that 2 cores afford, that rule widens the root
+forever and the tree never gets deeper than one level, so it is kept only as an
+option (``widen_k = 0``).
 """
 from __future__ import annotations
 
@@ -93,15 +97,18 @@ def best_child_by_ucb(node: Node, c: float) -> tuple[Node | None, float]:
     return best, best_score
 
 
-def should_widen(node: Node, c: float, fpu: float) -> bool:
+def should_widen(node: Node, c: float, fpu: float, widen_k: float = 2.0,
+                 widen_alpha: float = 0.5) -> bool:
     """Whether ``node`` should grow a new child rather than descend (module docstring)."""
     if not node.expandable:
         return False
     if not node.children:
         return True
+    n = node.visits + node.virtual
+    if widen_k > 0:
+        return len(node.children) < math.ceil(widen_k * (n + 1) ** widen_alpha)
     _, best = best_child_by_ucb(node, c)
-    n = max(node.visits + node.virtual, 1)
-    return best < fpu + c * math.sqrt(math.log(n))
+    return best < fpu + c * math.sqrt(math.log(max(n, 1)))
 
 
 def add_virtual(path: list[Node]) -> None:

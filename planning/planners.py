@@ -43,7 +43,7 @@ class PlannerOptions:
 PLANNER_OPTIONS: dict[str, set[str]] = {
     "hbfs": {"restarts", "step_budget_s"},
     "pmmr": {"iterations", "depth", "base_reward", "c", "top_k", "rollouts_per_task",
-             "reuse_subtree"},
+             "reuse_subtree", "widen_k", "widen_alpha"},
 }
 
 

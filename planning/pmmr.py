@@ -15,7 +15,9 @@ depend on which worker ran it. In-flight simulations count as virtual visits.
 No ``multiprocessing.Manager``: the master counts its own futures. The pool is
 shut down, with its processes, on return, error and Ctrl-C.
 
-Beyond the paper: the executed child's subtree is reused; every goal node the
+Beyond the paper: the executed child's subtree is reused (its nodes and their
+untried candidates; its statistics are reset, since they were measured against
+the old root's base reward); every goal node the
 tree reaches is a complete plan, the best one is kept (anytime), and the search
 ends as soon as a complete plan meets the lower bound from the current state
 (objects off goal + MFVS), which no plan can beat; push feasibility comes from
@@ -37,13 +39,14 @@ from planning.actions import Action
 from planning.case import Case
 from planning.cost import action_cost
 from planning.lower_bound import action_lower_bound
-from planning.mcts_tree import (Node, add_virtual, backpropagate, best_child_by_ucb,
-                                best_root_child, should_widen)
+from planning.mcts_tree import Node, add_virtual, backpropagate, best_child_by_ucb, should_widen
 from planning.moves import DEFAULT_MARGIN, MoveChecker
 from planning.plan_io import Plan
 from planning.pmmr_rollout import RewardModel, rollouts
 from planning.sampling import EXPANSION_COUNTS, buffer_candidates, goal_variants
 
+#: Expansion candidates per push-only object drawn from its free configuration space.
+CSPACE_SAMPLES = 16
 #: Pending rollout tasks per worker (keeps workers busy while the master selects).
 TASKS_PER_WORKER = 2
 
@@ -64,7 +67,8 @@ class PMMRParams:
         depth: tree depth limit below the root; ``None`` = ``2 N + 2``.
         base_reward: subtract ``R_b`` (the ablation ``--no-base-reward`` turns it off).
         beta, gamma: rollout return blend and discount.
-        fpu: first-play value of the widening rule.
+        fpu: first-play value of the release's widening rule (used when ``widen_k`` = 0).
+        widen_k, widen_alpha: progressive widening, children <= ceil(k (N + 1)^alpha).
         rollouts_per_task: simulations per worker task (and per selected leaf).
         margin: safety margin (m) of placement and push checks.
         reuse_subtree: keep the executed child's subtree for the next step.
@@ -82,6 +86,8 @@ class PMMRParams:
     beta: float = 0.5
     gamma: float = 0.9
     fpu: float = 0.7
+    widen_k: float = 2.0
+    widen_alpha: float = 0.5
     rollouts_per_task: int = 4
     margin: float = DEFAULT_MARGIN
     reuse_subtree: bool = True
@@ -105,6 +111,22 @@ def _rollout_task(state, depth, cost, max_depth, rewards: RewardModel, count, ta
     return values, solution, os.getpid()
 
 
+def reset_statistics(node: Node) -> int:
+    """Zero the visit and reward statistics of a reused subtree; returns its node count.
+
+    The subtree's structure (children, untried candidates, grids in the caches) is
+    what is worth keeping: its rewards were measured against the old root's base
+    reward and depth, so they would bias the next search towards old nodes.
+    """
+    count, stack = 0, [node]
+    while stack:
+        n = stack.pop()
+        n.visits, n.virtual, n.top, n.reward_sum = 0, 0, [], 0.0
+        count += 1
+        stack.extend(n.children)
+    return count
+
+
 def _pool_context():
     return mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
 
@@ -125,7 +147,7 @@ class PMMRSearch:
         self.best_complete: list[tuple[int, np.ndarray]] | None = None
         self.best_complete_cost = np.inf
         self.worker_pids: set[int] = set()
-        self.stats = {"simulations": 0, "expansions": 0, "steps": 0, "reused_visits": 0,
+        self.stats = {"simulations": 0, "expansions": 0, "steps": 0, "reused_nodes": 0,
                       "anytime_plan_used": 0}
 
     # -- tree construction --------------------------------------------------
@@ -148,6 +170,10 @@ class PMMRSearch:
                 if len(ok):
                     direct.append((i, poses[ok[0]]))
             cand = buffer_candidates(self.case, node.state, i, self.rng, EXPANSION_COUNTS)
+            if self.checker.uses_push(i):
+                # the feasibility grid is built for this state anyway: sample its free space
+                cand = np.concatenate([cand, self.checker.free_samples(
+                    node.state, i, CSPACE_SAMPLES, self.rng, conservative=False)])
             ok = np.flatnonzero(self.checker.feasible_mask(node.state, i, cand))
             rest += [(i, cand[k]) for k in ok]
         order = self.rng.permutation(len(rest))
@@ -210,7 +236,8 @@ class PMMRSearch:
         while True:
             if node.solved or node.depth - root.depth >= self.max_rel_depth:
                 return path
-            if should_widen(node, self.params.c, self.params.fpu):
+            if should_widen(node, self.params.c, self.params.fpu, self.params.widen_k,
+                            self.params.widen_alpha):
                 child = self.expand(node)
                 if child is not None:
                     path.append(child)
@@ -341,7 +368,7 @@ class PMMRSearch:
             self.history_moves.append(child.action)
             if p.reuse_subtree:
                 child.parent = None
-                self.stats["reused_visits"] += child.visits
+                self.stats["reused_nodes"] += reset_statistics(child)
                 root = child
             else:
                 root = self.make_node(child.state, child.depth, child.cost)
@@ -362,9 +389,15 @@ class PMMRSearch:
         return alternative
 
     def _execute_best(self, root: Node) -> tuple[Node | None, Action | None]:
-        """Make the best root child executable (push path); drop children that cannot be."""
+        """Make the best root child executable (push path); drop children that cannot be.
+
+        Best: highest Q; ties (typically all Q = 0 when no simulation earned more than the
+        base reward) go to the child whose own state scores best, then to visits.
+        """
+        rewards = RewardModel.for_root(self.case, root.at_goal, self.params.base_reward)
         while True:
-            child = best_root_child(root)
+            child = max(root.children, default=None, key=lambda ch: (
+                ch.q, rewards.state_reward(ch.at_goal, ch.cost - root.cost), ch.visits))
             if child is None:
                 child = self.expand(root) if root.expandable else None
                 if child is None:

@@ -13,9 +13,10 @@ moves of the objects off their goals in random order; otherwise (or when none
 is feasible) a random object's rollout-sized sample set (7 around goal, 7
 random, 5 around current) in random order. Rollout states are new almost every
 step, so a C-space grid per push (~25 ms) would dominate: rollouts accept a push
-only along the straight sweep (position and yaw together, checked with the safety
-margin at ``ROLLOUT_SWEEP_STEP``), a pessimistic but cheap test; tree expansion
-uses the grid. Costs are the straight-line estimates.
+only along the straight sweep (position and yaw together, sampled every
+``ROLLOUT_SWEEP_STEP``), a pessimistic but cheap test, and test the margin by
+distance (:class:`RolloutScene`); tree expansion uses the grid and the
+planners' exact checks. Costs are the straight-line estimates.
 """
 from __future__ import annotations
 
@@ -24,7 +25,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from planning.case import Case
-from planning.motion.sweep import first_collision
+import shapely
+
+from planning.geometry import inside_workspace
+from planning.motion.sweep import interpolate_path
 from planning.moves import MoveChecker
 from planning.sampling import ROLLOUT_COUNTS, buffer_candidates, goal_variants
 
@@ -87,22 +91,23 @@ def rollout(case: Case, checker: MoveChecker, rewards: RewardModel, state: np.nd
     If ``moves`` is a list, the simulated moves ``(obj, pose)`` are appended to it, so a
     rollout that reaches the goal hands the planner a complete plan (anytime).
     """
-    s = np.array(state, dtype=float)
-    at = case.at_goal(s)
+    scene = RolloutScene(case, state, checker.margin)
+    at = case.at_goal(scene.state)
     trace = [rewards.state_reward(at, cost)]
     d = depth
     while d < max_depth and not at.all():
         move = None
         if rng.random() < theta_sim(d):
-            move = _direct_move(case, checker, s, at, rng)
+            move = _direct_move(case, checker, scene, at, rng)
         if move is None:
-            move = _random_move(case, checker, s, rng)
+            move = _random_move(case, checker, scene, rng)
         if move is None:
             break
         obj, pose, c = move
         if moves is not None:
             moves.append((obj, pose.copy()))
-        s[obj] = pose
+        scene.move(obj, pose)
+        s = scene.state
         cost += c
         d += 1
         at = case.at_goal(s)
@@ -126,23 +131,50 @@ def rollouts(case: Case, checker: MoveChecker, rewards: RewardModel, state: np.n
     return values, best
 
 
-def _straight_push_ok(case, checker, s, obj, pose) -> bool:
-    others = [case.objects[k].footprint(s[k]) for k in range(case.n) if k != obj]
-    path = np.stack([s[obj], pose])
-    return first_collision(case.objects[obj].polygon, path, others, case.workspace.bounds,
-                           margin=checker.margin, max_step=ROLLOUT_SWEEP_STEP) is None
+class RolloutScene:
+    """Fast free-space tests for rollouts: footprints of the current state, margin by distance.
+
+    A target (or a sampled pose of a straight push) is free when its true footprint is
+    inside the workspace and no other object's true footprint lies within ``margin``
+    (``shapely.dwithin``: a round inflation, cheaper than buffering the footprint).
+    """
+
+    def __init__(self, case: Case, state: np.ndarray, margin: float):
+        self.case = case
+        self.margin = margin
+        self.state = np.array(state, dtype=float)
+        self.polys = case.footprints(self.state)
+
+    def move(self, obj: int, pose: np.ndarray) -> None:
+        self.state[obj] = pose
+        self.polys[obj] = self.case.objects[obj].footprint(pose)
+
+    def free(self, obj: int, poses: np.ndarray) -> np.ndarray:
+        """``(k,)`` bool for target poses ``(k, 3)`` of ``obj``."""
+        polys = self.case.objects[obj].footprints(poses)
+        ok = inside_workspace(polys, self.case.workspace.bounds)
+        others = [p for j, p in enumerate(self.polys) if j != obj]
+        if others and ok.any():
+            tree = shapely.STRtree(others)
+            hit, _ = tree.query(polys, predicate="dwithin", distance=self.margin)
+            ok[np.unique(hit)] = False
+        return ok
+
+    def straight_push_ok(self, obj: int, pose: np.ndarray) -> bool:
+        spec = self.case.objects[obj]
+        poses = interpolate_path(np.stack([self.state[obj], pose]), spec.radius,
+                                 ROLLOUT_SWEEP_STEP)
+        return bool(self.free(obj, poses).all())
 
 
-def _first_movable(case, checker, s, obj, poses, order):
+def _first_movable(scene: RolloutScene, checker, obj, poses, order):
     """The first pose (in ``order``) the object can move to under the rollout's rules."""
-    free = checker.free_mask(s, obj, poses)
+    free = scene.free(obj, poses)
     tried = 0
     for k in order:
         if not free[k]:
             continue
-        if not checker.uses_push(obj):
-            return poses[k]
-        if _straight_push_ok(case, checker, s, obj, poses[k]):
+        if not checker.uses_push(obj) or scene.straight_push_ok(obj, poses[k]):
             return poses[k]
         tried += 1
         if tried >= ROLLOUT_SWEEP_TRIES:
@@ -150,22 +182,24 @@ def _first_movable(case, checker, s, obj, poses, order):
     return None
 
 
-def _direct_move(case, checker, s, at, rng):
+def _direct_move(case, checker, scene, at, rng):
+    s = scene.state
     for i in rng.permutation(np.flatnonzero(~at)):
         i = int(i)
         poses = goal_variants(case.goal[i], case.tolerance.position, case.objects[i].symmetry,
                               float(s[i, 2]))
-        pose = _first_movable(case, checker, s, i, poses, range(len(poses)))
+        pose = _first_movable(scene, checker, i, poses, range(len(poses)))
         if pose is not None:
             return i, pose, float(checker.cost_estimate(s, i, pose[None])[0])
     return None
 
 
-def _random_move(case, checker, s, rng):
+def _random_move(case, checker, scene, rng):
+    s = scene.state
     for j in rng.permutation(case.n):
         j = int(j)
         cand = buffer_candidates(case, s, j, rng, ROLLOUT_COUNTS)
-        pose = _first_movable(case, checker, s, j, cand, rng.permutation(len(cand)))
+        pose = _first_movable(scene, checker, j, cand, rng.permutation(len(cand)))
         if pose is not None:
             return j, pose, float(checker.cost_estimate(s, j, pose[None])[0])
     return None

@@ -64,14 +64,19 @@ def test_backpropagate_and_virtual_bookkeeping():
     assert best_root_child(root) is child
 
 
-def test_widening_rule():
+def test_widening_rules():
     parent = node()
     parent.visits = 4
-    assert should_widen(parent, 1.5, 0.7)  # no children yet
+    assert should_widen(parent, 1.5, 0.7, widen_k=0)  # no children yet
     parent.children = [node(rewards=[5.0] * 4)]
-    assert not should_widen(parent, 1.5, 0.7)  # a child far better than the first-play value
+    # the release's rule: a child far better than the first-play value stops widening
+    assert not should_widen(parent, 1.5, 0.7, widen_k=0)
+    # progressive widening: ceil(2 * (4 + 1) ** 0.5) = 5 children allowed at N = 4
+    assert should_widen(parent, 1.5, 0.7, widen_k=2.0, widen_alpha=0.5)
+    parent.children = [node() for _ in range(5)]
+    assert not should_widen(parent, 1.5, 0.7, widen_k=2.0, widen_alpha=0.5)
     parent.exhausted = True
-    assert not should_widen(parent, 1.5, 0.7)
+    assert not should_widen(parent, 1.5, 0.7, widen_k=0)
 
 
 def test_reward_values_hand_computed(small_case):
