@@ -86,10 +86,12 @@ class MoveChecker:
                                    conservative)
 
     def free_samples(self, state: np.ndarray, obj: int, count: int,
-                     rng: np.random.Generator) -> np.ndarray:
+                     rng: np.random.Generator, conservative: bool = True) -> np.ndarray:
         """Up to ``count`` target poses sampled from the free configuration space of ``obj``
-        (only the part its push can reach, for push-only objects); ``(k, 3)``."""
-        return self.push.sample_free(state, obj, count, rng, reachable_only=self.uses_push(obj))
+        (only the part its push can reach, for push-only objects); ``(k, 3)``.
+        ``conservative`` picks the push planner's path grid over its feasibility grid."""
+        return self.push.sample_free(state, obj, count, rng, reachable_only=self.uses_push(obj),
+                                     conservative=conservative)
 
     def cost_estimate(self, state: np.ndarray, obj: int, poses: np.ndarray) -> np.ndarray:
         """Paper cost of moving ``obj`` to each pose (pushes: straight-line lower bound); ``(k,)``."""

@@ -400,15 +400,16 @@ class PushMotion:
         return out
 
     def sample_free(self, state: np.ndarray, obj: int, count: int, rng: np.random.Generator,
-                    reachable_only: bool = True) -> np.ndarray:
+                    reachable_only: bool = True, conservative: bool = True) -> np.ndarray:
         """Up to ``count`` poses ``(k, 3)`` drawn uniformly from the free cells of the
-        conservative path grid of ``(state, obj)``; with ``reachable_only`` only from the
-        components the start attaches to (push targets), else from every free cell
-        (pick-n-place targets). Cell-centre poses: check them like any candidate."""
+        grid of ``(state, obj)`` (the conservative path grid, or with ``conservative=False``
+        the feasibility grid that :meth:`reachable` uses); with ``reachable_only`` only
+        from the components the start attaches to (push targets), else from every free
+        cell (pick-n-place targets). Cell-centre poses: check them like any candidate."""
         state = np.asarray(state, dtype=float).reshape(-1, 3)
-        grid = self.path_grid(state, obj)
+        grid = self.path_grid(state, obj) if conservative else self.grid(state, obj)
         if reachable_only:
-            comps = list(self._start_attachments(state, obj, grid, True))
+            comps = list(self._start_attachments(state, obj, grid, conservative))
             if not comps:
                 return np.zeros((0, 3))
             mask = np.isin(grid.labels, comps)
