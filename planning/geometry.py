@@ -104,6 +104,17 @@ def overlaps(a, b, area_tol: float = OVERLAP_AREA_TOL) -> bool:
     return a.intersection(b).area > area_tol
 
 
+def overlaps_elementwise(a, b, area_tol: float = OVERLAP_AREA_TOL) -> np.ndarray:
+    """Element-wise (broadcast) overlap of footprint arrays ``a`` and ``b``: interiors
+    intersecting by more than ``area_tol`` m^2. Returns a bool array of the broadcast shape."""
+    a, b = np.broadcast_arrays(np.asarray(a, dtype=object), np.asarray(b, dtype=object))
+    hit = np.asarray(shapely.intersects(a, b), dtype=bool)
+    if hit.any():
+        idx = np.nonzero(hit)
+        hit[idx] = shapely.area(shapely.intersection(a[idx], b[idx])) > area_tol
+    return hit
+
+
 def overlap_matrix(polys: Sequence, area_tol: float = OVERLAP_AREA_TOL) -> np.ndarray:
     """Pairwise overlap of ``n`` footprints: an ``(n, n)`` bool array, false on the diagonal."""
     polys = np.asarray(polys, dtype=object)
@@ -112,13 +123,9 @@ def overlap_matrix(polys: Sequence, area_tol: float = OVERLAP_AREA_TOL) -> np.nd
     if n < 2:
         return out
     i, j = np.triu_indices(n, k=1)
-    hit = shapely.intersects(polys[i], polys[j])
-    if hit.any():
-        ii, jj = i[hit], j[hit]
-        areas = shapely.area(shapely.intersection(polys[ii], polys[jj]))
-        real = areas > area_tol
-        out[ii[real], jj[real]] = True
-        out[jj[real], ii[real]] = True
+    real = overlaps_elementwise(polys[i], polys[j], area_tol)
+    out[i[real], j[real]] = True
+    out[j[real], i[real]] = True
     return out
 
 

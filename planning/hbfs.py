@@ -39,7 +39,7 @@ import shapely
 from planning.actions import Action
 from planning.case import Case
 from planning.cost import action_cost
-from planning.geometry import OVERLAP_AREA_TOL, inflate
+from planning.geometry import inflate, overlaps_elementwise
 from planning.lower_bound import action_lower_bound
 from planning.moves import DEFAULT_MARGIN, MoveChecker
 from planning.plan_io import Plan
@@ -107,15 +107,6 @@ class Episode:
         return (not self.solved, len(self.actions), sum(action_cost(a) for a in self.actions))
 
 
-def overlaps_any(poly, polys: np.ndarray) -> np.ndarray:
-    """``(k,)`` bool: which of ``polys`` overlap ``poly`` by more than the touching tolerance."""
-    hit = shapely.intersects(poly, polys)
-    if hit.any():
-        idx = np.flatnonzero(hit)
-        hit[idx] = shapely.area(shapely.intersection(poly, polys[idx])) > OVERLAP_AREA_TOL
-    return hit
-
-
 class HBFSEpisode:
     """The greedy policy of one restart, with its own RNG and move checker."""
 
@@ -163,7 +154,8 @@ class HBFSEpisode:
             moved = self.case.objects[i].footprints(cand)
             for k in np.flatnonzero(off):
                 if k != i:
-                    score = score + BLOCKING_PENALTY * overlaps_any(self._true_goals[k], moved)
+                    score = score + BLOCKING_PENALTY * overlaps_elementwise(
+                        self._true_goals[k], moved)
             if i in self.priority:
                 score = score - PRIORITY_BONUS
             for c, p in zip(score, cand):
@@ -240,8 +232,8 @@ class HBFSEpisode:
         goal_arr = np.asarray(self._goal_polys, dtype=object)
         options = []
         for i in np.flatnonzero(off):
-            blockers = [int(j) for j in np.flatnonzero(overlaps_any(self._true_goals[i], polys))
-                        if j != i]
+            on_goal = overlaps_elementwise(self._true_goals[i], polys)
+            blockers = [int(j) for j in np.flatnonzero(on_goal) if j != i]
             corridor = False
             if not blockers and self.checker.uses_push(int(i)) and int(i) in self.stuck:
                 blockers = self._path_blockers(state, int(i))

@@ -14,10 +14,9 @@ from dataclasses import dataclass
 from itertools import combinations
 
 import numpy as np
-import shapely
 
 from planning.case import Case
-from planning.geometry import OVERLAP_AREA_TOL
+from planning.geometry import overlaps_elementwise
 
 #: Strongly connected components up to this size get an exact MFVS by subset
 #: enumeration; larger ones get a cycle-packing lower bound.
@@ -46,12 +45,8 @@ def dependency_graph(case: Case, state: np.ndarray) -> np.ndarray:
     adj = np.zeros((n, n), dtype=bool)
     if len(i) == 0:
         return adj
-    hit = shapely.intersects(goal_polys[i], cur_polys[j])
-    if hit.any():
-        ih, jh = i[hit], j[hit]
-        area = shapely.area(shapely.intersection(goal_polys[ih], cur_polys[jh]))
-        real = area > OVERLAP_AREA_TOL
-        adj[ih[real], jh[real]] = True
+    real = overlaps_elementwise(goal_polys[i], cur_polys[j])
+    adj[i[real], j[real]] = True
     return adj
 
 
