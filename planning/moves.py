@@ -16,6 +16,7 @@ path); push is used for push-only objects.
 from __future__ import annotations
 
 import numpy as np
+import shapely
 
 from planning.actions import Action
 from planning.case import Case
@@ -48,10 +49,15 @@ class MoveChecker:
         return not self.case.objects[obj].can_pick
 
     def free_mask(self, state: np.ndarray, obj: int, poses: np.ndarray,
-                  margin: float | None = None) -> np.ndarray:
+                  margin: float | None = None, by_distance: bool = False) -> np.ndarray:
         """``(k,)`` bool: target poses where ``obj`` fits (inflated by ``margin``, default the
-        checker's, vs the others' true footprints; true footprint inside the workspace)."""
+        checker's, vs the others' true footprints; true footprint inside the workspace).
+
+        ``by_distance`` tests the margin as "no other footprint within ``margin``"
+        (``dwithin``: a round inflation, much cheaper than buffering many poses)."""
         margin = self.margin if margin is None else margin
+        if by_distance and margin > 0:
+            return self._free_by_distance(state, obj, poses, margin)
         poses = np.asarray(poses, dtype=float).reshape(-1, 3)
         if len(poses) == 0:
             return np.zeros(0, dtype=bool)
@@ -62,6 +68,16 @@ class MoveChecker:
         grown = inflate(polys, margin) if margin > 0 else polys
         hit = any_collision(grown, others, area_tol=0.0 if margin > 0 else OVERLAP_AREA_TOL)
         return ok & ~hit
+
+    def _free_by_distance(self, state, obj, poses, margin) -> np.ndarray:
+        poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+        polys = self.case.objects[obj].footprints(poses)
+        ok = inside_workspace(polys, self.case.workspace.bounds)
+        others = [self.case.objects[j].footprint(state[j]) for j in range(self.case.n) if j != obj]
+        if others and ok.any():
+            hit, _ = shapely.STRtree(others).query(polys, predicate="dwithin", distance=margin)
+            ok[np.unique(hit)] = False
+        return ok
 
     def feasible_mask(self, state: np.ndarray, obj: int, poses: np.ndarray,
                       conservative: bool = False, margin: float | None = None) -> np.ndarray:

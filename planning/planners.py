@@ -42,6 +42,7 @@ class PlannerOptions:
 #: Planner-specific options (keys of ``PlannerOptions.extra``) each planner accepts.
 PLANNER_OPTIONS: dict[str, set[str]] = {
     "hbfs": {"restarts", "step_budget_s"},
+    "astar": set(),
     "pmmr": {"iterations", "depth", "base_reward", "c", "top_k", "rollouts_per_task",
              "reuse_subtree", "widen_k", "widen_alpha"},
 }
@@ -66,9 +67,15 @@ def _pmmr(case: Case, opts: PlannerOptions, progress) -> Plan:
     return pmmr.plan_pmmr(case, pmmr.PMMRParams(**_common(opts, "pmmr")), progress=progress)
 
 
+def _astar(case: Case, opts: PlannerOptions, progress) -> Plan:
+    astar = import_module("planning.astar")
+    return astar.plan_astar(case, astar.AStarParams(**_common(opts, "astar")), progress=progress)
+
+
 PLANNERS: dict[str, Callable[[Case, PlannerOptions, Any], Plan]] = {
     "hbfs": _hbfs,
     "pmmr": _pmmr,
+    "astar": _astar,
 }
 
 

@@ -1,0 +1,377 @@
+"""A*: optimal search over action sequences, with a certificate (``--planner astar``).
+
+Search space. A node is a state; an edge moves one object, either to its goal
+(the exact goal pose, else the first free pose inside the goal tolerance; the
+safety margin is waived at goals, as in the other planners) or to a buffer
+pose. Buffer poses come from a grid over the workspace (``BUFFER_GRID_STEP``)
+at the object's current and goal yaw, kept when free, ranked by how many goals
+of other off-goal objects they block, then by whether they sit in a push-only
+object's straight corridor, then by travel; the ``pool`` best are used. Only
+objects that are in the way get buffer moves: those on the goal of an object
+off its goal, and for a push-only object whose goal move is infeasible, those
+in its corridor (overlapping the convex hull of its current and goal footprints).
+
+Costs and heuristic. ``g`` counts actions; ``h`` is the action lower bound for
+this move set: objects off goal + MFVS of the dependency graph whose edge
+``i -> j`` means *every* goal pose of ``i`` in the move set overlaps ``j`` (so
+``j`` must move first) + 2 for each object at its goal that some goal needs
+cleared (it must leave and come back). ``h`` never overestimates the actions
+left in this move set, so A* with weight 1 is optimal for the move set. Ties
+go to the lower ``h`` (the deeper node), then to the lower paper cost.
+
+Laziness. Push feasibility is decided when a node is expanded (popped), not
+when it is generated: straight sweep, rotate-translate, the C-space grid path,
+OMPL last (:class:`~planning.motion.push_planner.PushMotion`); a push with no
+valid path drops the node. Every executed path is validated exactly.
+
+Anytime schedule. Rounds of weighted A* with decreasing weights and growing
+buffer pools (``weights``, ``pools``) until the plan meets the bound at the
+start or the budget ends; each round prunes with the incumbent. The plan's
+certificate: its actions, the bound, whether it is proven optimal (actions ==
+bound) and whether a weight-1 round finished, which makes it optimal for that
+round's move set. With ``workers = 2`` two schedules run in parallel processes
+(a portfolio) and the better plan wins; a proven-optimal plan stops the other.
+"""
+from __future__ import annotations
+
+import heapq
+import itertools
+import multiprocessing as mp
+import queue as queue_mod
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+import shapely
+
+from planning.actions import Action
+from planning.case import Case
+from planning.cost import action_cost
+from planning.geometry import overlaps_elementwise
+from planning.lower_bound import action_lower_bound, minimum_feedback_vertex_set_size
+from planning.motion.push_planner import PushMotion
+from planning.moves import DEFAULT_MARGIN, MoveChecker
+from planning.plan_io import Plan
+from planning.sampling import goal_variants
+
+#: Spacing (m) of the buffer grid over the workspace.
+BUFFER_GRID_STEP = 0.03
+#: Quantisation (m and rad) of the closed-set state keys.
+STATE_KEY_STEP = 0.002
+#: OMPL's time limit (s) in the lazy push checks (a failed check costs all of it).
+OMPL_TIMEOUT_S = 0.5
+#: The second portfolio member's schedule (the first uses the params' own).
+PORTFOLIO_SCHEDULE = ((1.0,), (4,))
+
+
+@dataclass(frozen=True)
+class AStarParams:
+    """A* settings.
+
+    Attributes:
+        seed: seed of the push planner's randomness (OMPL); the search itself is
+            deterministic.
+        workers: 1 = one schedule in this process; 2 = a portfolio of two schedules.
+        budget_s: total wall-clock budget (s).
+        max_actions: plans longer than this are not searched.
+        margin: safety margin (m) of buffer placements and pushes.
+        weights: heuristic weight of each round.
+        pools: buffer poses per object in each round.
+    """
+
+    seed: int = 0
+    workers: int = 1
+    budget_s: float = 30.0
+    max_actions: int = 20
+    margin: float = DEFAULT_MARGIN
+    weights: tuple[float, ...] = (3.0, 1.5, 1.0)
+    pools: tuple[int, ...] = (2, 3, 5)
+
+
+@dataclass(eq=False)
+class _Node:
+    state: np.ndarray
+    g: int
+    cost: float
+    parent: "_Node | None" = None
+    move: tuple[int, np.ndarray] | None = None
+    action: Action | None = None
+
+
+@dataclass
+class Certificate:
+    """What the plan is known to be."""
+
+    actions: int
+    lower_bound: int
+    moveset_bound: int
+    proven_optimal: bool
+    optimal_for_move_set: bool
+    rounds: list = field(default_factory=list)
+
+
+class AStarSearch:
+    """One case's A* machinery: move generation, heuristic, lazy push checks."""
+
+    def __init__(self, case: Case, params: AStarParams):
+        self.case = case
+        self.params = params
+        push = PushMotion(case, margin=params.margin, seed=params.seed + 1,
+                          ompl_timeout_s=OMPL_TIMEOUT_S)
+        self.checker = MoveChecker(case, margin=params.margin, push_motion=push)
+        self.goal_polys = np.asarray(case.footprints(case.goal), dtype=object)
+        self._h_cache: dict[bytes, int] = {}
+        self._succ_cache: dict[tuple, list] = {}
+        self._grid_cache: dict[int, np.ndarray] = {}
+        self.expanded = 0
+
+    # -- keys and goal poses ---------------------------------------------------
+    @staticmethod
+    def key(state: np.ndarray) -> bytes:
+        return np.round(state / STATE_KEY_STEP).astype(np.int64).tobytes()
+
+    def goal_poses(self, state: np.ndarray, i: int) -> np.ndarray:
+        return goal_variants(self.case.goal[i], self.case.tolerance.position,
+                             self.case.objects[i].symmetry, float(state[i, 2]))
+
+    def goal_move(self, state: np.ndarray, i: int) -> np.ndarray | None:
+        """The goal pose ``i`` would move to: exact goal first, margin kept if possible."""
+        poses = self.goal_poses(state, i)
+        for margin in (None, 0.0):
+            ok = np.flatnonzero(self.checker.free_mask(state, i, poses, margin=margin))
+            if len(ok):
+                return poses[ok[0]]
+        return None
+
+    # -- heuristic -------------------------------------------------------------
+    def heuristic(self, state: np.ndarray) -> int:
+        """Admissible lower bound on the actions left in this move set (module docstring)."""
+        k = self.key(state)
+        h = self._h_cache.get(k)
+        if h is not None:
+            return h
+        case = self.case
+        at = case.at_goal(state)
+        polys = np.asarray(case.footprints(state), dtype=object)
+        adj = np.zeros((case.n, case.n), dtype=bool)
+        for i in np.flatnonzero(~at):
+            variants = case.objects[i].footprints(self.goal_poses(state, int(i)))
+            hit = overlaps_elementwise(variants[:, None], polys[None, :]).all(axis=0)
+            hit[i] = False
+            adj[i] = hit
+        mfvs, _ = minimum_feedback_vertex_set_size(adj)
+        cleared_at_goal = int(np.count_nonzero(adj.any(axis=0) & at))
+        h = int(np.count_nonzero(~at)) + mfvs + 2 * cleared_at_goal
+        self._h_cache[k] = h
+        return h
+
+    # -- move generation -------------------------------------------------------
+    def _buffer_grid(self, obj: int) -> np.ndarray:
+        """Grid positions ``(m, 2)`` over the workspace for object ``obj``."""
+        g = self._grid_cache.get(obj)
+        if g is None:
+            x0, x1, y0, y1 = self.case.workspace.bounds
+            xs = np.arange(x0 + BUFFER_GRID_STEP / 2, x1, BUFFER_GRID_STEP)
+            ys = np.arange(y0 + BUFFER_GRID_STEP / 2, y1, BUFFER_GRID_STEP)
+            gx, gy = np.meshgrid(xs, ys, indexing="ij")
+            g = np.column_stack([gx.ravel(), gy.ravel()])
+            self._grid_cache[obj] = g
+        return g
+
+    def buffer_moves(self, state: np.ndarray, j: int, pool: int, off: np.ndarray) -> list:
+        """The ``pool`` best free buffer poses of ``j`` (module docstring's ranking)."""
+        grid = self._buffer_grid(j)
+        yaws = {round(float(state[j, 2]), 6), round(float(self.case.goal[j, 2]), 6)}
+        poses = np.concatenate([np.column_stack([grid, np.full(len(grid), y)]) for y in yaws])
+        ok = self.checker.free_mask(state, j, poses, by_distance=True)
+        poses = poses[ok]
+        if len(poses) == 0:
+            return []
+        moved = self.case.objects[j].footprints(poses)
+        blocked = np.zeros(len(poses))
+        corridor = np.zeros(len(poses))
+        for i in np.flatnonzero(off):
+            if i == j:
+                continue
+            blocked += shapely.intersects(moved, self.goal_polys[i])
+            if self.case.objects[i].push_only:
+                hull = shapely.convex_hull(shapely.union(
+                    self.case.objects[i].footprint(state[i]), self.goal_polys[i]))
+                corridor += shapely.intersects(moved, hull)
+        travel = np.linalg.norm(poses[:, :2] - state[j, :2], axis=1)
+        order = np.lexsort((travel, corridor, blocked))
+        return [(j, poses[k]) for k in order[:pool]]
+
+    def _corridor_blockers(self, state: np.ndarray, i: int, pose: np.ndarray) -> list[int]:
+        """Objects in push-only object ``i``'s way to ``pose``: those that overlap the convex
+        hull of its current and goal footprints (a cheap stand-in for removal tests)."""
+        hull = shapely.convex_hull(shapely.union(self.case.objects[i].footprint(state[i]),
+                                                 self.case.objects[i].footprint(pose)))
+        polys = np.asarray(self.case.footprints(state), dtype=object)
+        hit = shapely.intersects(polys, hull)
+        hit[i] = False
+        return [int(j) for j in np.flatnonzero(hit)]
+
+    def successors(self, state: np.ndarray, pool: int) -> list[tuple[int, np.ndarray]]:
+        """The move set at ``state``: goal moves, then buffer moves of objects in the way."""
+        k = (self.key(state), pool)
+        cached = self._succ_cache.get(k)
+        if cached is not None:
+            return cached
+        case = self.case
+        at = case.at_goal(state)
+        off = ~at
+        polys = np.asarray(case.footprints(state), dtype=object)
+        moves, in_way = [], set()
+        for i in np.flatnonzero(off):
+            i = int(i)
+            pose = self.goal_move(state, i)
+            if pose is not None:
+                if self.checker.uses_push(i) and not self.checker.push.reachable(
+                        state, i, pose[None])[0]:
+                    in_way.update(self._corridor_blockers(state, i, pose))
+                else:
+                    moves.append((i, pose))
+            on_goal = overlaps_elementwise(self.goal_polys[i], polys)
+            on_goal[i] = False
+            in_way.update(int(j) for j in np.flatnonzero(on_goal))
+        for j in sorted(in_way):
+            moves += self.buffer_moves(state, j, pool, off)
+        self._succ_cache[k] = moves
+        return moves
+
+    # -- one round -------------------------------------------------------------
+    def round(self, weight: float, pool: int, deadline: float,
+              incumbent: int) -> tuple[_Node | None, bool]:
+        """Weighted A*; returns the best goal node found (or None) and whether the
+        round ran to completion (its open list emptied or its solution was popped)."""
+        case = self.case
+        start = _Node(case.start.copy(), 0, 0.0)
+        counter = itertools.count()
+        h0 = self.heuristic(start.state)
+        open_list = [(weight * h0, h0, 0.0, next(counter), start)]
+        best_g = {self.key(start.state): 0}
+        while open_list:
+            if time.monotonic() > deadline:
+                return None, False
+            node = heapq.heappop(open_list)[-1]
+            if node.move is not None and node.action is None:
+                obj, pose = node.move
+                node.action = self.checker.make_action(node.parent.state, obj, pose)
+                if node.action is None:
+                    continue  # lazy push check failed
+                node.cost = node.parent.cost + action_cost(node.action)
+            if case.is_solved(node.state):
+                return node, True
+            self.expanded += 1
+            if node.g + 1 > self.params.max_actions:
+                continue
+            for obj, pose in self.successors(node.state, pool):
+                child_state = node.state.copy()
+                child_state[obj] = pose
+                ck = self.key(child_state)
+                g = node.g + 1
+                if best_g.get(ck, 1 << 30) <= g:
+                    continue
+                h = self.heuristic(child_state)
+                if g + h >= incumbent:
+                    continue
+                best_g[ck] = g
+                est = float(self.checker.cost_estimate(node.state, obj, pose[None])[0])
+                child = _Node(child_state, g, node.cost + est, node, (obj, pose))
+                if not self.checker.uses_push(obj):
+                    child.action = Action.pick_place(obj, node.state[obj], pose)
+                heapq.heappush(open_list, (g + weight * h, h, child.cost, next(counter), child))
+        return None, True
+
+    def plan(self, weights, pools, deadline: float) -> tuple[list[Action], Certificate]:
+        bound = action_lower_bound(self.case).actions
+        moveset_bound = self.heuristic(self.case.start)
+        best: _Node | None = None
+        optimal_for_moves = False
+        rounds = []
+        for weight, pool in zip(weights, pools):
+            if time.monotonic() > deadline:
+                break
+            incumbent = best.g if best is not None else self.params.max_actions + 1
+            t0 = time.monotonic()
+            found, complete = self.round(weight, pool, deadline, incumbent)
+            rounds.append({"weight": weight, "pool": pool, "complete": complete,
+                           "found": None if found is None else found.g,
+                           "seconds": round(time.monotonic() - t0, 3)})
+            if found is not None and (best is None or found.g < best.g):
+                best = found
+            if complete and weight <= 1.0:
+                optimal_for_moves = True
+            if best is not None and best.g <= min(bound, moveset_bound):
+                break
+        actions = []
+        n = best
+        while n is not None and n.parent is not None:
+            actions.append(n.action)
+            n = n.parent
+        actions.reverse()
+        cert = Certificate(actions=len(actions), lower_bound=bound, moveset_bound=moveset_bound,
+                           proven_optimal=best is not None and len(actions) <= moveset_bound,
+                           optimal_for_move_set=best is not None and optimal_for_moves,
+                           rounds=rounds)
+        return actions, cert
+
+
+def _member(case: Case, params: AStarParams, weights, pools, deadline_s: float, out) -> None:
+    """A portfolio member (in its own process): plan and put the result on ``out``."""
+    search = AStarSearch(case, params)
+    actions, cert = search.plan(weights, pools, time.monotonic() + deadline_s)
+    out.put(([(a.kind, a.obj, a.path) for a in actions], asdict(cert), search.expanded))
+
+
+def plan_astar(case: Case, params: AStarParams = AStarParams(), progress=None) -> Plan:
+    """Plan ``case`` with anytime A*; the plan's ``extra`` carries its certificate."""
+    t0 = time.monotonic()
+    if params.workers <= 1:
+        search = AStarSearch(case, params)
+        actions, cert = search.plan(params.weights, params.pools, t0 + params.budget_s)
+        results = [(actions, asdict(cert), search.expanded)]
+    else:
+        results = _portfolio(case, params)
+    actions, cert, expanded = min(results, key=lambda r: (len(r[0]) == 0 and not
+                                                          case.is_solved(case.start),
+                                                          len(r[0]), sum(map(action_cost, r[0]))))
+    state = case.start.copy()
+    for a in actions:
+        state = a.apply(state)
+    solved = case.is_solved(state)
+    if not solved:
+        cert["proven_optimal"] = cert["optimal_for_move_set"] = False
+    return Plan(case=case.name, planner="astar", params=asdict(params), actions=actions,
+                solved=solved, plan_time_s=time.monotonic() - t0,
+                max_step_time_s=time.monotonic() - t0,
+                extra={"lower_bound": cert["lower_bound"], "certificate": cert,
+                       "expanded": expanded})
+
+
+def _portfolio(case: Case, params: AStarParams) -> list:
+    ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+    out = ctx.Queue()
+    schedules = [(params.weights, params.pools), PORTFOLIO_SCHEDULE]
+    procs = [ctx.Process(target=_member, args=(case, params, w, p, params.budget_s, out),
+                         daemon=True) for w, p in schedules[:max(2, min(params.workers, 2))]]
+    for p in procs:
+        p.start()
+    results = []
+    try:
+        while len(results) < len(procs):
+            try:
+                raw, cert, expanded = out.get(timeout=params.budget_s + 30.0)
+            except queue_mod.Empty:
+                break
+            actions = [Action(kind, obj, path) for kind, obj, path in raw]
+            results.append((actions, cert, expanded))
+            if cert["proven_optimal"] and actions:
+                break
+    finally:
+        for p in procs:
+            if p.is_alive():
+                p.terminate()
+            p.join(timeout=5)
+    return results or [([], asdict(Certificate(0, 0, 0, False, False)), 0)]

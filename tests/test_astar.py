@@ -1,0 +1,90 @@
+"""A*: same action count as exhaustive BFS over the same move set, certificates, determinism."""
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+import pytest
+
+from planning.astar import AStarParams, AStarSearch, plan_astar
+from planning.case_io import resolve_case
+from planning.validator import validate_actions
+
+
+def bfs_actions(search: AStarSearch, pool: int, limit: int) -> int | None:
+    """Fewest actions to the goal by breadth-first search over the A* move set (with the
+    same lazy push checks), or None if there is none within ``limit`` actions."""
+    case = search.case
+    start = case.start.copy()
+    seen = {search.key(start)}
+    frontier = deque([(start, 0)])
+    while frontier:
+        state, depth = frontier.popleft()
+        if case.is_solved(state):
+            return depth
+        if depth >= limit:
+            continue
+        for obj, pose in search.successors(state, pool):
+            nxt = state.copy()
+            nxt[obj] = pose
+            k = search.key(nxt)
+            if k in seen:
+                continue
+            if search.checker.make_action(state, obj, pose) is None:
+                continue
+            seen.add(k)
+            frontier.append((nxt, depth + 1))
+    return None
+
+
+def test_astar_matches_bfs_on_small_case(small_case):
+    params = AStarParams(weights=(1.0,), pools=(2,), budget_s=120)
+    plan = plan_astar(small_case, params)
+    assert plan.solved and validate_actions(small_case, plan.actions).valid
+    expected = bfs_actions(AStarSearch(small_case, params), pool=2, limit=6)
+    assert expected is not None and len(plan.actions) == expected
+    cert = plan.extra["certificate"]
+    assert cert["optimal_for_move_set"]
+    assert cert["moveset_bound"] <= len(plan.actions)
+
+
+def test_astar_matches_bfs_on_generated_case():
+    case = resolve_case("demo")
+    params = AStarParams(weights=(1.0,), pools=(2,), budget_s=120)
+    plan = plan_astar(case, params)
+    expected = bfs_actions(AStarSearch(case, params), pool=2, limit=plan.extra["lower_bound"] + 1)
+    assert plan.solved and len(plan.actions) == expected
+
+
+def test_certificate_proven_optimal_when_bound_met():
+    case = resolve_case("demo")
+    plan = plan_astar(case, AStarParams())
+    cert = plan.extra["certificate"]
+    assert plan.solved and validate_actions(case, plan.actions).valid
+    assert cert["proven_optimal"] == (len(plan.actions) <= cert["moveset_bound"])
+    assert cert["proven_optimal"]  # demo: 6 actions, bound 6
+
+
+def test_moveset_bound_never_exceeds_bfs(small_case):
+    search = AStarSearch(small_case, AStarParams())
+    assert search.heuristic(small_case.start) <= bfs_actions(search, pool=2, limit=6)
+    assert search.heuristic(small_case.goal) == 0
+
+
+def test_deterministic():
+    case = resolve_case("gen_6_a")
+    a = plan_astar(case, AStarParams(seed=2))
+    b = plan_astar(case, AStarParams(seed=2))
+    assert [(x.kind, x.obj) for x in a.actions] == [(y.kind, y.obj) for y in b.actions]
+    for x, y in zip(a.actions, b.actions):
+        assert np.array_equal(x.path, y.path)
+
+
+@pytest.mark.slow
+def test_portfolio_solves_and_leaves_no_process():
+    import multiprocessing as mp
+    case = resolve_case("demo")
+    before = {p.pid for p in mp.active_children()}
+    plan = plan_astar(case, AStarParams(workers=2))
+    assert plan.solved and validate_actions(case, plan.actions).valid
+    assert {p.pid for p in mp.active_children()} == before
