@@ -54,6 +54,9 @@ from planning.moves import DEFAULT_MARGIN, MoveChecker
 from planning.plan_io import Plan
 from planning.sampling import goal_variants
 
+#: Rows of :func:`planning.sampling.goal_variants` used as goal poses: the exact goal and
+#: the four axis shifts by 0.8 of the tolerance.
+GOAL_POSE_ROWS = [0, 9, 10, 11, 12]
 #: Spacing (m) of the buffer grid over the workspace.
 BUFFER_GRID_STEP = 0.03
 #: Quantisation (m and rad) of the closed-set state keys.
@@ -131,8 +134,11 @@ class AStarSearch:
         return np.round(state / STATE_KEY_STEP).astype(np.int64).tobytes()
 
     def goal_poses(self, state: np.ndarray, i: int) -> np.ndarray:
-        return goal_variants(self.case.goal[i], self.case.tolerance.position,
-                             self.case.objects[i].symmetry, float(state[i, 2]))
+        """The goal poses of the move set: the exact goal and four shifted by
+        ``GOAL_SHIFT`` of the tolerance along +-x, +-y (the heuristic tests the same set)."""
+        poses = goal_variants(self.case.goal[i], self.case.tolerance.position,
+                              self.case.objects[i].symmetry, float(state[i, 2]))
+        return poses[GOAL_POSE_ROWS]
 
     def goal_move(self, state: np.ndarray, i: int) -> np.ndarray | None:
         """The goal pose ``i`` would move to: exact goal first, margin kept if possible."""
@@ -227,9 +233,12 @@ class AStarSearch:
             i = int(i)
             pose = self.goal_move(state, i)
             if pose is not None:
-                if self.checker.uses_push(i) and not self.checker.push.reachable(
-                        state, i, pose[None])[0]:
+                if self.checker.uses_push(i):
+                    # the corridor may be blocked even when the grid says yes (the lazy
+                    # path check can still fail), so its blockers always get buffer moves
                     in_way.update(self._corridor_blockers(state, i, pose))
+                    if self.checker.push.reachable(state, i, pose[None])[0]:
+                        moves.append((i, pose))
                 else:
                     moves.append((i, pose))
             on_goal = overlaps_elementwise(self.goal_polys[i], polys)
