@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+from rich import box
 from rich.console import Console
 from rich.table import Table
 
@@ -17,11 +18,11 @@ def _pose(p) -> str:
 
 def plan_table(plan: Plan, case: Case, model: RobotTimeModel) -> Table:
     """A rich table: one row per action, then totals in the caption."""
-    table = Table(title=f"{plan.planner} plan for {case.name} ({case.n} objects)")
-    for col in ("#", "primitive", "object", "from x y yaw", "to x y yaw", "pts", "cost",
-                "robot s"):
-        table.add_column(col, justify="right" if col in ("#", "cost", "robot s", "pts")
-                         else "left", no_wrap=col != "object")
+    table = Table(title=f"{plan.planner} plan for {case.name} ({case.n} objects)",
+                  box=box.SIMPLE_HEAD, pad_edge=False, padding=(0, 1), collapse_padding=True)
+    for col in ("#", "prim", "object", "from x y yaw", "to x y yaw", "pts", "cost", "sec"):
+        table.add_column(col, justify="right" if col in ("#", "cost", "sec", "pts")
+                         else "left", no_wrap=True)
     total_cost = total_time = 0.0
     for k, a in enumerate(plan.actions, 1):
         cost, t = action_cost(a), model.action_time(a, case)
@@ -34,7 +35,7 @@ def plan_table(plan: Plan, case: Case, model: RobotTimeModel) -> Table:
     table.caption = (f"{'SOLVED' if plan.solved else 'NOT SOLVED'}: {len(plan.actions)} actions"
                      + (f" (lower bound {lb})" if lb is not None else "")
                      + f", cost {total_cost:.3f}, robot time {total_time:.1f} s, "
-                     f"planning {plan.plan_time_s:.2f} s")
+                     f"planning {plan.plan_time_s:.2f} s\n(m, degrees; pts: path waypoints; sec: robot time)")
     return table
 
 
