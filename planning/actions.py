@@ -69,7 +69,3 @@ def translation_length(path: np.ndarray) -> float:
     """Sum of planar segment lengths (m) of a pose path ``(k, 3)``."""
     return float(np.sum(np.linalg.norm(np.diff(path[:, :2], axis=0), axis=1)))
 
-
-def rotation_length(path: np.ndarray) -> float:
-    """Sum of absolute yaw changes (rad) along the shorter arc of each segment."""
-    return float(np.sum(np.abs(wrap_angle(np.diff(path[:, 2])))))

@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import heapq
 import itertools
-import multiprocessing as mp
 import queue as queue_mod
 import time
 from dataclasses import asdict, dataclass, field
@@ -52,6 +51,7 @@ from planning.lower_bound import action_lower_bound, minimum_feedback_vertex_set
 from planning.motion.push_planner import PushMotion
 from planning.moves import DEFAULT_MARGIN, MoveChecker
 from planning.plan_io import Plan
+from planning.process_context import worker_context
 from planning.sampling import goal_variants
 
 #: Rows of :func:`planning.sampling.goal_variants` used as goal poses: the exact goal and
@@ -360,7 +360,7 @@ def plan_astar(case: Case, params: AStarParams = AStarParams(), progress=None) -
 
 
 def _portfolio(case: Case, params: AStarParams) -> list:
-    ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+    ctx = worker_context()
     out = ctx.Queue()
     schedules = [(params.weights, params.pools), PORTFOLIO_SCHEDULE]
     procs = [ctx.Process(target=_member, args=(case, params, w, p, params.budget_s, out),

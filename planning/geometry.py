@@ -17,7 +17,7 @@ from typing import Sequence
 
 import numpy as np
 import shapely
-from shapely.geometry import Polygon, box
+from shapely.geometry import Polygon
 
 #: Intersection area (m^2) below which two true footprints count as touching, not
 #: overlapping: 1 mm x 0.01 mm. Absorbs round-off of the paper's cases.
@@ -77,12 +77,6 @@ def inflate(poly, margin: float):
     return shapely.buffer(poly, margin, join_style="mitre", mitre_limit=2.0)
 
 
-def workspace_box(bounds: Sequence[float]) -> Polygon:
-    """The workspace rectangle from ``(x_min, x_max, y_min, y_max)`` in metres."""
-    x0, x1, y0, y1 = bounds
-    return box(x0, y0, x1, y1)
-
-
 def inside_workspace(polys, bounds: Sequence[float], tol: float = CONTAINMENT_TOL):
     """Whether footprint(s) lie inside the workspace rectangle (vectorised over an array).
 
@@ -95,13 +89,6 @@ def inside_workspace(polys, bounds: Sequence[float], tol: float = CONTAINMENT_TO
     ok = ((b[:, 0] >= x0 - tol) & (b[:, 1] >= y0 - tol)
           & (b[:, 2] <= x1 + tol) & (b[:, 3] <= y1 + tol))
     return ok if np.ndim(polys) else bool(ok[0])
-
-
-def overlaps(a, b, area_tol: float = OVERLAP_AREA_TOL) -> bool:
-    """Whether two footprints' interiors intersect by more than ``area_tol`` m^2."""
-    if not a.intersects(b):
-        return False
-    return a.intersection(b).area > area_tol
 
 
 def overlaps_elementwise(a, b, area_tol: float = OVERLAP_AREA_TOL) -> np.ndarray:

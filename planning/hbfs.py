@@ -28,7 +28,6 @@ lowest cost). A restart that meets the action lower bound ends the search.
 """
 from __future__ import annotations
 
-import multiprocessing as mp
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
@@ -43,6 +42,7 @@ from planning.geometry import inflate, overlaps_elementwise
 from planning.lower_bound import action_lower_bound
 from planning.moves import DEFAULT_MARGIN, MoveChecker
 from planning.plan_io import Plan
+from planning.process_context import worker_context
 from planning.sampling import buffer_candidates, goal_variants
 
 #: How many of the best-ranked candidates of a step get a push path attempt.
@@ -368,11 +368,6 @@ def run_restart(case: Case, params: HBFSParams, index: int, deadline_s: float) -
     return episode
 
 
-def _pool_context():
-    methods = mp.get_all_start_methods()
-    return mp.get_context("fork" if "fork" in methods else "spawn")
-
-
 def plan_hbfs(case: Case, params: HBFSParams = HBFSParams(), progress=None) -> Plan:
     """Plan with HBFS restarts and return the best :class:`Plan`.
 
@@ -400,7 +395,7 @@ def plan_hbfs(case: Case, params: HBFSParams = HBFSParams(), progress=None) -> P
             if good_enough():
                 break
     else:
-        with ProcessPoolExecutor(max_workers=params.workers, mp_context=_pool_context()) as pool:
+        with ProcessPoolExecutor(max_workers=params.workers, mp_context=worker_context()) as pool:
             pending = set()
             next_index = 0
             while next_index < min(params.workers, params.restarts):

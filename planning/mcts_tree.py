@@ -23,7 +23,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from planning.actions import Action
 
 
 @dataclass(eq=False)
@@ -57,7 +56,6 @@ class Node:
     reward_sum: float = 0.0
     candidates: list | None = None
     exhausted: bool = False
-    executable: Action | None = None
 
     @property
     def q(self) -> float:
@@ -126,8 +124,12 @@ def backpropagate(path: list[Node], rewards: list[float], top_k: int, virtual: b
             node.add_reward(r, top_k)
 
 
-def best_root_child(root: Node) -> Node | None:
-    """The root child with the highest Q (ties: most visits), ``None`` without children."""
+def best_root_child(root: Node, tie_break=None) -> Node | None:
+    """The root child with the highest Q, ``None`` without children.
+
+    Ties go to ``tie_break(child)`` (higher first) when given, then to the most visits.
+    """
     if not root.children:
         return None
-    return max(root.children, key=lambda ch: (ch.q, ch.visits))
+    return max(root.children, key=lambda ch: (ch.q, tie_break(ch) if tie_break else 0.0,
+                                              ch.visits))

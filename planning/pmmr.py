@@ -27,7 +27,6 @@ seed, rewards use one formula everywhere.
 """
 from __future__ import annotations
 
-import multiprocessing as mp
 import os
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -39,9 +38,11 @@ from planning.actions import Action
 from planning.case import Case
 from planning.cost import action_cost
 from planning.lower_bound import action_lower_bound
-from planning.mcts_tree import Node, add_virtual, backpropagate, best_child_by_ucb, should_widen
+from planning.mcts_tree import (Node, add_virtual, backpropagate, best_child_by_ucb,
+                                best_root_child, should_widen)
 from planning.moves import DEFAULT_MARGIN, MoveChecker
 from planning.plan_io import Plan
+from planning.process_context import worker_context
 from planning.pmmr_rollout import RewardModel, rollouts
 from planning.sampling import EXPANSION_COUNTS, buffer_candidates, goal_variants
 
@@ -125,10 +126,6 @@ def reset_statistics(node: Node) -> int:
         count += 1
         stack.extend(n.children)
     return count
-
-
-def _pool_context():
-    return mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
 
 
 # ----------------------------------------------------------------- search
@@ -396,8 +393,8 @@ class PMMRSearch:
         """
         rewards = RewardModel.for_root(self.case, root.at_goal, self.params.base_reward)
         while True:
-            child = max(root.children, default=None, key=lambda ch: (
-                ch.q, rewards.state_reward(ch.at_goal, ch.cost - root.cost), ch.visits))
+            child = best_root_child(
+                root, lambda ch: rewards.state_reward(ch.at_goal, ch.cost - root.cost))
             if child is None:
                 child = self.expand(root) if root.expandable else None
                 if child is None:
@@ -432,7 +429,7 @@ def plan_pmmr(case: Case, params: PMMRParams = PMMRParams(), progress=None) -> P
     t0 = time.monotonic()
     pool = None
     if params.workers > 1:
-        pool = ProcessPoolExecutor(max_workers=params.workers, mp_context=_pool_context(),
+        pool = ProcessPoolExecutor(max_workers=params.workers, mp_context=worker_context(),
                                    initializer=_init_worker,
                                    initargs=(case, params.margin, params.seed + 101))
     try:
