@@ -1,0 +1,1 @@
+"""RGB-D frame -> point cloud -> orthographic render -> masks -> polygons -> SE(2) poses."""

@@ -1,0 +1,59 @@
+"""Typed robot faults (the CLI maps every :class:`RobotFault` to exit code 3).
+
+Each fault names the action (its index in the run) and the object when it concerns one.
+"""
+from __future__ import annotations
+
+from planning.errors import RempError
+
+
+class RobotFault(RempError):
+    """The robot could not carry out a command.
+
+    Attributes:
+        reason: what went wrong, in a few words.
+        obj: the object's name, when the fault concerns one.
+        action_index: index of the action in the run, when known.
+    """
+
+    def __init__(self, reason: str, obj: str | None = None, action_index: int | None = None):
+        self.reason = reason
+        self.obj = obj
+        self.action_index = action_index
+        super().__init__(self.one_line())
+
+    def one_line(self) -> str:
+        where = []
+        if self.action_index is not None:
+            where.append(f"action {self.action_index}")
+        if self.obj:
+            where.append(f"object '{self.obj}'")
+        return f"{', '.join(where)}: {self.reason}" if where else self.reason
+
+
+class NoIKSolutionError(RobotFault):
+    """No joint configuration reaches the commanded tool pose."""
+
+
+class OutOfReachError(NoIKSolutionError):
+    """The commanded tool pose lies outside the arm's reach."""
+
+
+class SuctionLostError(RobotFault):
+    """The suction cup lost (or never made) its grip on the object."""
+
+
+class ObjectLeftWorkspaceError(RobotFault):
+    """An object ended outside the workspace (fell off, was dragged out)."""
+
+
+class UnexpectedCollisionError(RobotFault):
+    """The arm or the carried object touched something it should not have."""
+
+
+class ConnectionLostError(RobotFault):
+    """The connection to the robot controller dropped."""
+
+
+class ProtectiveStopError(RobotFault):
+    """The controller entered a protective stop."""

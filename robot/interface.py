@@ -1,0 +1,69 @@
+"""The one Robot interface every backend implements (``--robot sim|ur5e``).
+
+A backend owns its resources (a physics client, sockets); there is no global state.
+Life cycle: ``connect()`` -> ``home()`` -> repeated ``capture()`` / ``execute()`` ->
+``stop()`` on interruption -> ``close()``. Poses are SE(2) ``[x, y, yaw]`` in the robot
+base frame on the table plane (metres, radians), states ``(n, 3)`` arrays in the case's
+object order.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from perception.frame import Frame
+from planning.actions import Action
+
+
+@dataclass(frozen=True)
+class ExecutionResult:
+    """What the robot reports after one action.
+
+    Attributes:
+        action: the action that was executed.
+        robot_time_s: duration of the action (s). Simulated seconds for ``sim``
+            (deterministic, from the robot-time model), wall-clock on hardware.
+        poses_after: ``(n, 3)`` measured object poses after the action when the backend
+            can measure them without perception (the simulator's truth), else ``None``.
+        phases: ``(name, seconds)`` of the executed phases, in order.
+    """
+
+    action: Action
+    robot_time_s: float
+    poses_after: np.ndarray | None = None
+    phases: tuple[tuple[str, float], ...] = field(default_factory=tuple)
+
+
+@runtime_checkable
+class Robot(Protocol):
+    """A UR5e with a suction cup and a wrist RGB-D camera, simulated or real."""
+
+    name: str
+
+    def connect(self) -> None:
+        """Start the simulator or open the controller connections."""
+
+    def home(self) -> float:
+        """Move to the home (observe) pose; returns the motion's duration (s)."""
+
+    def capture(self) -> Frame:
+        """Take an RGB-D frame from the observe pose (moving there first if needed)."""
+
+    def execute(self, action: Action) -> ExecutionResult:
+        """Carry out one primitive; raises a :class:`robot.errors.RobotFault` on failure."""
+
+    def stop(self) -> None:
+        """Stop all motion now and release suction (safe on any state, idempotent)."""
+
+    def close(self) -> None:
+        """Release every resource (idempotent)."""
+
+
+@runtime_checkable
+class GroundTruth(Protocol):
+    """Optional capability of simulated backends: the true object poses (``--perception truth``)."""
+
+    def true_poses(self) -> np.ndarray:
+        """``(n, 3)`` true poses of the case's objects, base frame."""

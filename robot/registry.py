@@ -1,0 +1,31 @@
+"""Backend registry: ``--robot NAME`` -> a :class:`robot.interface.Robot`, imported lazily."""
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from planning.errors import BadInputError
+
+#: backend name -> "module:factory"; the factory takes ``(case, **options)``.
+BACKENDS: dict[str, str] = {
+    "sim": "robot.sim.backend:SimRobot",
+}
+
+
+def available() -> list[str]:
+    """Names accepted by ``--robot``."""
+    return sorted(BACKENDS)
+
+
+def create_robot(name: str, case: Any, **options: Any):
+    """Build the backend ``name`` for ``case`` (a :class:`planning.case.Case`).
+
+    Options are backend-specific (``sim``: ``gui``, ``seed``, ``config``, ``start``).
+    Raises :class:`BadInputError` naming ``--robot`` for an unknown backend.
+    """
+    if name not in BACKENDS:
+        raise BadInputError(f"unknown robot {name!r}; choose one of {', '.join(available())}",
+                            source="--robot")
+    module_name, factory = BACKENDS[name].split(":")
+    module = importlib.import_module(module_name)
+    return getattr(module, factory)(case, **options)
