@@ -1,0 +1,48 @@
+"""Perception settings (one place for every perception number)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from planning.case import PAPER_WORKSPACE
+
+
+@dataclass(frozen=True)
+class PerceptionConfig:
+    """Settings of :func:`perception.pipeline.perceive`.
+
+    Attributes:
+        pixel_size: heightmap resolution (m per pixel).
+        margin: the heightmap covers the workspace plus this border (m) on every side.
+        default_workspace: ``(x_min, x_max, y_min, y_max)`` (m) used without a case.
+        max_height: points higher than this above the table (m) are ignored.
+        max_depth: depths beyond this (m) are invalid.
+        plane_threshold: RANSAC inlier distance (m).
+        plane_iterations: RANSAC iterations.
+        plane_sample: points given to RANSAC (a seeded random subset).
+        seed: seed of every random choice in perception.
+        top_percentile: the object's height is this percentile of its mask's heights.
+        workspace_tolerance: a fitted footprint may leave the workspace by this much (m)
+            before :class:`~perception.errors.OffWorkspaceError` is raised.
+        coarse_step_deg, fine_step_deg: yaw search steps of the pose fit (degrees).
+        sam_checkpoint: path of a segment-anything checkpoint (``.pth``), or ``None``
+            for random weights (plumbing tests only).
+        sam_model_type: segment-anything registry key: ``vit_b``, ``vit_l`` or ``vit_h``.
+        sam_points_per_side: grid of the automatic mask generator.
+    """
+
+    pixel_size: float = 0.002
+    margin: float = 0.03
+    default_workspace: tuple[float, float, float, float] = PAPER_WORKSPACE
+    max_height: float = 0.30
+    max_depth: float = 3.0
+    plane_threshold: float = 0.004
+    plane_iterations: int = 300
+    plane_sample: int = 20000
+    seed: int = 0
+    top_percentile: float = 90.0
+    workspace_tolerance: float = 0.006
+    coarse_step_deg: float = 3.0
+    fine_step_deg: float = 0.25
+    sam_checkpoint: str | None = None
+    sam_model_type: str = "vit_b"
+    sam_points_per_side: int = 16

@@ -1,0 +1,216 @@
+"""The perception pipeline: one RGB-D frame (+ optional case) -> a ``remp-scene/1`` result.
+
+frame -> base-frame points (:mod:`~perception.points`) -> table plane
+(:mod:`~perception.table_plane`) -> orthographic height/colour render
+(:mod:`~perception.heightmap`) -> masks (:mod:`~perception.segmenters`) -> polygons
+(:mod:`~perception.polygons`) -> with a case: assignment to the case's objects
+(:mod:`~perception.matching`) and SE(2) pose fits (:mod:`~perception.pose_fit`).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from perception.config import PerceptionConfig
+from perception.errors import OffWorkspaceError, PerceptionError
+from perception.frame import Frame
+from perception.heightmap import Grid, Heightmap, render_heightmap
+from perception.matching import Observation, match_objects
+from perception.points import deproject
+from perception.polygons import mask_polygon, polygon_centroid, polygon_extents
+from perception.pose_fit import fit_pose, principal_yaw
+from perception.segmenters import HeightSegmenter, Segmenter
+from perception.table_plane import TablePlane, fit_table_plane
+
+FORMAT = "remp-scene/1"
+
+
+@dataclass(eq=False)
+class SceneObject:
+    """One perceived object.
+
+    Attributes:
+        name: the case object's name, or ``obj<k>`` without a case / when unmatched.
+        pose: ``(3,)`` ``[x, y, yaw]`` base frame (m, rad). With a case: the fitted pose
+            of the case's polygon (yaw modulo its symmetry); otherwise the mask centroid
+            and its principal axis (modulo pi).
+        polygon: ``(m, 2)`` observed outline (approxPolyDP of the mask): in the base frame
+            when matched to a case object, in the object frame defined by ``pose`` otherwise.
+        height: top height above the table (m).
+        score: IoU of the mask with the placed case polygon (1.0 without a case).
+        mask: ``(rows, cols)`` bool on the heightmap grid.
+    """
+
+    name: str
+    pose: np.ndarray
+    polygon: np.ndarray
+    height: float
+    score: float
+    mask: np.ndarray
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "pose": [round(float(v), 6) for v in self.pose],
+                "polygon": [[round(float(x), 5), round(float(y), 5)] for x, y in self.polygon],
+                "height": round(float(self.height), 5), "score": round(float(self.score), 4)}
+
+
+@dataclass(eq=False)
+class SceneResult:
+    """What :func:`perceive` found.
+
+    Attributes:
+        frame: the frame's name.
+        objects: matched objects (case order) or all objects (without a case).
+        unmatched: observed objects no case object was assigned to.
+        missing: names of case objects that were not found.
+        time_s: wall-clock seconds of :func:`perceive`.
+        heightmap, plane: intermediate results (for overlays and debugging).
+        case: the case's name, or ``None``.
+        segmenter: the segmenter's name.
+    """
+
+    frame: str
+    objects: list[SceneObject]
+    unmatched: list[SceneObject] = field(default_factory=list)
+    missing: list[str] = field(default_factory=list)
+    time_s: float = 0.0
+    heightmap: Heightmap | None = None
+    plane: TablePlane | None = None
+    case: str | None = None
+    segmenter: str = "height"
+
+    @property
+    def complete(self) -> bool:
+        """True when every case object was found and nothing was left over."""
+        return not self.missing and not self.unmatched
+
+    def to_dict(self) -> dict:
+        """The ``remp-scene/1`` document (``spec/outputs.md``), plus ``case``,
+        ``segmenter`` and ``missing``."""
+        return {"format": FORMAT, "frame": self.frame,
+                "objects": [o.to_dict() for o in self.objects],
+                "unmatched": [o.to_dict() for o in self.unmatched],
+                "time_s": round(float(self.time_s), 4),
+                "case": self.case, "segmenter": self.segmenter, "missing": list(self.missing)}
+
+
+def _observation(mask: np.ndarray, hm: Heightmap, poly_world: np.ndarray,
+                 cfg: PerceptionConfig) -> Observation:
+    hs = hm.height[mask]
+    hs = hs[np.isfinite(hs)]
+    top = float(np.percentile(hs, cfg.top_percentile)) if hs.size else 0.0
+    top_px = mask & (np.nan_to_num(hm.height, nan=0.0) > 0.8 * top)
+    color = np.median(hm.color[top_px], axis=0) / 255.0 if top_px.any() else None
+    rows, cols = np.nonzero(mask)
+    centre = hm.grid.pixel_to_world(np.array([rows.mean(), cols.mean()]))
+    area = float(mask.sum()) * hm.grid.pixel_size ** 2
+    pts = hm.grid.pixel_to_world(np.stack([rows, cols], axis=1))
+    # Pixel-centre extents grow by one pixel to cover the pixels' full area.
+    ext = polygon_extents(pts) + hm.grid.pixel_size
+    return Observation(area=area, extents=ext, height=top, color=color, centre=centre)
+
+
+def workspace_grid(case, cfg: PerceptionConfig) -> Grid:
+    """The heightmap grid: the case's workspace (or ``cfg.default_workspace``) plus margin."""
+    x0, x1, y0, y1 = case.workspace.bounds if case is not None else cfg.default_workspace
+    m = cfg.margin
+    return Grid.over((x0 - m, x1 + m, y0 - m, y1 + m), cfg.pixel_size)
+
+
+def perceive(frame: Frame, case=None, segmenter: Segmenter | None = None,
+             config: PerceptionConfig | None = None, strict: bool = True) -> SceneResult:
+    """Find the objects in ``frame``; with ``case``, name them and fit their poses.
+
+    Args:
+        frame: an RGB-D frame with ``T_base_camera`` (base frame, table top near z = 0).
+        case: a :class:`planning.case.Case`, or ``None`` (objects named ``obj<k>``).
+        segmenter: a :class:`~perception.segmenters.Segmenter` (default HeightSegmenter).
+        config: perception settings.
+        strict: raise when the objects found do not match the case (otherwise report
+            them in ``unmatched`` / ``missing``).
+
+    Raises:
+        NoTablePlaneError: no table plane in the frame.
+        ObjectCountError: (``strict``) object count differs or an object is unlike any.
+        OffWorkspaceError: (``strict``) a matched object's footprint leaves the workspace.
+        PerceptionError: no valid depth.
+    """
+    t0 = time.perf_counter()
+    cfg = config or PerceptionConfig()
+    seg = segmenter or HeightSegmenter()
+    pts, cols = deproject(frame, max_depth=cfg.max_depth)
+    plane = fit_table_plane(pts, distance_threshold=cfg.plane_threshold,
+                            num_iterations=cfg.plane_iterations, sample_size=cfg.plane_sample,
+                            seed=cfg.seed, source=frame.name)
+    grid = workspace_grid(case, cfg)
+    hm = render_heightmap(pts, cols, plane, grid, max_height=cfg.max_height)
+    masks = seg.segment(hm.height, hm.color, grid.pixel_size)
+    polys = [mask_polygon(m, grid) for m in masks]
+    obs = [_observation(m, hm, p, cfg) for m, p in zip(masks, polys)]
+
+    def unnamed(i: int, name: str) -> SceneObject:
+        m = masks[i]
+        c = obs[i].centre
+        yaw = principal_yaw(m)
+        R = np.array([[np.cos(yaw), np.sin(yaw)], [-np.sin(yaw), np.cos(yaw)]])
+        local = (polys[i] - c) @ R.T
+        return SceneObject(name=name, pose=np.array([c[0], c[1], yaw]), polygon=local,
+                           height=obs[i].height, score=1.0, mask=m)
+
+    if case is None:
+        objects = [unnamed(i, f"obj{i}") for i in range(len(masks))]
+        return SceneResult(frame=frame.name, objects=objects, time_s=time.perf_counter() - t0,
+                           heightmap=hm, plane=plane, segmenter=seg.name)
+
+    assigned, extra, missing = match_objects(obs, case.objects, source=frame.name,
+                                             strict=strict)
+    by_spec = {j: i for i, j in assigned.items()}
+    objects = []
+    for j, spec in enumerate(case.objects):
+        if j not in by_spec:
+            continue
+        i = by_spec[j]
+        fit = fit_pose(masks[i], grid, spec.polygon, spec.symmetry,
+                       cfg.coarse_step_deg, cfg.fine_step_deg)
+        objects.append(SceneObject(name=spec.name, pose=fit.pose, polygon=polys[i],
+                                   height=obs[i].height, score=fit.score, mask=masks[i]))
+    unmatched = [unnamed(i, f"obj{i}") for i in extra]
+    missing_names = [case.objects[j].name for j in missing]
+    _check_workspace(objects, case, cfg, frame.name, strict)
+    return SceneResult(frame=frame.name, objects=objects, unmatched=unmatched,
+                       missing=missing_names, time_s=time.perf_counter() - t0, heightmap=hm,
+                       plane=plane, case=case.name, segmenter=seg.name)
+
+
+def _check_workspace(objects: list[SceneObject], case, cfg: PerceptionConfig, source: str,
+                     strict: bool) -> None:
+    x0, x1, y0, y1 = case.workspace.bounds
+    tol = cfg.workspace_tolerance
+    for ob in objects:
+        spec = case.objects[case.index(ob.name)]
+        c, s = np.cos(ob.pose[2]), np.sin(ob.pose[2])
+        v = spec.polygon @ np.array([[c, s], [-s, c]]) + ob.pose[:2]
+        out = max(x0 - v[:, 0].min(), v[:, 0].max() - x1, y0 - v[:, 1].min(), v[:, 1].max() - y1)
+        if out > tol and strict:
+            raise OffWorkspaceError(f"footprint leaves the workspace by {out * 1000:.0f} mm "
+                                    f"(pose {ob.pose[0]:.3f}, {ob.pose[1]:.3f})",
+                                    source=source, obj=ob.name, field="pose")
+
+
+def poses_for_case(result: SceneResult, case) -> np.ndarray:
+    """The ``(n, 3)`` float64 state in ``case``'s object order, yaw wrapped to (-pi, pi].
+
+    Raises:
+        PerceptionError: (naming the object) when a case object is missing from ``result``.
+    """
+    found = {o.name: o.pose for o in result.objects}
+    state = np.zeros((case.n, 3))
+    for j, name in enumerate(case.names):
+        if name not in found:
+            raise PerceptionError("object not found in the frame", source=result.frame, obj=name)
+        state[j] = found[name]
+    state[:, 2] = np.mod(state[:, 2] + np.pi, 2 * np.pi) - np.pi
+    state[:, 2] = np.where(state[:, 2] == -np.pi, np.pi, state[:, 2])
+    return state

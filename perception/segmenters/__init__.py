@@ -1,0 +1,24 @@
+"""Segmenters: orthographic height + colour render -> one boolean mask per object.
+
+``HeightSegmenter`` (no learning, the default) and ``SamSegmenter`` (segment-anything,
+optional extra ``sam``; imported lazily) share the :class:`Segmenter` protocol.
+"""
+from perception.segmenters.base import Segmenter, clean_mask
+from perception.segmenters.height import HeightSegmenter
+
+__all__ = ["Segmenter", "HeightSegmenter", "clean_mask", "create_segmenter"]
+
+
+def create_segmenter(name: str, **options) -> Segmenter:
+    """``"height"`` -> :class:`HeightSegmenter`, ``"sam"`` -> :class:`SamSegmenter`.
+
+    Raises :class:`~planning.errors.BadInputError` (field ``--segmenter``) for other names.
+    """
+    from planning.errors import BadInputError
+
+    if name == "height":
+        return HeightSegmenter(**options)
+    if name == "sam":
+        from perception.segmenters.sam import SamSegmenter
+        return SamSegmenter(**options)
+    raise BadInputError(f"unknown segmenter {name!r}; choose height or sam", source="--segmenter")
