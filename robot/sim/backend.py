@@ -1,0 +1,358 @@
+"""``SimRobot``: the PyBullet mirror of the cell behind the :class:`robot.interface.Robot` API.
+
+The backend owns its physics client (a ``BulletClient``; DIRECT by default, GUI on
+request); nothing is global. Physics: fixed step ``PHYSICS_DT`` s, fixed solver
+iterations, deterministic pair ordering, so two runs of the same plan produce the same
+poses and the same times. The arm moves kinematically (every physics step the joints are
+set from the analytic IK of the next tool pose of a timed straight-line path,
+:mod:`robot.sim.motion`); held objects follow through the suction constraint and slide on
+the table under real contact and friction.
+
+Times: ``robot_time_s`` of an action is the sum of the robot-time model's phase durations
+(:meth:`planning.cost.RobotTimeModel.phases`), which the motions follow step by step;
+``sim_time_s`` is the physics clock (includes settling and the moves between home and
+the observe pose, which are also summed in ``overhead_time_s``).
+
+Poses: ``home`` is the time model's home (every action starts and ends there); the
+observe pose (:meth:`SimRobot.observe_pose`) puts the wrist camera
+``OBSERVE_CAMERA_HEIGHT`` above the workspace centre. ``capture()`` moves there first,
+``execute()`` moves back home first.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from perception.frame import D455_848x480, Frame, Intrinsics
+from planning.actions import Action
+from planning.case import Case
+from planning.cost import RobotTimeModel, trapezoid_time
+from robot.errors import (NoIKSolutionError, ObjectLeftWorkspaceError, RobotFault,
+                          SuctionLostError, UnexpectedCollisionError)
+from robot.interface import ExecutionResult
+from robot.sim.arm import Arm
+from robot.sim.camera import T_flange_camera, WristCamera
+from robot.sim.kinematics import fk, ik, tool_down_pose
+from robot.sim.motion import ToolWaypoint, segment_samples
+from robot.sim.primitives import ATTACH, MOVE, RELEASE, PhasePlan, plan_action
+from robot.sim.scene import Scene
+from robot.sim.suction import Suction
+from robot.sim.ur5e_urdf import T_flange_tool
+
+#: Physics time step (s) and solver iterations.
+PHYSICS_DT = 1.0 / 240.0
+SOLVER_ITERATIONS = 50
+GRAVITY = -9.81
+#: Seconds of physics run after loading the objects, so they rest on the table.
+SETTLE_S = 0.25
+#: Penetration (m) between the arm / the carried object and another object tolerated
+#: before an :class:`UnexpectedCollisionError` (the default ``margin``).
+PENETRATION_TOL = 0.002
+#: Contact normal force (N) between the arm / the carried object and another object
+#: counted as a collision even without penetration (a shove).
+CONTACT_FORCE_TOL = 2.0
+#: An object whose origin leaves the workspace by more than this (m), or sinks this far
+#: below the table top, raises :class:`ObjectLeftWorkspaceError`.
+WORKSPACE_TOL = 0.01
+#: Tool yaw (rad) at home; with it the camera's image x axis is the base x axis.
+HOME_TOOL_YAW = np.pi
+#: IK seed near home: elbow up, wrist down, shoulder towards -y (the workspace side).
+HOME_SEED = np.array([-1.60, -1.73, -2.20, -0.81, 1.60, 0.0])
+#: Largest joint change (rad) allowed between two physics steps (no IK branch flips).
+MAX_JOINT_STEP = 0.25
+#: Height (m) of the camera's optical centre above the table at the observe pose.
+OBSERVE_CAMERA_HEIGHT = 0.58
+
+
+class SimRobot:
+    """A simulated UR5e + suction cup + wrist D455 on a table with ``case``'s objects.
+
+    Args:
+        case: the :class:`~planning.case.Case` whose objects populate the table.
+        gui: open PyBullet's GUI instead of DIRECT.
+        seed: seed of the backend's random generator (the simulation itself uses no
+            randomness; kept for noise models and the registry's common options).
+        start: ``(n, 3)`` initial object poses; the case's start when ``None``.
+        time_model: the robot-time model; ``RobotTimeModel()`` when ``None``.
+        margin: penetration tolerance (m) of the collision check.
+        intrinsics: camera intrinsics (D455 at 848x480 by default).
+        config: reserved for the app's configuration object (unused).
+    """
+
+    name = "sim"
+
+    def __init__(self, case: Case, *, gui: bool = False, seed: int = 0, start=None,
+                 time_model: RobotTimeModel | None = None, margin: float = PENETRATION_TOL,
+                 intrinsics: Intrinsics = D455_848x480, config: Any = None):
+        self.case = case
+        self.gui = bool(gui)
+        self.seed = int(seed)
+        self.rng = np.random.default_rng(seed)
+        self.start = np.array(case.start if start is None else start, dtype=float).reshape(-1, 3)
+        if self.start.shape != (case.n, 3):
+            raise ValueError(f"start must be ({case.n}, 3), got {self.start.shape}")
+        self.time_model = time_model if time_model is not None else RobotTimeModel()
+        self.margin = float(margin)
+        self.intrinsics = intrinsics
+        self.config = config
+        self.client = None
+        self.scene: Scene | None = None
+        self.arm: Arm | None = None
+        self.suction: Suction | None = None
+        self.camera: WristCamera | None = None
+        self.total_robot_time_s = 0.0
+        self.overhead_time_s = 0.0
+        self._steps = 0
+        self._actions = 0
+        self._frames = 0
+        self._T_tool = T_flange_tool()
+        self._home_q: np.ndarray | None = None
+        self._observe_q: np.ndarray | None = None
+
+    # -- life cycle -----------------------------------------------------------------
+    @property
+    def sim_time_s(self) -> float:
+        """Physics time (s) since :meth:`connect`."""
+        return self._steps * PHYSICS_DT
+
+    @property
+    def connected(self) -> bool:
+        return self.client is not None
+
+    def connect(self) -> None:
+        """Start the physics client and build the cell (idempotent)."""
+        if self.client is not None:
+            return
+        import pybullet
+        from pybullet_utils import bullet_client
+
+        self._pb = pybullet
+        self.client = bullet_client.BulletClient(
+            connection_mode=pybullet.GUI if self.gui else pybullet.DIRECT)
+        p = self.client
+        p.resetSimulation()
+        p.setPhysicsEngineParameter(fixedTimeStep=PHYSICS_DT, numSolverIterations=SOLVER_ITERATIONS,
+                                    numSubSteps=0, deterministicOverlappingPairs=1)
+        p.setGravity(0, 0, GRAVITY)
+        self.scene = Scene(p, self.case, table_z=self.time_model.table_z)
+        self.scene.set_poses(self.start)
+        self.arm = Arm(p)
+        self.suction = Suction(p, self.arm)
+        self.camera = WristCamera(p, self.intrinsics)
+        self._home_q = self._ik(self._home_pose(), HOME_SEED)
+        self._observe_q = self._ik(self.observe_pose(), self._home_q)
+        self.arm.set_joints(self._home_q)
+        self._hold(SETTLE_S)
+
+    def close(self) -> None:
+        """Disconnect the physics client (idempotent)."""
+        if self.client is not None:
+            try:
+                self.client.disconnect()
+            finally:
+                self.client = None
+                self.scene = self.arm = self.suction = self.camera = None
+
+    def __enter__(self) -> "SimRobot":
+        self.connect()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def stop(self) -> None:
+        """Release suction; the kinematic arm stops with the call (idempotent)."""
+        if self.suction is not None:
+            self.suction.release()
+
+    # -- poses, frames --------------------------------------------------------------
+    def true_poses(self) -> np.ndarray:
+        """``(n, 3)`` true object poses ``[x, y, yaw]`` in the base frame."""
+        self.connect()
+        return self.scene.poses()
+
+    def tool_pose(self) -> np.ndarray:
+        """``(4, 4)`` current cup-tip pose (FK of the current joints)."""
+        self.connect()
+        return fk(self.arm.q, T_flange_tool=self._T_tool)
+
+    def camera_pose(self) -> np.ndarray:
+        """``(4, 4)`` current ``T_base_camera`` (OpenCV camera frame)."""
+        self.connect()
+        return fk(self.arm.q) @ T_flange_camera()
+
+    def observe_pose(self) -> np.ndarray:
+        """``(4, 4)`` tool pose at which the camera is centred ``OBSERVE_CAMERA_HEIGHT`` above
+        the workspace centre, looking straight down (image x along base x)."""
+        ws = self.case.workspace
+        T_tool_camera = np.linalg.inv(self._T_tool) @ T_flange_camera()
+        T = tool_down_pose(0.0, 0.0, 0.0, HOME_TOOL_YAW)
+        offset = T[:3, :3] @ T_tool_camera[:3, 3]
+        target = np.array([(ws.x_min + ws.x_max) / 2, (ws.y_min + ws.y_max) / 2,
+                           self.time_model.table_z + OBSERVE_CAMERA_HEIGHT])
+        T[:3, 3] = target - offset
+        return T
+
+    def home(self) -> float:
+        """Move to the home pose (where every action starts and ends, the time model's
+        ``home``); returns the motion's duration (s), 0 when already there."""
+        self.connect()
+        self.stop()
+        return self._move_tool(self._home_pose(), self._home_q)
+
+    def capture(self) -> Frame:
+        """An RGB-D frame from the observe pose (:meth:`observe_pose`), moving there first."""
+        self.connect()
+        self.stop()
+        self._move_tool(self.observe_pose(), self._observe_q)
+        self._frames += 1
+        return self.camera.capture(self.camera_pose(), timestamp=self.sim_time_s,
+                                   name=f"frame_{self._frames:04d}")
+
+    def _move_tool(self, T_goal: np.ndarray, q_goal: np.ndarray) -> float:
+        """Straight, timed tool motion to ``T_goal`` ending exactly at joints ``q_goal``;
+        its duration (s), 0 when already there. Counted in ``overhead_time_s``."""
+        if np.allclose(self.arm.q, q_goal, atol=1e-9):
+            return 0.0
+        m = self.time_model
+        start = self.tool_pose()
+        d = float(np.linalg.norm(start[:3, 3] - T_goal[:3, 3]))
+        yaw0 = float(np.arctan2(start[1, 0], start[0, 0]))
+        yaw1 = float(np.arctan2(T_goal[1, 0], T_goal[0, 0]))
+        dyaw = float(np.angle(np.exp(1j * (yaw1 - yaw0))))
+        seconds = max(trapezoid_time(d, m.tool_speed, m.tool_accel),
+                      trapezoid_time(dyaw, m.wrist_speed, m.wrist_accel), PHYSICS_DT)
+        wp0 = ToolWaypoint(start[:3, 3].copy(), yaw0)
+        wp1 = ToolWaypoint(T_goal[:3, 3].copy(), yaw0 + dyaw)
+        for wp in segment_samples(wp0, wp1, seconds, PHYSICS_DT, m.tool_speed / m.tool_accel):
+            self._step_to(wp, held_name=None, check=False)
+        self.arm.set_joints(q_goal)
+        self._step()
+        self.overhead_time_s += seconds
+        return seconds
+
+    # -- execution ------------------------------------------------------------------
+    def execute(self, action: Action) -> ExecutionResult:
+        """Carry out one pick-n-place or push; raises a :class:`RobotFault` on failure."""
+        self.connect()
+        index = self._actions
+        self._actions += 1
+        name = self.case.objects[action.obj].name
+        self.home()
+        try:
+            phases = plan_action(action, self.case, self.time_model, HOME_TOOL_YAW)
+            self._check_reach(phases)
+            for phase in phases:
+                self._run_phase(phase, action, name)
+            self._check_workspace()
+        except RobotFault as fault:
+            self.stop()
+            if fault.action_index is None:
+                fault.action_index = index
+            if fault.obj is None:
+                fault.obj = name
+            fault.args = (fault.one_line(),)
+            raise
+        timing = tuple((n, float(s)) for n, s in self.time_model.phases(action, self.case))
+        robot_time = float(sum(s for _, s in timing))
+        self.total_robot_time_s += robot_time
+        return ExecutionResult(action=action, robot_time_s=robot_time,
+                               poses_after=self.scene.poses(), phases=timing)
+
+    # -- internals ------------------------------------------------------------------
+    def _home_pose(self) -> np.ndarray:
+        return tool_down_pose(*self.time_model.home, HOME_TOOL_YAW)
+
+    def _ik(self, T_tool: np.ndarray, seed, max_step: float | None = None) -> np.ndarray:
+        return ik(T_tool, seed, T_flange_tool=self._T_tool, max_joint_step=max_step)
+
+    def _check_reach(self, phases: list[PhasePlan]) -> None:
+        """Every waypoint of the action must have an IK solution (checked before moving)."""
+        q = self.arm.q
+        for phase in phases:
+            for seg in phase.segments:
+                q = self._ik(tool_down_pose(*seg.end.xyz, seg.end.yaw), q)
+
+    def _step(self) -> None:
+        self.client.stepSimulation()
+        self._steps += 1
+
+    def _hold(self, seconds: float) -> None:
+        for _ in range(max(0, int(round(seconds / PHYSICS_DT)))):
+            self.arm.set_joints(self.arm.q)
+            self._step()
+
+    def _step_to(self, wp: ToolWaypoint, held_name: str | None, check: bool = True) -> None:
+        q = self._ik(tool_down_pose(*wp.xyz, wp.yaw), self.arm.q, MAX_JOINT_STEP)
+        self.arm.set_joints(q)
+        self._step()
+        if check:
+            self._check_contacts(held_name)
+
+    def _run_phase(self, phase: PhasePlan, action: Action, name: str) -> None:
+        held = self.suction.held is not None
+        if phase.kind == MOVE:
+            start = self.tool_pose()
+            wp = ToolWaypoint(start[:3, 3].copy(), None)
+            yaw = float(np.arctan2(start[1, 0], start[0, 0]))
+            # keep the planned (unwrapped) yaw sequence: start from the planned yaw of the
+            # first segment's predecessor, i.e. the current yaw moved next to it
+            for seg in phase.segments:
+                y0 = seg.end.yaw + float(np.angle(np.exp(1j * (yaw - seg.end.yaw))))
+                if wp.yaw is not None:
+                    y0 = wp.yaw
+                wp0 = ToolWaypoint(wp.xyz, y0)
+                for s in segment_samples(wp0, seg.end, seg.seconds, PHYSICS_DT, seg.t_acc):
+                    self._step_to(s, name if held else None)
+                wp = seg.end
+            if held:
+                self.suction.check(name)
+        elif phase.kind == ATTACH:
+            self.suction.attach(self.scene.objects[action.obj].body, name)
+            self._hold(phase.seconds)
+            self.suction.check(name)
+        elif phase.kind == RELEASE:
+            half = phase.seconds / 2.0
+            self._hold(half)
+            self.suction.check(name)
+            self.suction.release()
+            self._hold(phase.seconds - half)
+
+    def _check_contacts(self, held_name: str | None) -> None:
+        p = self.client
+        objects = self.scene.objects
+        held = self.suction.held
+        for c in p.getContactPoints(bodyA=self.arm.body):
+            other = c[2]
+            if other == self.scene.table or other == held:
+                continue
+            if c[8] < -self.margin or c[9] > CONTACT_FORCE_TOL:
+                who = next((o.name for o in objects if o.body == other), f"body {other}")
+                raise UnexpectedCollisionError(
+                    f"the arm hit '{who}' (penetration {-c[8] * 1000:.1f} mm, force {c[9]:.1f} N)",
+                    obj=held_name)
+        if held is None:
+            return
+        for c in p.getContactPoints(bodyA=held):
+            other = c[2]
+            if other in (self.scene.table, self.arm.body):
+                continue
+            if c[8] < -self.margin or c[9] > CONTACT_FORCE_TOL:
+                who = next((o.name for o in objects if o.body == other), f"body {other}")
+                raise UnexpectedCollisionError(
+                    f"the carried object hit '{who}' (penetration {-c[8] * 1000:.1f} mm, "
+                    f"force {c[9]:.1f} N)", obj=held_name)
+
+    def _check_workspace(self) -> None:
+        ws = self.case.workspace
+        poses = self.scene.poses()
+        for i, o in enumerate(self.scene.objects):
+            x, y = poses[i, :2]
+            z = self.scene.object_transform(i)[2, 3]
+            out = (x < ws.x_min - WORKSPACE_TOL or x > ws.x_max + WORKSPACE_TOL
+                   or y < ws.y_min - WORKSPACE_TOL or y > ws.y_max + WORKSPACE_TOL)
+            if out or z < self.scene.table_z - WORKSPACE_TOL:
+                raise ObjectLeftWorkspaceError(
+                    f"object '{o.name}' ended at ({x:.3f}, {y:.3f}, {z:.3f}) m, outside the workspace",
+                    obj=o.name)

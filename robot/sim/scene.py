@@ -1,0 +1,221 @@
+"""The table, the workspace outline and the case's objects in a PyBullet world.
+
+Frames: the world frame is the robot base frame (z up); the table top is the plane
+``z = table_z``. An object's pose is SE(2) ``[x, y, yaw]`` of its object frame (the case
+polygon's frame, origin = suction point) on the table; the object is the polygon
+extruded from the table top to its ``height`` (m). A concave polygon becomes one
+multibody whose base and fixed child links each carry one convex piece
+(:func:`robot.sim.convex.convex_pieces`); the visual is one (possibly concave) prism
+mesh on the base. Each body's frame is its centre of mass, offset from the object frame
+by ``T_obj_com`` (translation to the polygon centroid at half height).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely.geometry import Polygon
+
+from planning.case import Case, ObjectSpec, Workspace
+from robot.sim.convex import convex_pieces
+
+#: Table top size (m) and thickness (m); the top is centred on the workspace.
+TABLE_SIZE = (1.5, 1.2)
+TABLE_THICKNESS = 0.05
+TABLE_RGBA = (0.78, 0.74, 0.68, 1.0)
+#: Workspace outline: line width (m), height above the table (m), colour.
+OUTLINE_WIDTH = 0.005
+OUTLINE_HEIGHT = 0.001
+OUTLINE_RGBA = (0.1, 0.1, 0.1, 1.0)
+#: Friction coefficients (unitless) of the table and the objects.
+TABLE_FRICTION = 0.5
+OBJECT_FRICTION = 0.5
+#: Object density (kg/m^3): light objects (pick-n-place allowed) and push-only ones.
+LIGHT_DENSITY = 150.0
+HEAVY_DENSITY = 1200.0
+#: Colours for objects whose case gives none (RGB 0..1), cycled by object index.
+DEFAULT_COLORS = ((0.85, 0.33, 0.31), (0.30, 0.60, 0.85), (0.40, 0.75, 0.40),
+                  (0.95, 0.75, 0.25), (0.65, 0.45, 0.80), (0.95, 0.55, 0.20))
+
+
+def _prism_mesh(polygon: np.ndarray, height: float, offset: np.ndarray):
+    """Flat-shaded prism triangles: (vertices (k, 3), indices (3t,), normals (k, 3))."""
+    poly = Polygon(polygon)
+    tris = shapely.constrained_delaunay_triangles(poly).geoms
+    verts, norms, idx = [], [], []
+
+    def add(tri, n):
+        base = len(verts)
+        verts.extend(tri)
+        norms.extend([n] * 3)
+        idx.extend([base, base + 1, base + 2])
+
+    for t in tris:
+        c = shapely.geometry.polygon.orient(t, 1.0)
+        a, b, cc = np.asarray(c.exterior.coords)[:3]
+        add([[*a, height], [*b, height], [*cc, height]], [0, 0, 1])
+        add([[*a, 0.0], [*cc, 0.0], [*b, 0.0]], [0, 0, -1])
+    m = len(polygon)
+    for i in range(m):
+        p, q = polygon[i], polygon[(i + 1) % m]
+        e = q - p
+        n = np.array([e[1], -e[0], 0.0]) / (np.linalg.norm(e) + 1e-15)
+        add([[*p, 0.0], [*q, 0.0], [*q, height]], n)
+        add([[*p, 0.0], [*q, height], [*p, height]], n)
+    verts = (np.asarray(verts) - offset).tolist()
+    return verts, idx, np.asarray(norms).tolist()
+
+
+def _ccw(polygon) -> np.ndarray:
+    poly = shapely.geometry.polygon.orient(Polygon(np.asarray(polygon, float)).buffer(0), 1.0)
+    return np.asarray(poly.exterior.coords, dtype=float)[:-1]
+
+
+@dataclass(frozen=True)
+class SceneObject:
+    """One object's PyBullet body.
+
+    Attributes:
+        name: the case object's name.
+        body: PyBullet body id.
+        com_offset: ``(3,)`` centre of mass in the object frame (m).
+        height: object height (m).
+        mass: total mass (kg).
+    """
+
+    name: str
+    body: int
+    com_offset: np.ndarray
+    height: float
+    mass: float
+
+
+def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
+    """PyBullet quaternion ``(x, y, z, w)`` of a rotation by ``yaw`` (rad) about z."""
+    return (0.0, 0.0, float(np.sin(yaw / 2)), float(np.cos(yaw / 2)))
+
+
+class Scene:
+    """Table, workspace outline and objects, built in the physics client ``client``.
+
+    ``client`` is a ``pybullet_utils.bullet_client.BulletClient`` (owned by the backend).
+    """
+
+    def __init__(self, client, case: Case, table_z: float = 0.0):
+        self.client = client
+        self.case = case
+        self.table_z = float(table_z)
+        self.table = self._add_table(case.workspace)
+        self.outline = self._add_outline(case.workspace)
+        self.objects: list[SceneObject] = [self._add_object(i, o) for i, o in enumerate(case.objects)]
+
+    # -- building -------------------------------------------------------------------
+    def _add_table(self, ws: Workspace) -> int:
+        p = self.client
+        half = [TABLE_SIZE[0] / 2, TABLE_SIZE[1] / 2, TABLE_THICKNESS / 2]
+        col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half)
+        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=TABLE_RGBA)
+        cx, cy = (ws.x_min + ws.x_max) / 2, (ws.y_min + ws.y_max) / 2
+        body = p.createMultiBody(0.0, col, vis, [cx, cy, self.table_z - TABLE_THICKNESS / 2])
+        p.changeDynamics(body, -1, lateralFriction=TABLE_FRICTION)
+        return body
+
+    def _add_outline(self, ws: Workspace) -> list[int]:
+        p = self.client
+        z = self.table_z + OUTLINE_HEIGHT / 2
+        w = OUTLINE_WIDTH
+        bars = [((ws.x_min + ws.x_max) / 2, ws.y_min - w / 2, ws.width / 2 + w, w / 2),
+                ((ws.x_min + ws.x_max) / 2, ws.y_max + w / 2, ws.width / 2 + w, w / 2),
+                (ws.x_min - w / 2, (ws.y_min + ws.y_max) / 2, w / 2, ws.depth / 2),
+                (ws.x_max + w / 2, (ws.y_min + ws.y_max) / 2, w / 2, ws.depth / 2)]
+        out = []
+        for x, y, hx, hy in bars:
+            vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[hx, hy, OUTLINE_HEIGHT / 2],
+                                      rgbaColor=OUTLINE_RGBA)
+            out.append(p.createMultiBody(0.0, -1, vis, [x, y, z]))
+        return out
+
+    def _add_object(self, index: int, spec: ObjectSpec) -> SceneObject:
+        p = self.client
+        polygon = _ccw(spec.polygon)
+        poly = Polygon(polygon)
+        h = float(spec.height)
+        com = np.array([poly.centroid.x, poly.centroid.y, h / 2])
+        density = LIGHT_DENSITY if spec.can_pick else HEAVY_DENSITY
+        mass = float(density * poly.area * h)
+        pieces = convex_pieces(polygon)
+        cols = []
+        for piece in pieces:
+            v = np.vstack([np.c_[piece, np.zeros(len(piece))], np.c_[piece, np.full(len(piece), h)]])
+            cols.append(p.createCollisionShape(p.GEOM_MESH, vertices=(v - com).tolist()))
+        rgb = spec.color if spec.color is not None else DEFAULT_COLORS[index % len(DEFAULT_COLORS)]
+        verts, idx, norms = _prism_mesh(polygon, h, com)
+        vis = p.createVisualShape(p.GEOM_MESH, vertices=verts, indices=idx, normals=norms,
+                                  rgbaColor=[*rgb, 1.0])
+        areas = np.array([Polygon(pc).area for pc in pieces])
+        masses = mass * areas / areas.sum()
+        n_links = len(pieces) - 1
+        body = p.createMultiBody(
+            baseMass=float(masses[0]), baseCollisionShapeIndex=cols[0],
+            baseVisualShapeIndex=vis, basePosition=[0, 0, 5.0 + index],
+            linkMasses=[float(m) for m in masses[1:]],
+            linkCollisionShapeIndices=cols[1:], linkVisualShapeIndices=[-1] * n_links,
+            linkPositions=[[0, 0, 0]] * n_links, linkOrientations=[[0, 0, 0, 1]] * n_links,
+            linkInertialFramePositions=[[0, 0, 0]] * n_links,
+            linkInertialFrameOrientations=[[0, 0, 0, 1]] * n_links,
+            linkParentIndices=[0] * n_links, linkJointTypes=[p.JOINT_FIXED] * n_links,
+            linkJointAxis=[[0, 0, 1]] * n_links)
+        for link in range(-1, n_links):
+            p.changeDynamics(body, link, lateralFriction=OBJECT_FRICTION,
+                             spinningFriction=0.001, rollingFriction=0.0)
+        return SceneObject(spec.name, body, com, h, mass)
+
+    # -- poses ----------------------------------------------------------------------
+    @property
+    def bodies(self) -> list[int]:
+        """Body ids of the objects, in case order."""
+        return [o.body for o in self.objects]
+
+    def body_pose_from_object_pose(self, i: int, pose) -> tuple[list[float], tuple]:
+        """PyBullet (position, quaternion) of object ``i``'s body for SE(2) ``pose`` on the table."""
+        x, y, yaw = (float(v) for v in pose)
+        c, s = np.cos(yaw), np.sin(yaw)
+        off = self.objects[i].com_offset
+        pos = [x + c * off[0] - s * off[1], y + s * off[0] + c * off[1], self.table_z + off[2]]
+        return pos, yaw_quaternion(yaw)
+
+    def set_poses(self, poses) -> None:
+        """Place every object at ``poses`` ``(n, 3)`` on the table, at rest."""
+        poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+        for i in range(len(self.objects)):
+            self.set_pose(i, poses[i])
+
+    def set_pose(self, i: int, pose) -> None:
+        """Place object ``i`` at SE(2) ``pose`` on the table, at rest."""
+        pos, quat = self.body_pose_from_object_pose(i, pose)
+        b = self.objects[i].body
+        self.client.resetBasePositionAndOrientation(b, pos, quat)
+        self.client.resetBaseVelocity(b, [0, 0, 0], [0, 0, 0])
+
+    def object_transform(self, i: int) -> np.ndarray:
+        """``(4, 4)`` pose of object ``i``'s object frame (origin at the table top) in 3-D."""
+        pos, quat = self.client.getBasePositionAndOrientation(self.objects[i].body)
+        R = np.asarray(self.client.getMatrixFromQuaternion(quat)).reshape(3, 3)
+        T = np.eye(4)
+        T[:3, :3] = R
+        T[:3, 3] = np.asarray(pos) - R @ self.objects[i].com_offset
+        return T
+
+    def poses(self) -> np.ndarray:
+        """``(n, 3)`` current ``[x, y, yaw]`` of the objects (yaw of the object x axis)."""
+        out = np.zeros((len(self.objects), 3))
+        for i in range(len(self.objects)):
+            T = self.object_transform(i)
+            out[i] = (T[0, 3], T[1, 3], np.arctan2(T[1, 0], T[0, 0]))
+        return out
+
+    def tilt(self, i: int) -> float:
+        """Angle (rad) between object ``i``'s z axis and the world z axis."""
+        T = self.object_transform(i)
+        return float(np.arccos(np.clip(T[2, 2], -1.0, 1.0)))
