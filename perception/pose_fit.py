@@ -3,9 +3,13 @@
 Given the object's polygon ``P`` (object frame, m) with area centroid ``c_o``, and the
 mask's centroid ``c_w`` (base frame), a yaw ``theta`` places the polygon at
 ``[x, y] = c_w - R(theta) c_o``. ``theta`` maximises the IoU between the mask and the
-polygon rasterised on the heightmap grid (coarse search over one symmetry period, then a
+polygon rasterised (anti-aliased, soft IoU) on the heightmap grid (coarse search over one symmetry period, then a
 fine search around the best and a parabolic refinement). Yaw is reported modulo the
 object's symmetry, in ``(-pi/k, pi/k]``, with ``[x, y]`` consistent with it.
+
+The IoU landscape of a pixel mask has small ripples (staircase edges), so the best yaw is
+finally refined, with the position, by a robust least-squares fit of the polygon's
+boundary to the mask's boundary pixels (signed distances, :func:`refine_pose`).
 """
 from __future__ import annotations
 
@@ -13,6 +17,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from scipy.optimize import least_squares
 
 from perception.heightmap import Grid
 from perception.polygons import polygon_centroid
@@ -65,6 +70,7 @@ class _Scorer:
         rows, cols = np.nonzero(mask)
         self.c_pix = np.array([rows.mean(), cols.mean()])           # (row, col)
         self.c_world = grid.pixel_to_world(self.c_pix)
+        self._ps = grid.pixel_size
         poly = np.asarray(polygon, dtype=float)
         self.c_o = polygon_centroid(poly)
         self.local = (poly - self.c_o) / grid.pixel_size            # pixels, x/y axes
@@ -78,23 +84,37 @@ class _Scorer:
         rr, cc = rows - r0, cols - c0
         crop[rr, cc] = 1
         self.mask = crop.astype(bool)
-        self.mask_area = int(rows.size)
+        self.maskf = self.mask.astype(np.float32)
         self.canvas = np.zeros_like(crop)
 
     def raster(self, theta: float) -> np.ndarray:
+        """The polygon at yaw ``theta`` on the crop: float32 coverage in [0, 1]
+        (anti-aliased edges, so the overlap varies smoothly with ``theta``)."""
         v = self.local @ _rotation(theta).T                          # (x, y) pixel offsets
         centre = self.c_pix - self.origin                            # (row, col)
         pts = np.stack([centre[1] + v[:, 0], centre[0] + v[:, 1]], axis=1)  # (col, row)
         self.canvas[:] = 0
-        cv2.fillPoly(self.canvas, [np.round(pts * (1 << _SHIFT)).astype(np.int32)], 1,
-                     lineType=cv2.LINE_8, shift=_SHIFT)
-        return self.canvas.astype(bool)
+        cv2.fillPoly(self.canvas, [np.round(pts * (1 << _SHIFT)).astype(np.int32)], 255,
+                     lineType=cv2.LINE_AA, shift=_SHIFT)
+        return self.canvas.astype(np.float32) * np.float32(1.0 / 255.0)
 
     def iou(self, theta: float) -> float:
+        """Soft IoU: sum(min(model, mask)) / sum(max(model, mask))."""
         model = self.raster(theta)
-        inter = np.count_nonzero(model & self.mask)
-        union = self.mask_area + np.count_nonzero(model) - inter
+        inter = float(np.minimum(model, self.maskf).sum())
+        union = float(np.maximum(model, self.maskf).sum())
         return inter / union if union else 0.0
+
+    def iou_at(self, pose: np.ndarray) -> float:
+        """Soft IoU with the polygon placed at a full pose ``[x, y, yaw]``."""
+        c_w = np.asarray(pose[:2]) + _rotation(pose[2]) @ self.c_o
+        shift = self.c_pix.copy()
+        self.c_pix = self.c_pix + (np.asarray(
+            [c_w[1] - self.c_world[1], c_w[0] - self.c_world[0]]) / self._ps)
+        try:
+            return self.iou(float(pose[2]))
+        finally:
+            self.c_pix = shift
 
     def pose(self, theta: float) -> np.ndarray:
         return np.array([*(self.c_world - _rotation(theta) @ self.c_o), theta])
@@ -131,9 +151,63 @@ def fit_pose(mask: np.ndarray, grid: Grid, polygon: np.ndarray, symmetry: int = 
                 t += 0.5 * (a - c) / den * np.radians(fine_step_deg)
         if fs[j] > best_s:
             best_t, best_s = t, fs[j]
-    yaw = float(reduce_yaw(best_t, k))
-    pose = equivalent_pose(sc.pose(best_t), polygon, k, yaw)
+    pose0 = sc.pose(best_t)
+    pose1 = refine_pose(mask, grid, polygon, pose0)
+    s1 = sc.iou_at(pose1)
+    if s1 >= best_s - 0.01:
+        pose0, best_s = pose1, s1
+    yaw = float(reduce_yaw(pose0[2], k))
+    pose = equivalent_pose(pose0, polygon, k, yaw)
     return PoseFit(pose=pose, score=float(best_s))
+
+
+def _signed_distance(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """Signed distance (m) of ``points`` ``(N, 2)`` to the boundary of ``polygon``
+    ``(m, 2)``: negative inside, positive outside."""
+    a = polygon
+    b = np.roll(polygon, -1, axis=0)
+    ab = b - a                                                  # (m, 2)
+    ap = points[:, None, :] - a[None]                           # (N, m, 2)
+    t = np.clip((ap * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-18), 0.0, 1.0)
+    d = np.linalg.norm(ap - t[..., None] * ab, axis=-1).min(axis=1)
+    # Even-odd rule for inside.
+    y = points[:, 1:2]
+    cond = (a[None, :, 1] > y) != (b[None, :, 1] > y)
+    xint = a[None, :, 0] + (y - a[None, :, 1]) * ab[None, :, 0] / np.where(
+        ab[None, :, 1] == 0, 1e-18, ab[None, :, 1])
+    inside = (cond & (points[:, 0:1] < xint)).sum(axis=1) % 2 == 1
+    return np.where(inside, -d, d)
+
+
+def refine_pose(mask: np.ndarray, grid: Grid, polygon: np.ndarray, pose: np.ndarray,
+                max_points: int = 400) -> np.ndarray:
+    """Refine ``pose`` ``[x, y, yaw]`` so that the placed polygon's boundary runs through
+    the mask's boundary.
+
+    The mask's outer boundary pixels (their centres lie on average half a pixel inside the
+    true outline) should sit at signed distance ``-pixel_size / 2`` from the placed polygon;
+    robust (soft-L1, 1 pixel scale) least squares over ``(x, y, yaw)``.
+    Returns the refined ``(3,)`` pose (yaw not reduced).
+    """
+    contours, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL,
+                                   cv2.CHAIN_APPROX_NONE)
+    if not contours:
+        return np.asarray(pose, dtype=float)
+    c = max(contours, key=len).reshape(-1, 2)[:, ::-1].astype(float)   # (row, col)
+    if len(c) > max_points:
+        c = c[np.linspace(0, len(c) - 1, max_points).astype(int)]
+    pts = grid.pixel_to_world(c)
+    poly = np.asarray(polygon, dtype=float)
+    ps = grid.pixel_size
+
+    def residual(p):
+        placed = poly @ _rotation(p[2]).T + p[:2]
+        return (_signed_distance(pts, placed) + 0.5 * ps) / ps
+
+    sol = least_squares(residual, np.asarray(pose, dtype=float), loss="soft_l1", f_scale=1.0,
+                        x_scale=[ps, ps, ps / max(np.max(np.linalg.norm(poly, axis=1)), ps)],
+                        max_nfev=60)
+    return sol.x
 
 
 def principal_yaw(mask: np.ndarray) -> float:

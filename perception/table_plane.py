@@ -65,14 +65,20 @@ def fit_table_plane(points: np.ndarray, distance_threshold: float = 0.004,
         raise NoTablePlaneError(f"no plane: best has {fraction:.0%} inliers "
                                 f"(need {min_inlier_fraction:.0%})", source=source,
                                 field="table_plane")
+    # open3d's RANSAC runs multithreaded, so its inlier set varies slightly between runs
+    # even when seeded; least-squares refits on the threshold inliers converge to the same
+    # plane (reproducible to ~1e-9).
     inl = pts[np.asarray(inliers)]
-    centre = inl.mean(axis=0)
-    _, _, vt = np.linalg.svd(inl - centre, full_matrices=False)
-    normal = vt[2]
+    for _ in range(3):
+        centre = inl.mean(axis=0)
+        _, _, vt = np.linalg.svd(inl - centre, full_matrices=False)
+        normal = vt[2]
+        inl = pts[np.abs((pts - centre) @ normal) < distance_threshold]
+    fraction = inl.shape[0] / pts.shape[0]
     if normal[2] < 0:
         normal = -normal
     tilt = np.degrees(np.arccos(np.clip(normal[2], -1.0, 1.0)))
     if tilt > max_tilt_deg:
         raise NoTablePlaneError(f"best plane is tilted {tilt:.0f} degrees from horizontal",
                                 source=source, field="table_plane")
-    return TablePlane(normal=normal, offset=float(-normal @ centre), inlier_fraction=fraction)
+    return TablePlane(normal=normal, offset=float(-normal @ centre), inlier_fraction=float(fraction))

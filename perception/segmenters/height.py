@@ -116,16 +116,10 @@ def _watershed_split(mask: np.ndarray, ratio: float, min_seed_px: float) -> list
     labels = np.zeros(mask.shape, np.int32)
     for j, i in enumerate(keep, 1):
         labels[sl == i] = j
-    # Grow seeds in order of decreasing distance: a watershed on -dist inside the mask.
-    markers = labels.copy()
-    markers[~mask] = len(keep) + 1
-    img = cv2.cvtColor((255 - np.clip(dist / dist.max() * 255, 0, 255)).astype(np.uint8),
-                       cv2.COLOR_GRAY2BGR)
-    cv2.watershed(img, markers)
-    markers[markers == len(keep) + 1] = 0
-    markers[markers < 0] = 0
-    markers = _grow(np.where(mask, markers, 0), mask)
-    return [markers == j for j in range(1, len(keep) + 1)]
+    # Flood the seeds level by level, from the inside out (a watershed on -distance).
+    for level in np.linspace(ratio, 0.0, 8)[1:]:
+        labels = _grow(labels, mask & (dist >= level * dist.max()))
+    return [labels == j for j in range(1, len(keep) + 1)]
 
 
 def _disjoint(masks: list[np.ndarray]) -> list[np.ndarray]:

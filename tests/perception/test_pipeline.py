@@ -1,0 +1,114 @@
+"""The pipeline on synthetic ray-cast frames: poses, names, remp-scene/1, errors."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from perception.errors import ObjectCountError, OffWorkspaceError, PerceptionError
+from perception.pipeline import FORMAT, perceive, poses_for_case
+from perception.polygons import polygon_centroid
+from perception.pose_fit import equivalent_pose
+from perception_synth import add_depth_noise, render_prisms
+from planning.case import Case, ObjectSpec, Workspace, yaw_error
+
+#: Synthetic frames are exact up to 1 mm depth quantisation.
+SYNTH_POS_TOL = 0.002   # m
+SYNTH_YAW_TOL_DEG = 2.0
+
+
+def _rect(w, d):
+    return np.array([[-w / 2, -d / 2], [w / 2, -d / 2], [w / 2, d / 2], [-w / 2, d / 2]])
+
+
+OBJECTS = (
+    ObjectSpec("box", ("pick_place",), _rect(0.10, 0.06), 0.05, 2, (0.85, 0.25, 0.2)),
+    ObjectSpec("ell", ("push",), np.array([[0.06 * np.cos(t), 0.035 * np.sin(t)]
+                                           for t in np.linspace(0, 2 * np.pi, 20, False)]),
+               0.07, 2, (0.2, 0.4, 0.85)),
+    ObjectSpec("L", ("pick_place",), np.array([[-0.03, -0.05], [0.05, -0.05], [0.05, -0.02],
+                                               [0.0, -0.02], [0.0, 0.06], [-0.03, 0.06]]),
+               0.04, 1, (0.3, 0.8, 0.3)),
+)
+START = np.array([[-0.15, -0.45, 0.3], [0.10, -0.60, -1.0], [0.25, -0.40, 2.6]])
+
+
+def _case(start=START):
+    return Case(name="synth3", workspace=Workspace(-0.36, 0.42, -0.76, -0.24),
+                objects=OBJECTS, start=start, goal=start.copy())
+
+
+def check_poses(state, case, truth, pos_tol, yaw_tol_deg):
+    for j, obj in enumerate(case.objects):
+        assert np.degrees(yaw_error(state[j, 2], truth[j, 2], obj.symmetry)) < yaw_tol_deg, obj.name
+        same = equivalent_pose(state[j], obj.polygon, obj.symmetry, truth[j, 2])
+        assert np.all(np.abs(same[:2] - truth[j, :2]) < pos_tol), obj.name
+
+
+@pytest.fixture(scope="module")
+def frame():
+    return render_prisms(OBJECTS, START, name="synth_0")
+
+
+def test_finds_every_object(frame):
+    case = _case()
+    res = perceive(frame, case)
+    assert [o.name for o in res.objects] == ["box", "ell", "L"]
+    state = poses_for_case(res, case)
+    assert state.shape == (3, 3)
+    check_poses(state, case, START, SYNTH_POS_TOL, SYNTH_YAW_TOL_DEG)
+    assert res.complete and all(o.score > 0.85 for o in res.objects)
+    for o, spec in zip(res.objects, case.objects):
+        assert abs(o.height - spec.height) < 0.003
+
+
+def test_noisy_frame(frame):
+    case = _case()
+    noisy = add_depth_noise(frame, seed=5, sigma=0.0015, drop=0.05)
+    check_poses(poses_for_case(perceive(noisy, case), case), case, START, 0.004, 3.0)
+
+
+def test_scene_document(frame):
+    res = perceive(frame, _case())
+    doc = json.loads(json.dumps(res.to_dict()))
+    assert doc["format"] == FORMAT == "remp-scene/1"
+    assert doc["frame"] == "synth_0"
+    assert set(doc) >= {"format", "frame", "objects", "unmatched", "time_s"}
+    assert doc["unmatched"] == [] and doc["time_s"] > 0
+    for o in doc["objects"]:
+        assert set(o) == {"name", "pose", "polygon", "height", "score"}
+        assert len(o["pose"]) == 3 and all(len(v) == 2 for v in o["polygon"])
+        assert 0.0 <= o["score"] <= 1.0
+
+
+def test_without_case_objects_are_named_in_their_own_frame(frame):
+    res = perceive(frame)
+    assert sorted(o.name for o in res.objects) == ["obj0", "obj1", "obj2"]
+    for o in res.objects:
+        # Polygons are in the object frame: centred on the pose.
+        assert np.linalg.norm(polygon_centroid(o.polygon)) < 0.003
+        near = np.min(np.linalg.norm(START[:, :2] - o.pose[:2], axis=1))
+        assert near < 0.03
+
+
+def test_missing_object_raises_with_its_name():
+    case = _case()
+    f = render_prisms(OBJECTS[:2], START[:2])
+    with pytest.raises(ObjectCountError) as info:
+        perceive(f, case)
+    assert "object 'L'" in info.value.one_line()
+    res = perceive(f, case, strict=False)
+    assert res.missing == ["L"] and not res.complete
+    with pytest.raises(PerceptionError, match="object 'L'"):
+        poses_for_case(res, case)
+
+
+def test_object_off_the_workspace_is_named():
+    start = START.copy()
+    start[1, :2] = [0.43, -0.60]                 # half over the +x edge (heightmap margin)
+    case = _case(start)
+    f = render_prisms(OBJECTS, start)
+    with pytest.raises(OffWorkspaceError) as info:
+        perceive(f, case)
+    assert "object 'ell'" in info.value.one_line()
