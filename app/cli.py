@@ -79,6 +79,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("case")
     p.add_argument("plan")
 
+    from app.cmd_run import add_parser as add_run_parser
+    add_run_parser(sub)
+
     cases = sub.add_parser("cases", help="import, validate, show and generate cases")
     csub = cases.add_subparsers(dest="cases_command", required=True, parser_class=_Parser)
     c = csub.add_parser("import", help="convert the paper's .txt cases to remp-case/1 YAML")
@@ -114,6 +117,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "validate":
             from app.cmd_plan import cmd_validate
             return cmd_validate(args)
+        if args.command == "run":
+            from app.cmd_run import cmd_run
+            return cmd_run(args)
         if args.command == "cases":
             from app import cmd_cases
             return cmd_cases.dispatch(args)
@@ -125,7 +131,8 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except RempError as exc:
         print(f"remp-app: error: {exc}", file=sys.stderr)
-        return EXIT_NOT_SOLVED
+        from robot.errors import RobotFault
+        return EXIT_ROBOT_FAULT if isinstance(exc, RobotFault) else EXIT_NOT_SOLVED
     return EXIT_BAD_INPUT
 
 

@@ -199,3 +199,14 @@ def render_plan(case: Case, actions: Sequence[Action], path_png,
     done = int(np.count_nonzero(case.at_goal(final)))
     ax_f.set_title(f"final state ({done}/{case.n} at goal; dashed: goal)", fontsize=9)
     return _save(fig, path_png)
+
+
+def render_step(case: Case, state: np.ndarray, path_png, title: str | None = None) -> Path:
+    """One panel: the observed ``state`` filled, the goal dashed; a frame of a run's GIF."""
+    state = np.asarray(state, dtype=float)
+    fig, (ax,) = _new_figure(case, 1, title)
+    draw_ghosts(ax, case, case.goal)
+    draw_state(ax, case, state)
+    done = int(np.count_nonzero(case.at_goal(state)))
+    ax.set_title(f"{done}/{case.n} at goal (dashed: goal)", fontsize=9)
+    return _save(fig, path_png)

@@ -1,0 +1,104 @@
+"""``remp-app run --robot sim|...``: the percept-plan-act loop on a robot backend.
+
+Exit codes: 0 solved, 1 ran but not solved (out of actions, no plan, interrupted),
+2 bad input, 3 robot fault.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from rich.console import Console
+
+from app.options import check_positive, config_from, planner_options
+from app.run_loop import Episode, RgbdObserver, RunSettings, TruthObserver
+from app.run_record import RunRecorder
+from planning.case_io import resolve_case
+from planning.errors import BadInputError
+
+EXIT_OK, EXIT_NOT_SOLVED, EXIT_ROBOT_FAULT = 0, 1, 3
+PERCEPTION_MODES = ("truth", "rgbd")
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    """Register ``run`` on the CLI's subparsers."""
+    p = sub.add_parser("run", help="observe, plan and act on a robot until the goal is reached")
+    p.add_argument("--robot", default="sim", help="robot backend (default: sim)")
+    p.add_argument("--case", default="demo",
+                   help="case file or packaged case name (default: demo)")
+    p.add_argument("--planner", default="hbfs", help="hbfs, pmmr or astar (default: hbfs)")
+    p.add_argument("--budget", type=float, default=None,
+                   help="planning budget in seconds (HBFS/A*: per plan; PMMR: per step)")
+    p.add_argument("--workers", type=int, default=1, help="planner worker processes (default 1)")
+    p.add_argument("--seed", type=int, default=0, help="seed of planner and simulator (default 0)")
+    p.add_argument("--perception", default="truth", choices=PERCEPTION_MODES,
+                   help="truth: poses from the simulator; rgbd: the RGB-D pipeline "
+                   "(default: truth)")
+    p.add_argument("--segmenter", default="height", choices=("height", "sam"),
+                   help="segmenter of --perception rgbd (default: height)")
+    p.add_argument("--replan", default="every", choices=("every", "never"),
+                   help="every: replan from the observed state after each action (default); "
+                   "never: plan once and verify at the end")
+    p.add_argument("--max-actions", type=int, default=None,
+                   help="stop unsolved after this many actions (default 20)")
+    p.add_argument("--gui", action="store_true", help="show the simulator's window")
+    p.add_argument("--out", default=None, help="run directory (default: runs/<case>-<time>)")
+    p.add_argument("--no-images", action="store_true",
+                   help="skip the per-step pictures and the GIF")
+    p.add_argument("--config", default=None, help="YAML configuration file")
+    return p
+
+
+def _observer(args: argparse.Namespace, config):
+    if args.perception == "truth":
+        return TruthObserver()
+    from perception.segmenters import create_segmenter
+    return RgbdObserver(segmenter=create_segmenter(args.segmenter))
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from robot.registry import create_robot
+
+    config = config_from(args)
+    check_positive(args.max_actions, "--max-actions")
+    args.iterations = args.restarts = args.depth = args.top_k = args.c = None
+    args.no_base_reward = False
+    options = planner_options(args, config)
+    case = resolve_case(args.case)
+    max_actions = options.max_actions
+    out = Path(args.out) if args.out else Path("runs") / f"{case.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    if out.exists() and (out / "summary.json").exists():
+        raise BadInputError("run directory already holds a finished run; choose another --out",
+                            source=str(out))
+    robot = create_robot(args.robot, case, gui=args.gui, seed=args.seed,
+                         time_model=config.robot_time)
+    console = Console(stderr=True)
+    recorder = RunRecorder(out)
+    settings = RunSettings(planner=args.planner, options=options, replan=args.replan,
+                           max_actions=max_actions)
+    status = console.status(f"{case.name}: starting the {args.robot} robot")
+    status.start()
+
+    def on_step(text: str) -> None:
+        status.update(f"{case.name}: {text}")
+        console.log(text)
+
+    try:
+        episode = Episode(robot, case, settings, _observer(args, config), recorder,
+                          config.robot_time, on_step=on_step, draw_steps=not args.no_images)
+        summary = episode.run()
+    finally:
+        status.stop()
+        recorder.close()
+    verdict = "SOLVED" if summary["solved"] else f"NOT SOLVED ({summary['stop_reason']})"
+    console.print(f"{verdict}: {summary['actions']} actions, robot time "
+                  f"{summary['robot_time_s']:.1f} s, planning {summary['plan_time_s']:.1f} s, "
+                  f"perception {summary['perception_time_s']:.1f} s")
+    if summary.get("error"):
+        console.print(f"remp-app: error: {summary['error']}")
+    console.print(f"wrote {out}/summary.json, events.jsonl"
+                  + ("" if args.no_images else ", steps/, run.gif"))
+    if summary["stop_reason"] == "robot_fault":
+        return EXIT_ROBOT_FAULT
+    return EXIT_OK if summary["solved"] else EXIT_NOT_SOLVED

@@ -1,0 +1,263 @@
+"""The percept-plan-act loop of ``remp-app run``: observe, plan, act, until solved.
+
+One episode on one :class:`robot.interface.Robot`:
+
+1. ``connect()`` and ``home()``;
+2. observe the state (``truth``: the simulator's poses; ``rgbd``: a captured frame
+   through the perception pipeline);
+3. stop if it satisfies the goal test or the action budget is spent;
+4. plan from the observed state (``replan="every"``: before every action, executing
+   the plan's first action; ``"never"``: once, executing the whole plan, then verifying);
+5. execute, record, go to 2.
+
+Everything is written to the run directory as it happens (:class:`app.run_record.RunRecorder`);
+on a robot fault, a perception failure or Ctrl-C the robot is stopped and the summary is
+still written with its stop reason.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+from typing import Callable, Protocol
+
+import numpy as np
+
+from app.run_record import RunRecorder
+from planning.actions import Action
+from planning.case import Case, yaw_error
+from planning.cost import RobotTimeModel
+from planning.errors import RempError
+from planning.plan_io import Plan, write_plan
+from planning.planners import PlannerOptions, run_planner
+from robot.errors import RobotFault
+
+#: Planners that choose one action per search from the current state (the paper's PMMR):
+#: with ``replan="every"`` they are asked for one action at a time.
+ONLINE_PLANNERS = frozenset({"pmmr"})
+
+STOP_REASONS = ("solved", "max_actions", "no_plan", "not_solved", "robot_fault",
+                "perception_failed", "interrupted")
+
+
+class StateObserver(Protocol):
+    """Turns what the robot sees into a ``(n, 3)`` state in the case's object order."""
+
+    name: str
+
+    def observe(self, robot, case: Case) -> tuple[np.ndarray, dict]:
+        """The observed state and details for the event log (e.g. per-object scores)."""
+
+
+class TruthObserver:
+    """``--perception truth``: the simulator's own object poses (backends with ``true_poses``)."""
+
+    name = "truth"
+
+    def observe(self, robot, case: Case) -> tuple[np.ndarray, dict]:
+        if not hasattr(robot, "true_poses"):
+            raise RempError(f"robot '{robot.name}' has no ground truth; use --perception rgbd")
+        return np.asarray(robot.true_poses(), dtype=float), {}
+
+
+class RgbdObserver:
+    """``--perception rgbd``: capture a frame and run the perception pipeline on it."""
+
+    name = "rgbd"
+
+    def __init__(self, segmenter=None, config=None):
+        self.segmenter = segmenter
+        self.config = config
+
+    def observe(self, robot, case: Case) -> tuple[np.ndarray, dict]:
+        from perception.pipeline import perceive, poses_for_case
+
+        frame = robot.capture()
+        result = perceive(frame, case, segmenter=self.segmenter, config=self.config)
+        state = poses_for_case(result, case)
+        scores = {o.name: float(o.score) for o in result.objects}
+        return state, {"frame": frame.name, "scores": scores, "pipeline_s": result.time_s}
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """How one episode runs.
+
+    Attributes:
+        planner: planner name (``planning.planners.PLANNERS``).
+        options: planner options; ``max_actions`` is replaced by the actions left.
+        replan: ``"every"`` (plan before each action) or ``"never"`` (plan once).
+        max_actions: actions executed before the run stops unsolved.
+    """
+
+    planner: str
+    options: PlannerOptions
+    replan: str = "every"
+    max_actions: int = 20
+
+
+def pose_errors(case: Case, obj: int, measured: np.ndarray, target: np.ndarray) -> dict:
+    """``{"dx", "dy"}`` (m) and ``"dyaw_deg"`` (modulo the object's symmetry) of one object."""
+    sym = case.objects[obj].symmetry
+    dyaw = float(yaw_error(measured[2], target[2], sym))
+    return {"dx": float(measured[0] - target[0]), "dy": float(measured[1] - target[1]),
+            "dyaw_deg": math.degrees(dyaw)}
+
+
+def _state_dict(case: Case, state: np.ndarray) -> dict:
+    return {name: [float(v) for v in pose] for name, pose in zip(case.names, state)}
+
+
+class Episode:
+    """One run of the loop; :meth:`run` returns the ``remp-run/1`` summary (also written)."""
+
+    def __init__(self, robot, case: Case, settings: RunSettings, observer: StateObserver,
+                 recorder: RunRecorder, time_model: RobotTimeModel,
+                 on_step: Callable[[str], None] | None = None, draw_steps: bool = True):
+        self.robot = robot
+        self.case = case
+        self.settings = settings
+        self.observer = observer
+        self.rec = recorder
+        self.time_model = time_model
+        self.on_step = on_step or (lambda text: None)
+        self.draw_steps = draw_steps
+        self.executed: list[Action] = []
+        self.execution_errors: list[dict] = []
+        self.plan_time_s = 0.0
+        self.perception_time_s = 0.0
+        self.robot_time_s = 0.0
+        self.state: np.ndarray | None = None
+        self.step = 0
+
+    # -- pieces ----------------------------------------------------------------
+    def _observe(self) -> np.ndarray:
+        t0 = time.monotonic()
+        state, details = self.observer.observe(self.robot, self.case)
+        seconds = time.monotonic() - t0
+        self.perception_time_s += seconds
+        self.state = state
+        self.rec.event("observation", step=self.step, perception=self.observer.name,
+                       seconds=seconds, poses=_state_dict(self.case, state),
+                       at_goal=[bool(v) for v in self.case.at_goal(state)], **details)
+        if self.draw_steps:
+            from app.render import render_step
+            render_step(self.case, state, self.rec.step_image_path(self.step),
+                        title=f"{self.case.name}: step {self.step}, "
+                        f"{len(self.executed)} actions, robot {self.robot_time_s:.1f} s")
+        return state
+
+    def _plan(self, state: np.ndarray, online: bool) -> Plan:
+        left = self.settings.max_actions - len(self.executed)
+        options = replace(self.settings.options, max_actions=1 if online else left)
+        sub = replace(self.case, start=state.copy())
+        plan = run_planner(self.settings.planner, sub, options)
+        self.plan_time_s += plan.plan_time_s
+        path = self.rec.plan_path(self.step)
+        write_plan(plan, sub, self.time_model, path)
+        self.rec.event("plan", step=self.step, planner=self.settings.planner,
+                       actions=len(plan.actions), solved=plan.solved,
+                       plan_time_s=plan.plan_time_s, file=str(path.relative_to(self.rec.dir)))
+        return plan
+
+    def _execute(self, action: Action) -> None:
+        name = self.case.objects[action.obj].name
+        index = len(self.executed)
+        self.rec.event("action_started", step=self.step, index=index, type=action.kind,
+                       object=name, path=action.path)
+        self.on_step(f"action {index + 1}: {action.kind} {name}")
+        result = self.robot.execute(action)
+        self.robot_time_s += result.robot_time_s
+        self.rec.robot_time_s = self.robot_time_s
+        self.executed.append(action)
+        fields = {}
+        if result.poses_after is not None:
+            err = pose_errors(self.case, action.obj, np.asarray(result.poses_after)[action.obj],
+                              action.path[-1])
+            self.execution_errors.append(err)
+            fields["landing_error"] = err
+        self.rec.event("action_finished", step=self.step, index=index, type=action.kind,
+                       object=name, action_robot_time_s=result.robot_time_s,
+                       phases=[[n, s] for n, s in result.phases], **fields)
+
+    # -- the loop --------------------------------------------------------------
+    def run(self) -> dict:
+        s = self.settings
+        online = s.replan == "every" and s.planner in ONLINE_PLANNERS
+        self.rec.event("start", case=self.case.name, robot=self.robot.name, planner=s.planner,
+                       perception=self.observer.name, replan=s.replan,
+                       max_actions=s.max_actions, seed=s.options.seed)
+        reason, error = "not_solved", None
+        try:
+            self.robot.connect()
+            self.robot_time_s += float(self.robot.home() or 0.0)
+            self.rec.robot_time_s = self.robot_time_s
+            state = self._observe()
+            plan_queue: list[Action] = []
+            planned_once = False
+            while True:
+                if self.case.is_solved(state):
+                    reason = "solved"
+                    break
+                if len(self.executed) >= s.max_actions:
+                    reason = "max_actions"
+                    break
+                if not plan_queue:
+                    if s.replan == "never" and planned_once:
+                        reason = "not_solved"
+                        break
+                    self.on_step(f"planning step {self.step} with {s.planner}")
+                    plan = self._plan(state, online)
+                    planned_once = True
+                    if not plan.actions:
+                        reason = "no_plan"
+                        break
+                    plan_queue = list(plan.actions[:1] if s.replan == "every" else plan.actions)
+                self._execute(plan_queue.pop(0))
+                self.step += 1
+                if s.replan == "every" or not plan_queue:
+                    state = self._observe()
+        except KeyboardInterrupt:
+            reason, error = "interrupted", "interrupted by the user (Ctrl-C)"
+        except RobotFault as exc:
+            reason, error = "robot_fault", f"{type(exc).__name__}: {exc.one_line()}"
+        except RempError as exc:
+            from perception.errors import PerceptionError
+            if not isinstance(exc, PerceptionError):
+                raise
+            reason, error = "perception_failed", f"{type(exc).__name__}: {exc}"
+        finally:
+            self._safe_stop()
+        if error:
+            self.rec.event("error", step=self.step, reason=reason, message=error)
+        summary = self.summary(reason, error)
+        self.rec.event("stop", reason=reason, solved=summary["solved"])
+        self.rec.write_summary(summary)
+        if self.draw_steps:
+            self.rec.write_gif()
+        return summary
+
+    def _safe_stop(self) -> None:
+        try:
+            self.robot.stop()
+        finally:
+            self.robot.close()
+
+    def summary(self, reason: str, error: str | None) -> dict:
+        state = self.state if self.state is not None else self.case.start
+        final_errors = {name: pose_errors(self.case, i, state[i], self.case.goal[i])
+                        for i, name in enumerate(self.case.names)}
+        out = {"robot": self.robot.name, "case": self.case.name, "planner": self.settings.planner,
+               "perception": self.observer.name, "replan": self.settings.replan,
+               "solved": reason == "solved", "actions": len(self.executed),
+               "robot_time_s": self.robot_time_s, "plan_time_s": self.plan_time_s,
+               "perception_time_s": self.perception_time_s, "final_errors": final_errors,
+               "stop_reason": reason, "seed": self.settings.options.seed}
+        if self.execution_errors:
+            pos = np.array([math.hypot(e["dx"], e["dy"]) for e in self.execution_errors])
+            ang = np.array([abs(e["dyaw_deg"]) for e in self.execution_errors])
+            out["execution_error"] = {"mean_mm": 1000 * pos.mean(), "max_mm": 1000 * pos.max(),
+                                      "mean_deg": ang.mean(), "max_deg": ang.max()}
+        if error:
+            out["error"] = error
+        return out
