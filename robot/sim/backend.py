@@ -139,6 +139,7 @@ class SimRobot:
         self.scene.set_poses(self.start)
         self.arm = Arm(p)
         self.suction = Suction(p, self.arm)
+        self._cup_links = (self.arm.cup_link, self.arm.tool_link)
         self.camera = WristCamera(p, self.intrinsics)
         self._home_q = self._ik(self._home_pose(), HOME_SEED)
         self._observe_q = self._ik(self.observe_pose(), self._home_q)
@@ -226,7 +227,7 @@ class SimRobot:
         wp0 = ToolWaypoint(start[:3, 3].copy(), yaw0)
         wp1 = ToolWaypoint(T_goal[:3, 3].copy(), yaw0 + dyaw)
         for wp in segment_samples(wp0, wp1, seconds, PHYSICS_DT, m.tool_speed / m.tool_accel):
-            self._step_to(wp, held_name=None, check=False)
+            self._step_to(wp, check=False)
         self.arm.set_joints(q_goal)
         self._step()
         self.overhead_time_s += seconds
@@ -283,15 +284,17 @@ class SimRobot:
             self.arm.set_joints(self.arm.q)
             self._step()
 
-    def _step_to(self, wp: ToolWaypoint, held_name: str | None, check: bool = True) -> None:
+    def _step_to(self, wp: ToolWaypoint, target: int | None = None, name: str | None = None,
+                 check: bool = True) -> None:
         q = self._ik(tool_down_pose(*wp.xyz, wp.yaw), self.arm.q, MAX_JOINT_STEP)
         self.arm.set_joints(q)
         self._step()
         if check:
-            self._check_contacts(held_name)
+            self._check_contacts(target, name)
 
     def _run_phase(self, phase: PhasePlan, action: Action, name: str) -> None:
         held = self.suction.held is not None
+        target = self.scene.objects[action.obj].body
         if phase.kind == MOVE:
             start = self.tool_pose()
             wp = ToolWaypoint(start[:3, 3].copy(), None)
@@ -304,7 +307,7 @@ class SimRobot:
                     y0 = wp.yaw
                 wp0 = ToolWaypoint(wp.xyz, y0)
                 for s in segment_samples(wp0, seg.end, seg.seconds, PHYSICS_DT, seg.t_acc):
-                    self._step_to(s, name if held else None)
+                    self._step_to(s, target, name)
                 wp = seg.end
             if held:
                 self.suction.check(name)
@@ -319,13 +322,16 @@ class SimRobot:
             self.suction.release()
             self._hold(phase.seconds - half)
 
-    def _check_contacts(self, held_name: str | None) -> None:
+    def _check_contacts(self, target: int | None, held_name: str | None) -> None:
+        """Raise :class:`UnexpectedCollisionError` on a contact of the arm or of the held
+        object with another object (penetration beyond ``margin`` or a force beyond
+        ``CONTACT_FORCE_TOL``). The cup touching the action's own object is expected."""
         p = self.client
         objects = self.scene.objects
         held = self.suction.held
         for c in p.getContactPoints(bodyA=self.arm.body):
             other = c[2]
-            if other == self.scene.table or other == held:
+            if other == self.scene.table or (other == target and c[3] in self._cup_links):
                 continue
             if c[8] < -self.margin or c[9] > CONTACT_FORCE_TOL:
                 who = next((o.name for o in objects if o.body == other), f"body {other}")

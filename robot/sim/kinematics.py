@@ -110,16 +110,27 @@ def pose_error(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:
     return dp, dr
 
 
+def rigid_inverse(T: np.ndarray) -> np.ndarray:
+    """Inverse of a rigid ``(4, 4)`` transform."""
+    out = np.eye(4)
+    R = T[:3, :3]
+    out[:3, :3] = R.T
+    out[:3, 3] = -R.T @ T[:3, 3]
+    return out
+
+
 def _wrap(x):
     return (np.asarray(x) + np.pi) % (2 * np.pi) - np.pi
 
 
-def ik_all(T_target: np.ndarray, dh: DH = UR5E, q6_default: float = 0.0) -> list[np.ndarray]:
+def ik_all(T_target: np.ndarray, dh: DH = UR5E, q6_default: float = 0.0,
+           verify: bool = True) -> list[np.ndarray]:
     """All analytic solutions ``(6,)`` (angles wrapped to [-pi, pi)) for flange pose ``T_target``.
 
     Raises :class:`OutOfReachError` when the wrist point is out of the arm's reach (no
     shoulder or no elbow solution). Each returned solution satisfies FK to
-    ``IK_RESIDUAL_TOL``. ``q6_default`` is used for q6 at the wrist singularity.
+    ``IK_RESIDUAL_TOL`` (checked when ``verify``; :func:`ik` checks only the one it picks).
+    ``q6_default`` is used for q6 at the wrist singularity.
     """
     d1, d4, d5, d6 = dh.d[0], dh.d[3], dh.d[4], dh.d[5]
     a2, a3 = dh.a[1], dh.a[2]
@@ -149,7 +160,7 @@ def ik_all(T_target: np.ndarray, dh: DH = UR5E, q6_default: float = 0.0) -> list
             T01 = dh_transform(th1, d1, 0.0, dh.alpha[0])
             T45 = dh_transform(th5, d5, 0.0, dh.alpha[4])
             T56 = dh_transform(th6, d6, 0.0, dh.alpha[5])
-            T14 = np.linalg.inv(T01) @ T @ np.linalg.inv(T45 @ T56)
+            T14 = rigid_inverse(T01) @ T @ rigid_inverse(T45 @ T56)
             # the elbow plane is the xy plane of frame 1 (joints 2-4 rotate about z1)
             px, py = T14[0, 3], T14[1, 3]
             L2 = px * px + py * py
@@ -162,10 +173,10 @@ def ik_all(T_target: np.ndarray, dh: DH = UR5E, q6_default: float = 0.0) -> list
                 th2 = np.arctan2(py, px) - np.arctan2(a3 * np.sin(th3), a2 + a3 * np.cos(th3))
                 T12 = dh_transform(th2, 0.0, a2, dh.alpha[1])
                 T23 = dh_transform(th3, 0.0, a3, dh.alpha[2])
-                T34 = np.linalg.inv(T12 @ T23) @ T14
+                T34 = rigid_inverse(T12 @ T23) @ T14
                 th4 = np.arctan2(T34[1, 0], T34[0, 0])
                 q = _wrap(np.array([th1, th2, th3, th4, th5, th6]))
-                if np.max(np.abs(fk(q, dh)[:3, :] - T[:3, :])) < IK_RESIDUAL_TOL:
+                if not verify or np.max(np.abs(fk(q, dh)[:3, :] - T[:3, :])) < IK_RESIDUAL_TOL:
                     sols.append(q)
     if not sols and not elbow_reachable:
         raise OutOfReachError(f"tool position {np.round(p, 3).tolist()} is out of the arm's reach")
@@ -184,22 +195,23 @@ def ik(T_target: np.ndarray, seed, dh: DH = UR5E, T_flange_tool: np.ndarray | No
     """
     T = np.asarray(T_target, dtype=float)
     if T_flange_tool is not None:
-        T = T @ np.linalg.inv(T_flange_tool)
+        T = T @ rigid_inverse(T_flange_tool)
     seed = np.asarray(seed, dtype=float).reshape(6)
+    sols = ik_all(T, dh, q6_default=float(seed[5]), verify=False)
     best, best_d = None, np.inf
-    for q in ik_all(T, dh, q6_default=float(seed[5])):
-        q = seed + _wrap(q - seed)
-        # bring into limits by whole turns when the nearest copy lies outside
-        for j in range(6):
-            while q[j] > dh.upper[j] + 1e-12:
-                q[j] -= 2 * np.pi
-            while q[j] < dh.lower[j] - 1e-12:
-                q[j] += 2 * np.pi
-        if np.any(q > dh.upper + 1e-12) or np.any(q < dh.lower - 1e-12):
-            continue
-        d = float(np.max(np.abs(q - seed)))
-        if d < best_d:
-            best, best_d = q, d
+    if sols:
+        Q = seed + _wrap(np.array(sols) - seed)
+        # bring into the limits by whole turns when the nearest copy lies outside
+        Q = np.where(Q > dh.upper + 1e-12, Q - 2 * np.pi, Q)
+        Q = np.where(Q < dh.lower - 1e-12, Q + 2 * np.pi, Q)
+        ok = np.all((Q <= dh.upper + 1e-12) & (Q >= dh.lower - 1e-12), axis=1)
+        dist = np.max(np.abs(Q - seed), axis=1)
+        for k in np.argsort(np.where(ok, dist, np.inf), kind="stable"):
+            if not ok[k]:
+                break
+            if np.max(np.abs(fk(Q[k], dh)[:3, :] - T[:3, :])) < IK_RESIDUAL_TOL:
+                best, best_d = Q[k], float(dist[k])
+                break
     if best is None:
         raise NoIKSolutionError(f"no joint solution within limits for tool position "
                                 f"{np.round(T[:3, 3], 3).tolist()}")
