@@ -5,8 +5,9 @@ Usage: ``python benchmarks/make_packaged_cases.py [--out DIR]``
 - ``demo.yaml``: the first seed (from 0) whose 5-object case has exactly 2
   push-only objects, at least 4 shape families, one non-convex object and an
   action lower bound above the object count (a dependency cycle).
-- ``gen_6_a.yaml``, ``gen_8_a.yaml``, ``gen_10_a.yaml``: the first seed (from 0)
-  whose case has at least 2 push-only objects and 3 shape families.
+- ``gen_4_a.yaml``, ``gen_6_a.yaml``, ``gen_8_a.yaml``, ``gen_10_a.yaml``: the first
+  seed (from 0) whose case has at least 2 push-only objects and 3 shape families
+  (``gen_4_a`` is the CI's end-to-end simulation case).
 
 Every file is a pure function of this script and :mod:`planning.generator`.
 """
@@ -51,7 +52,7 @@ def main(argv=None) -> None:
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
     cases = [_first(5, "demo", _demo_ok)]
-    cases += [_first(n, f"gen_{n}_a", _gen_ok) for n in (6, 8, 10)]
+    cases += [_first(n, f"gen_{n}_a", _gen_ok) for n in (4, 6, 8, 10)]
     for case in cases:
         path = save_case(case, args.out / f"{case.name}.yaml")
         g = case.meta["generator"]

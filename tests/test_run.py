@@ -1,0 +1,173 @@
+"""``remp-app run``: the percept-plan-act loop, its run directory and its stop reasons.
+
+The end-to-end tests run the real PyBullet backend headless. The fault and Ctrl-C tests
+use a kinematic stand-in robot, to test the loop layer alone.
+"""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from app.cli import main
+from app.run_loop import Episode, RunSettings, TruthObserver
+from app.run_record import RunRecorder
+from planning.case_io import resolve_case
+from planning.cost import RobotTimeModel
+from planning.planners import PlannerOptions
+from robot.errors import SuctionLostError
+from robot.interface import ExecutionResult, Robot
+
+
+def _events(run_dir):
+    return [json.loads(line) for line in (run_dir / "events.jsonl").read_text().splitlines()]
+
+
+def test_headless_run_of_a_four_object_case_is_solved(tmp_path):
+    out = tmp_path / "run"
+    code = main(["run", "--robot", "sim", "--case", "gen_4_a", "--planner", "hbfs",
+                 "--seed", "0", "--out", str(out)])
+    summary = json.loads((out / "summary.json").read_text())
+    assert code == 0
+    assert summary["format"] == "remp-run/1"
+    assert summary["solved"] and summary["stop_reason"] == "solved"
+    assert summary["robot"] == "sim" and summary["perception"] == "truth"
+    case = resolve_case("gen_4_a")
+    assert set(summary["final_errors"]) == set(case.names)
+    tol = case.tolerance
+    for err in summary["final_errors"].values():
+        assert abs(err["dx"]) <= tol.position and abs(err["dy"]) <= tol.position
+        assert abs(err["dyaw_deg"]) <= tol.angle_deg
+    events = _events(out)
+    kinds = [e["event"] for e in events]
+    assert kinds[0] == "start" and kinds[-1] == "stop"
+    assert kinds.count("action_finished") == summary["actions"] >= 1
+    assert kinds.count("observation") == summary["actions"] + 1
+    # robot time is simulated and accumulates monotonically over the events
+    times = [e["robot_time_s"] for e in events]
+    assert times == sorted(times) and times[-1] == pytest.approx(summary["robot_time_s"], abs=1e-5)
+    assert summary["robot_time_s"] > 0
+    assert (out / "run.gif").exists()
+    assert len(list((out / "steps").glob("step_*.png"))) == summary["actions"] + 1
+    assert len(list((out / "plans").glob("step_*.json"))) == summary["actions"]
+
+
+def test_replan_never_plans_once_and_verifies(tmp_path):
+    out = tmp_path / "run"
+    code = main(["run", "--robot", "sim", "--case", "gen_4_a", "--replan", "never",
+                 "--no-images", "--out", str(out)])
+    summary = json.loads((out / "summary.json").read_text())
+    kinds = [e["event"] for e in _events(out)]
+    assert code == 0 and summary["solved"]
+    assert kinds.count("plan") == 1
+    # one observation at the start, one to verify at the end
+    assert kinds.count("observation") == 2
+    assert not (out / "run.gif").exists()
+
+
+class KinematicRobot:
+    """Stand-in robot for loop tests: applies actions exactly; can fail at one action."""
+
+    name = "kinematic"
+
+    def __init__(self, case, fail_at: int | None = None, fault=None):
+        self.case = case
+        self.state = case.start.copy()
+        self.fail_at = fail_at
+        self.fault = fault
+        self.executed = 0
+        self.stopped = self.closed = False
+
+    def connect(self):
+        pass
+
+    def home(self):
+        return 1.0
+
+    def capture(self):
+        raise NotImplementedError("no camera")
+
+    def execute(self, action):
+        if self.fail_at is not None and self.executed == self.fail_at:
+            raise self.fault
+        self.state = action.apply(self.state)
+        self.executed += 1
+        return ExecutionResult(action, 2.5, self.state.copy(), (("move", 2.5),))
+
+    def stop(self):
+        self.stopped = True
+
+    def close(self):
+        self.closed = True
+
+    def true_poses(self):
+        return self.state.copy()
+
+
+def _episode(tmp_path, robot, case):
+    settings = RunSettings(planner="hbfs", options=PlannerOptions(seed=0), replan="every",
+                           max_actions=20)
+    rec = RunRecorder(tmp_path / "run")
+    ep = Episode(robot, case, settings, TruthObserver(), rec, RobotTimeModel(), draw_steps=False)
+    try:
+        return ep.run()
+    finally:
+        rec.close()
+
+
+def test_the_kinematic_stand_in_satisfies_the_robot_protocol():
+    assert isinstance(KinematicRobot(resolve_case("gen_4_a")), Robot)
+
+
+def test_a_failed_action_is_reported_not_hidden(tmp_path):
+    case = resolve_case("gen_4_a")
+    robot = KinematicRobot(case, fail_at=1, fault=SuctionLostError("no vacuum", obj="x"))
+    summary = _episode(tmp_path, robot, case)
+    assert summary["stop_reason"] == "robot_fault" and not summary["solved"]
+    assert "SuctionLostError" in summary["error"] and "no vacuum" in summary["error"]
+    assert summary["actions"] == 1
+    assert robot.stopped and robot.closed
+    events = _events(tmp_path / "run")
+    assert [e["event"] for e in events][-2:] == ["error", "stop"]
+    started = [e for e in events if e["event"] == "action_started"]
+    assert len(started) == 2  # the failed action was started, and only one finished
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["stop_reason"] \
+        == "robot_fault"
+
+
+def test_ctrl_c_stops_the_robot_and_still_writes_the_summary(tmp_path):
+    case = resolve_case("gen_4_a")
+    robot = KinematicRobot(case, fail_at=0, fault=KeyboardInterrupt())
+    summary = _episode(tmp_path, robot, case)
+    assert summary["stop_reason"] == "interrupted" and summary["actions"] == 0
+    assert robot.stopped and robot.closed
+    written = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert written["stop_reason"] == "interrupted"
+
+
+def test_the_loop_counts_robot_time_from_the_robot(tmp_path):
+    case = resolve_case("gen_4_a")
+    robot = KinematicRobot(case)
+    summary = _episode(tmp_path, robot, case)
+    assert summary["solved"]
+    # home (1 s) + 2.5 s per action, as the stand-in reports
+    assert summary["robot_time_s"] == pytest.approx(1.0 + 2.5 * summary["actions"])
+    assert np.allclose(robot.state, robot.true_poses())
+
+
+def test_unknown_robot_is_a_one_line_usage_error(tmp_path, capsys):
+    code = main(["run", "--robot", "nope", "--out", str(tmp_path / "r")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert err[-1].startswith("remp-app: error: --robot") and "sim" in err[-1]
+
+
+def test_a_finished_run_directory_is_not_overwritten(tmp_path, capsys):
+    out = tmp_path / "r"
+    out.mkdir()
+    (out / "summary.json").write_text("{}")
+    code = main(["run", "--robot", "sim", "--out", str(out)])
+    assert code == 2
+    assert str(out) in capsys.readouterr().err
+    assert (out / "summary.json").read_text() == "{}"
