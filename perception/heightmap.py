@@ -142,20 +142,18 @@ def _fill_sparse_holes(height: np.ndarray, color: np.ndarray) -> tuple[np.ndarra
         return height, color
     hp = np.pad(np.where(empty, -np.inf, height), 1, constant_values=-np.inf)
     cp = np.pad(color, ((1, 1), (1, 1), (0, 0)))
-    r, c = height.shape
-    shifts = [(dr, dc) for dr in (0, 1, 2) for dc in (0, 1, 2) if (dr, dc) != (1, 1)]
-    stack = np.stack([hp[dr:dr + r, dc:dc + c] for dr, dc in shifts])
-    count = np.isfinite(stack).sum(axis=0)
-    best = np.argmax(stack, axis=0)
-    fill = empty & (count >= 5)
+    rr, cc = np.nonzero(empty)
+    offs = np.array([(dr, dc) for dr in (0, 1, 2) for dc in (0, 1, 2) if (dr, dc) != (1, 1)])
+    nr = rr[:, None] + offs[None, :, 0]            # padded coordinates of the 8 neighbours
+    nc = cc[:, None] + offs[None, :, 1]
+    vals = hp[nr, nc]                              # (k, 8)
+    fill = np.isfinite(vals).sum(axis=1) >= 5
     if not fill.any():
         return height, color
-    rr, cc = np.nonzero(fill)
-    k = best[rr, cc]
-    dr = np.array([s[0] for s in shifts])[k]
-    dc = np.array([s[1] for s in shifts])[k]
+    best = np.argmax(vals[fill], axis=1)
+    sr, sc = nr[fill, best], nc[fill, best]
     height = height.copy()
     color = color.copy()
-    height[rr, cc] = hp[rr + dr, cc + dc]
-    color[rr, cc] = cp[rr + dr, cc + dc]
+    height[rr[fill], cc[fill]] = hp[sr, sc]
+    color[rr[fill], cc[fill]] = cp[sr, sc]
     return height, color

@@ -173,7 +173,8 @@ def perceive(frame: Frame, case=None, segmenter: Segmenter | None = None,
             continue
         i = by_spec[j]
         fit = fit_pose(masks[i], grid, spec.polygon, spec.symmetry,
-                       cfg.coarse_step_deg, cfg.fine_step_deg)
+                       cfg.coarse_step_deg, cfg.fine_step_deg, known=hm.valid,
+                       viewpoint=np.asarray(frame.T_base_camera)[:2, 3])
         objects.append(SceneObject(name=spec.name, pose=fit.pose, polygon=polys[i],
                                    height=obs[i].height, score=fit.score, mask=masks[i]))
     unmatched = [unnamed(i, f"obj{i}") for i in extra]

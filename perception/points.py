@@ -40,11 +40,27 @@ def deproject(frame: Frame, stride: int = 1, max_depth: float = 3.0
     return pts.astype(np.float32, copy=False), color[valid]
 
 
+_RAY_CACHE: dict = {}
+
+
 def _base_rays(k, stride: int, R: np.ndarray) -> np.ndarray:
-    """``(h, w, 3)`` float32: ``R @ [(u - cx) / fx, (v - cy) / fy, 1]`` per pixel."""
+    """``(h, w, 3)`` float32: ``R @ [(u - cx) / fx, (v - cy) / fy, 1]`` per pixel.
+
+    The last few results are cached by (intrinsics, stride, R): a robot observes from the
+    same pose again and again. Callers must not modify the returned array.
+    """
+    key = (k, stride, R.tobytes())
+    hit = _RAY_CACHE.get(key)
+    if hit is not None:
+        return hit
+    if len(_RAY_CACHE) >= 4:
+        _RAY_CACHE.clear()
     u = np.arange(0, k.width, stride, dtype=np.float32)
     v = np.arange(0, k.height, stride, dtype=np.float32)
     xr = (u - np.float32(k.cx)) / np.float32(k.fx)
     yr = (v - np.float32(k.cy)) / np.float32(k.fy)
     # R @ [x, y, 1] = x R[:, 0] + y R[:, 1] + R[:, 2]
-    return (xr[None, :, None] * R[:, 0] + yr[:, None, None] * R[:, 1] + R[:, 2]).astype(np.float32)
+    rays = (xr[None, :, None] * R[:, 0] + yr[:, None, None] * R[:, 1] + R[:, 2]).astype(np.float32)
+    rays.flags.writeable = False
+    _RAY_CACHE[key] = rays
+    return rays

@@ -66,7 +66,8 @@ def equivalent_pose(pose: np.ndarray, polygon: np.ndarray, symmetry: int,
 class _Scorer:
     """IoU of a mask against the polygon rasterised at a yaw, on a crop of the grid."""
 
-    def __init__(self, mask: np.ndarray, polygon: np.ndarray, grid: Grid):
+    def __init__(self, mask: np.ndarray, polygon: np.ndarray, grid: Grid,
+                 known: np.ndarray | None = None, viewpoint: np.ndarray | None = None):
         rows, cols = np.nonzero(mask)
         self.c_pix = np.array([rows.mean(), cols.mean()])           # (row, col)
         self.c_world = grid.pixel_to_world(self.c_pix)
@@ -85,6 +86,13 @@ class _Scorer:
         crop[rr, cc] = 1
         self.mask = crop.astype(bool)
         self.maskf = self.mask.astype(np.float32)
+        # Pixels without data (occluded) count neither for nor against the model.
+        if known is None:
+            self.weight = np.ones_like(self.maskf)
+        else:
+            kc = _crop(known, r0, c0, r1, c1)
+            vp = None if viewpoint is None else grid.world_to_pixel(viewpoint) - [r0, c0]
+            self.weight = occlusion_weights(self.mask, kc, vp)
         self.canvas = np.zeros_like(crop)
 
     def raster(self, theta: float) -> np.ndarray:
@@ -101,8 +109,8 @@ class _Scorer:
     def iou(self, theta: float) -> float:
         """Soft IoU: sum(min(model, mask)) / sum(max(model, mask))."""
         model = self.raster(theta)
-        inter = float(np.minimum(model, self.maskf).sum())
-        union = float(np.maximum(model, self.maskf).sum())
+        inter = float((np.minimum(model, self.maskf) * self.weight).sum())
+        union = float((np.maximum(model, self.maskf) * self.weight).sum())
         return inter / union if union else 0.0
 
     def iou_at(self, pose: np.ndarray) -> float:
@@ -120,8 +128,54 @@ class _Scorer:
         return np.array([*(self.c_world - _rotation(theta) @ self.c_o), theta])
 
 
+def occlusion_weights(mask: np.ndarray, known: np.ndarray, viewpoint_rc: np.ndarray | None,
+                      max_steps: int = 40) -> np.ndarray:
+    """Which pixels can tell whether the object is there: ``(rows, cols)`` float32 in {0, 1}.
+
+    Known pixels count (1). A pixel without data counts too when walking from it towards
+    the camera's nadir ``viewpoint_rc`` (``[row, col]`` on this crop) reaches the object's
+    own ``mask`` within ``max_steps`` pixels: it is table hidden by the object (its own
+    shadow), so not the object's top. Other pixels without data were hidden by something
+    else (a taller neighbour) and do not count (0). Without a viewpoint every pixel
+    without data is ignored.
+    """
+    weight = known.astype(np.float32)
+    if viewpoint_rc is None:
+        return weight
+    rr, cc = np.nonzero(~known)
+    if rr.size == 0:
+        return weight
+    d = np.asarray(viewpoint_rc, dtype=float)[None] - np.stack([rr, cc], axis=1)
+    d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
+    hit = np.zeros(rr.size, dtype=bool)
+    other = np.zeros(rr.size, dtype=bool)
+    for step in range(1, max_steps + 1):
+        r = np.round(rr + step * d[:, 0]).astype(int)
+        c = np.round(cc + step * d[:, 1]).astype(int)
+        inside = (r >= 0) & (r < mask.shape[0]) & (c >= 0) & (c < mask.shape[1])
+        r, c = np.clip(r, 0, mask.shape[0] - 1), np.clip(c, 0, mask.shape[1] - 1)
+        on_mask = inside & mask[r, c]
+        hit |= on_mask & ~other
+        # A known pixel that is not this object ends the walk (another occluder or table).
+        other |= inside & known[r, c] & ~mask[r, c]
+    weight[rr[hit], cc[hit]] = 1.0
+    return weight
+
+
+def _crop(img: np.ndarray, r0: int, c0: int, r1: int, c1: int) -> np.ndarray:
+    """``img[r0:r1, c0:c1]``, padded with False outside the image."""
+    out = np.zeros((r1 - r0, c1 - c0), dtype=img.dtype)
+    rr0, cc0 = max(r0, 0), max(c0, 0)
+    rr1, cc1 = min(r1, img.shape[0]), min(c1, img.shape[1])
+    if rr1 > rr0 and cc1 > cc0:
+        out[rr0 - r0:rr1 - r0, cc0 - c0:cc1 - c0] = img[rr0:rr1, cc0:cc1]
+    return out
+
+
 def fit_pose(mask: np.ndarray, grid: Grid, polygon: np.ndarray, symmetry: int = 1,
-             coarse_step_deg: float = 3.0, fine_step_deg: float = 0.25) -> PoseFit:
+             coarse_step_deg: float = 3.0, fine_step_deg: float = 0.25,
+             known: np.ndarray | None = None, viewpoint: np.ndarray | None = None
+             ) -> PoseFit:
     """Fit the SE(2) pose of ``polygon`` (object frame, ``(m, 2)`` m) to ``mask``.
 
     Args:
@@ -130,9 +184,15 @@ def fit_pose(mask: np.ndarray, grid: Grid, polygon: np.ndarray, symmetry: int = 
         polygon: the object's footprint in its own frame.
         symmetry: rotational symmetry order k (1 = none); the search covers 2 pi / k.
         coarse_step_deg, fine_step_deg: yaw search steps (degrees).
+        known: ``(rows, cols)`` bool, pixels with data (``Heightmap.valid``); pixels
+            without (occlusion shadows of taller neighbours) are ignored by the overlap
+            and their boundary by the refinement. ``None`` = all known.
+        viewpoint: ``(2,)`` base-frame ``[x, y]`` of the camera (tells the object's own
+            shadow, which does count, from other objects' shadows; see
+            :func:`occlusion_weights`).
     """
     k = max(int(symmetry), 1)
-    sc = _Scorer(mask, polygon, grid)
+    sc = _Scorer(mask, polygon, grid, known, viewpoint)
     period = 2.0 * np.pi / k
     coarse = np.arange(0.0, period, np.radians(coarse_step_deg))
     scores = np.array([sc.iou(t) for t in coarse])
@@ -152,7 +212,7 @@ def fit_pose(mask: np.ndarray, grid: Grid, polygon: np.ndarray, symmetry: int = 
         if fs[j] > best_s:
             best_t, best_s = t, fs[j]
     pose0 = sc.pose(best_t)
-    pose1 = refine_pose(mask, grid, polygon, pose0)
+    pose1 = refine_pose(mask, grid, polygon, pose0, weight=sc.weight, origin=sc.origin)
     s1 = sc.iou_at(pose1)
     if s1 >= best_s - 0.01:
         pose0, best_s = pose1, s1
@@ -180,20 +240,31 @@ def _signed_distance(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
 
 
 def refine_pose(mask: np.ndarray, grid: Grid, polygon: np.ndarray, pose: np.ndarray,
-                max_points: int = 400) -> np.ndarray:
+                max_points: int = 400, weight: np.ndarray | None = None,
+                origin: np.ndarray | None = None) -> np.ndarray:
     """Refine ``pose`` ``[x, y, yaw]`` so that the placed polygon's boundary runs through
     the mask's boundary.
 
     The mask's outer boundary pixels (their centres lie on average half a pixel inside the
     true outline) should sit at signed distance ``-pixel_size / 2`` from the placed polygon;
     robust (soft-L1, 1 pixel scale) least squares over ``(x, y, yaw)``.
+    Boundary pixels within 2 pixels of a pixel that does not count (``weight`` 0 on the
+    crop whose pixel (0, 0) is ``origin`` of the grid; see :func:`occlusion_weights`) are
+    not used: there the mask ends because the view is blocked, not because the object does.
     Returns the refined ``(3,)`` pose (yaw not reduced).
     """
     contours, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL,
                                    cv2.CHAIN_APPROX_NONE)
     if not contours:
         return np.asarray(pose, dtype=float)
-    c = max(contours, key=len).reshape(-1, 2)[:, ::-1].astype(float)   # (row, col)
+    c = max(contours, key=len).reshape(-1, 2)[:, ::-1]                # (row, col)
+    if weight is not None:
+        blocked = cv2.dilate((weight == 0).astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+        lc = c - np.asarray(origin, dtype=int)
+        free = ~blocked[lc[:, 0], lc[:, 1]]
+        if free.sum() >= max(12, 0.3 * len(c)):
+            c = c[free]
+    c = c.astype(float)
     if len(c) > max_points:
         c = c[np.linspace(0, len(c) - 1, max_points).astype(int)]
     pts = grid.pixel_to_world(c)
