@@ -52,6 +52,12 @@ PENETRATION_TOL = 0.002
 #: Contact normal force (N) between the arm / the carried object and another object
 #: counted as a collision even without penetration (a shove).
 CONTACT_FORCE_TOL = 2.0
+#: An object not acted on that moves more than this (m, or ``DISTURB_YAW_TOL`` rad) during
+#: an action was hit: :class:`UnexpectedCollisionError`. Checked every
+#: ``DISTURB_CHECK_STEPS`` physics steps.
+DISTURB_TOL = 0.002
+DISTURB_YAW_TOL = np.radians(1.0)
+DISTURB_CHECK_STEPS = 8
 #: An object whose origin leaves the workspace by more than this (m), or sinks this far
 #: below the table top, raises :class:`ObjectLeftWorkspaceError`.
 WORKSPACE_TOL = 0.01
@@ -108,6 +114,7 @@ class SimRobot:
         self._frames = 0
         self._T_tool = T_flange_tool()
         self._home_q: np.ndarray | None = None
+        self._before: np.ndarray | None = None
         self._observe_q: np.ndarray | None = None
 
     # -- life cycle -----------------------------------------------------------------
@@ -241,11 +248,14 @@ class SimRobot:
         self._actions += 1
         name = self.case.objects[action.obj].name
         self.home()
+        self._before = self.scene.poses()
+        self._cup_collides_with(action.obj, False)
         try:
             phases = plan_action(action, self.case, self.time_model, HOME_TOOL_YAW)
             self._check_reach(phases)
             for phase in phases:
                 self._run_phase(phase, action, name)
+            self._check_disturbed(action.obj)
             self._check_workspace()
         except RobotFault as fault:
             self.stop()
@@ -255,6 +265,8 @@ class SimRobot:
                 fault.obj = name
             fault.args = (fault.one_line(),)
             raise
+        finally:
+            self._cup_collides_with(action.obj, True)
         timing = tuple((n, float(s)) for n, s in self.time_model.phases(action, self.case))
         robot_time = float(sum(s for _, s in timing))
         self.total_robot_time_s += robot_time
@@ -291,6 +303,8 @@ class SimRobot:
         self._step()
         if check:
             self._check_contacts(target, name)
+            if self._steps % DISTURB_CHECK_STEPS == 0 and target is not None:
+                self._check_disturbed(self._target_index(target), name)
 
     def _run_phase(self, phase: PhasePlan, action: Action, name: str) -> None:
         held = self.suction.held is not None
@@ -349,6 +363,29 @@ class SimRobot:
                 raise UnexpectedCollisionError(
                     f"the carried object hit '{who}' (penetration {-c[8] * 1000:.1f} mm, "
                     f"force {c[9]:.1f} N)", obj=held_name)
+
+    def _cup_collides_with(self, i: int, enable: bool) -> None:
+        """Switch contacts between the suction cup and object ``i`` (the cup's seal is
+        compliant: it must not shove the object it grips)."""
+        body = self.scene.objects[i].body
+        for link in self._cup_links:
+            for obj_link in range(-1, self.client.getNumJoints(body)):
+                self.client.setCollisionFilterPair(self.arm.body, body, link, obj_link, int(enable))
+
+    def _target_index(self, body: int) -> int:
+        return self.scene.bodies.index(body)
+
+    def _check_disturbed(self, acted: int, name: str | None = None) -> None:
+        """Raise :class:`UnexpectedCollisionError` when an object other than ``acted`` moved
+        more than ``DISTURB_TOL`` / ``DISTURB_YAW_TOL`` since the action began."""
+        now = self.scene.poses()
+        d_xy = np.hypot(*(now[:, :2] - self._before[:, :2]).T)
+        d_yaw = np.abs(np.angle(np.exp(1j * (now[:, 2] - self._before[:, 2]))))
+        for k in np.flatnonzero((d_xy > DISTURB_TOL) | (d_yaw > DISTURB_YAW_TOL)):
+            if k != acted:
+                raise UnexpectedCollisionError(
+                    f"'{self.scene.objects[k].name}' was knocked {d_xy[k] * 1000:.1f} mm, "
+                    f"{np.degrees(d_yaw[k]):.1f} deg", obj=name)
 
     def _check_workspace(self) -> None:
         ws = self.case.workspace

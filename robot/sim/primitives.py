@@ -30,7 +30,7 @@ from planning.geometry import wrap_angle
 from robot.sim.motion import ToolWaypoint
 
 #: Height (m) of the cup tip above an object's top face when the cup seals.
-SEAL_GAP = 0.001
+SEAL_GAP = 0.002
 
 MOVE, ATTACH, RELEASE = "move", "attach", "release"
 

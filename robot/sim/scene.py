@@ -31,8 +31,12 @@ OUTLINE_RGBA = (0.1, 0.1, 0.1, 1.0)
 #: Friction coefficients (unitless) of the table and the objects.
 TABLE_FRICTION = 0.5
 OBJECT_FRICTION = 0.5
+#: Torsional (spinning) and rolling friction of the objects (m); without them resting
+#: objects creep in yaw (about 0.25 deg per 30 s measured, 0.015 deg with these values).
+OBJECT_SPINNING_FRICTION = 0.02
+OBJECT_ROLLING_FRICTION = 0.001
 #: Object density (kg/m^3): light objects (pick-n-place allowed) and push-only ones.
-LIGHT_DENSITY = 150.0
+LIGHT_DENSITY = 500.0
 HEAVY_DENSITY = 1200.0
 #: Colours for objects whose case gives none (RGB 0..1), cycled by object index.
 DEFAULT_COLORS = ((0.85, 0.33, 0.31), (0.30, 0.60, 0.85), (0.40, 0.75, 0.40),
@@ -168,7 +172,8 @@ class Scene:
             linkJointAxis=[[0, 0, 1]] * n_links)
         for link in range(-1, n_links):
             p.changeDynamics(body, link, lateralFriction=OBJECT_FRICTION,
-                             spinningFriction=0.001, rollingFriction=0.0)
+                             spinningFriction=OBJECT_SPINNING_FRICTION,
+                             rollingFriction=OBJECT_ROLLING_FRICTION)
         return SceneObject(spec.name, body, com, h, mass)
 
     # -- poses ----------------------------------------------------------------------

@@ -12,7 +12,7 @@ import numpy as np
 from robot.errors import SuctionLostError
 
 #: The cup seals when an object's surface is within this distance (m) of the cup.
-SEAL_RANGE = 0.003
+SEAL_RANGE = 0.004
 #: Largest force (N) the vacuum constraint applies.
 SUCTION_MAX_FORCE = 800.0
 #: Error reduction parameter of the constraint (unitless, 0..1).
