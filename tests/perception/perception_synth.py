@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.path import Path as MplPath
 
+from perception.depth_noise import add_depth_noise  # noqa: F401  (re-exported for tests)
 from perception.frame import D455_848x480, Frame, Intrinsics
 
 TABLE_RGB = np.array([150, 150, 145], dtype=np.uint8)
@@ -71,16 +72,3 @@ def render_prisms(objects, poses, eye=(0.03, -0.50, 0.60), intrinsics: Intrinsic
     return Frame(color=rgb.reshape(k.height, k.width, 3), depth=depth, intrinsics=k,
                  T_base_camera=T, depth_scale=0.001, timestamp=0.0, source="synthetic",
                  name=name)
-
-
-def add_depth_noise(frame: Frame, seed: int, sigma: float = 0.001, drop: float = 0.02
-                    ) -> Frame:
-    """A copy of ``frame`` with Gaussian depth noise ``sigma`` (m) and a fraction ``drop``
-    of pixels set invalid (0), seeded."""
-    rng = np.random.default_rng(seed)
-    depth = frame.depth + rng.normal(0.0, sigma, frame.depth.shape).astype(np.float32)
-    depth[rng.random(frame.depth.shape) < drop] = 0.0
-    depth[frame.depth <= 0] = 0.0
-    return Frame(color=frame.color, depth=depth, intrinsics=frame.intrinsics,
-                 T_base_camera=frame.T_base_camera, depth_scale=frame.depth_scale,
-                 timestamp=frame.timestamp, source=frame.source, name=frame.name)
