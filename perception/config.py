@@ -24,6 +24,8 @@ class PerceptionConfig:
         workspace_tolerance: a fitted footprint may leave the workspace by this much (m)
             before :class:`~perception.errors.OffWorkspaceError` is raised.
         coarse_step_deg, fine_step_deg: yaw search steps of the pose fit (degrees).
+        min_score: a matched object whose fitted polygon overlaps its mask less than this
+            (IoU) is rejected: it does not look like the case's object.
         sam_checkpoint: path of a segment-anything checkpoint (``.pth``), or ``None``
             for random weights (plumbing tests only).
         sam_model_type: segment-anything registry key: ``vit_b``, ``vit_l`` or ``vit_h``.
@@ -43,6 +45,7 @@ class PerceptionConfig:
     workspace_tolerance: float = 0.006
     coarse_step_deg: float = 3.0
     fine_step_deg: float = 0.25
+    min_score: float = 0.75
     sam_checkpoint: str | None = None
     sam_model_type: str = "vit_b"
     sam_points_per_side: int = 16

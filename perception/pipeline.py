@@ -14,12 +14,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from perception.config import PerceptionConfig
-from perception.errors import OffWorkspaceError, PerceptionError
+from perception.errors import ObjectCountError, OffWorkspaceError, PerceptionError
 from perception.frame import Frame
 from perception.heightmap import Grid, Heightmap, render_heightmap
 from perception.matching import Observation, match_objects
 from perception.points import deproject
-from perception.polygons import mask_polygon, polygon_centroid, polygon_extents
+from perception.polygons import mask_polygon, polygon_extents
 from perception.pose_fit import fit_pose, principal_yaw
 from perception.segmenters import HeightSegmenter, Segmenter
 from perception.table_plane import TablePlane, fit_table_plane
@@ -69,6 +69,8 @@ class SceneResult:
         heightmap, plane: intermediate results (for overlays and debugging).
         case: the case's name, or ``None``.
         segmenter: the segmenter's name.
+        off_workspace: names of matched objects whose footprint leaves the workspace
+            (only filled when ``perceive`` ran with ``strict=False``).
     """
 
     frame: str
@@ -80,20 +82,23 @@ class SceneResult:
     plane: TablePlane | None = None
     case: str | None = None
     segmenter: str = "height"
+    off_workspace: list[str] = field(default_factory=list)
 
     @property
     def complete(self) -> bool:
-        """True when every case object was found and nothing was left over."""
-        return not self.missing and not self.unmatched
+        """True when every case object was found inside the workspace and nothing was left
+        over."""
+        return not self.missing and not self.unmatched and not self.off_workspace
 
     def to_dict(self) -> dict:
-        """The ``remp-scene/1`` document (``spec/outputs.md``), plus ``case``,
-        ``segmenter`` and ``missing``."""
+        """The ``remp-scene/1`` document (``spec/outputs.md``), plus the added fields
+        ``case``, ``segmenter``, ``missing`` and ``off_workspace``."""
         return {"format": FORMAT, "frame": self.frame,
                 "objects": [o.to_dict() for o in self.objects],
                 "unmatched": [o.to_dict() for o in self.unmatched],
                 "time_s": round(float(self.time_s), 4),
-                "case": self.case, "segmenter": self.segmenter, "missing": list(self.missing)}
+                "case": self.case, "segmenter": self.segmenter, "missing": list(self.missing),
+                "off_workspace": list(self.off_workspace)}
 
 
 def _observation(mask: np.ndarray, hm: Heightmap, poly_world: np.ndarray,
@@ -133,7 +138,8 @@ def perceive(frame: Frame, case=None, segmenter: Segmenter | None = None,
 
     Raises:
         NoTablePlaneError: no table plane in the frame.
-        ObjectCountError: (``strict``) object count differs or an object is unlike any.
+        ObjectCountError: (``strict``) object count differs, or an object is unlike the
+            case object it was assigned to (assignment cost, or fit IoU < ``min_score``).
         OffWorkspaceError: (``strict``) a matched object's footprint leaves the workspace.
         PerceptionError: no valid depth.
     """
@@ -175,29 +181,45 @@ def perceive(frame: Frame, case=None, segmenter: Segmenter | None = None,
         fit = fit_pose(masks[i], grid, spec.polygon, spec.symmetry,
                        cfg.coarse_step_deg, cfg.fine_step_deg, known=hm.valid,
                        viewpoint=np.asarray(frame.T_base_camera)[:2, 3])
+        if fit.score < cfg.min_score:
+            if strict:
+                raise ObjectCountError(
+                    f"the object found at ({obs[i].centre[0]:.3f}, {obs[i].centre[1]:.3f}) "
+                    f"does not look like it (overlap {fit.score:.2f} < {cfg.min_score})",
+                    source=frame.name, obj=spec.name, field="objects")
+            extra.append(i)
+            missing.append(j)
+            continue
         objects.append(SceneObject(name=spec.name, pose=fit.pose, polygon=polys[i],
                                    height=obs[i].height, score=fit.score, mask=masks[i]))
-    unmatched = [unnamed(i, f"obj{i}") for i in extra]
-    missing_names = [case.objects[j].name for j in missing]
-    _check_workspace(objects, case, cfg, frame.name, strict)
+    unmatched = [unnamed(i, f"obj{i}") for i in sorted(extra)]
+    missing_names = [case.objects[j].name for j in sorted(missing)]
+    outside = _check_workspace(objects, case, cfg, frame.name, strict)
     return SceneResult(frame=frame.name, objects=objects, unmatched=unmatched,
                        missing=missing_names, time_s=time.perf_counter() - t0, heightmap=hm,
-                       plane=plane, case=case.name, segmenter=seg.name)
+                       plane=plane, case=case.name, segmenter=seg.name,
+                       off_workspace=outside)
 
 
 def _check_workspace(objects: list[SceneObject], case, cfg: PerceptionConfig, source: str,
-                     strict: bool) -> None:
+                     strict: bool) -> list[str]:
+    """Names of objects whose placed footprint leaves the workspace by more than
+    ``cfg.workspace_tolerance``; with ``strict`` the first raises OffWorkspaceError."""
     x0, x1, y0, y1 = case.workspace.bounds
     tol = cfg.workspace_tolerance
+    outside = []
     for ob in objects:
         spec = case.objects[case.index(ob.name)]
         c, s = np.cos(ob.pose[2]), np.sin(ob.pose[2])
         v = spec.polygon @ np.array([[c, s], [-s, c]]) + ob.pose[:2]
         out = max(x0 - v[:, 0].min(), v[:, 0].max() - x1, y0 - v[:, 1].min(), v[:, 1].max() - y1)
-        if out > tol and strict:
-            raise OffWorkspaceError(f"footprint leaves the workspace by {out * 1000:.0f} mm "
-                                    f"(pose {ob.pose[0]:.3f}, {ob.pose[1]:.3f})",
-                                    source=source, obj=ob.name, field="pose")
+        if out > tol:
+            if strict:
+                raise OffWorkspaceError(f"footprint leaves the workspace by {out * 1000:.0f} "
+                                        f"mm (pose {ob.pose[0]:.3f}, {ob.pose[1]:.3f})",
+                                        source=source, obj=ob.name, field="pose")
+            outside.append(ob.name)
+    return outside
 
 
 def poses_for_case(result: SceneResult, case) -> np.ndarray:
