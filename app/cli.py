@@ -81,6 +81,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     from app.cmd_run import add_parser as add_run_parser
     add_run_parser(sub)
+    from app.cmd_perceive import add_parser as add_perceive_parser
+    add_perceive_parser(sub)
+    from app.cmd_record import add_parser as add_record_parser
+    add_record_parser(sub)
 
     cases = sub.add_parser("cases", help="import, validate, show and generate cases")
     csub = cases.add_subparsers(dest="cases_command", required=True, parser_class=_Parser)
@@ -120,6 +124,12 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "run":
             from app.cmd_run import cmd_run
             return cmd_run(args)
+        if args.command == "perceive":
+            from app import cmd_perceive
+            return cmd_perceive.run(args)
+        if args.command == "record":
+            from app import cmd_record
+            return cmd_record.run(args)
         if args.command == "cases":
             from app import cmd_cases
             return cmd_cases.dispatch(args)
