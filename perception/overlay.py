@@ -13,8 +13,8 @@ SCALE = 2
 def draw_overlay(result, case=None) -> np.ndarray:
     """``(rows*SCALE, cols*SCALE, 3)`` uint8 RGB picture of ``result`` (a SceneResult).
 
-    Shows the heightmap's colour render (row 0 at the top = ``y_min``; see
-    :mod:`perception.heightmap`), each mask tinted, its observed outline (white), the case
+    Shows the heightmap's colour render flipped upside down so that base +x points right
+    and +y up (as in a plot of the table seen from above), each mask tinted, its observed outline (white), the case
     polygon placed at the fitted pose (yellow), the pose's position and yaw (a line along
     the object's x axis), and the name with its score. Unmatched objects are drawn in red.
     """
@@ -28,11 +28,14 @@ def draw_overlay(result, case=None) -> np.ndarray:
         tint = rng.integers(60, 255, 3).astype(np.float32)
         img[o.mask] = 0.55 * img[o.mask] + 0.45 * tint
     img = cv2.resize(img.astype(np.uint8), (grid.cols * SCALE, grid.rows * SCALE),
-                     interpolation=cv2.INTER_NEAREST)
+                     interpolation=cv2.INTER_NEAREST)[::-1].copy()
+    height_px = grid.rows * SCALE
 
     def to_px(xy):
         rc = grid.world_to_pixel(np.asarray(xy, dtype=float))
-        return np.round((rc[..., ::-1] + 0.5) * SCALE - 0.5).astype(np.int32)   # (col, row)
+        px = np.round((rc[..., ::-1] + 0.5) * SCALE - 0.5).astype(np.int32)     # (col, row)
+        px[..., 1] = height_px - 1 - px[..., 1]                                    # flip rows
+        return px
 
     specs = {o.name: o for o in case.objects} if case is not None else {}
     for o, matched in everything:
