@@ -26,11 +26,16 @@ valid path drops the node. Every executed path is validated exactly.
 
 Anytime schedule. Rounds of weighted A* with decreasing weights and growing
 buffer pools (``weights``, ``pools``) until the plan meets the bound at the
-start or the budget ends; each round prunes with the incumbent. The plan's
+start or the budget ends; each round prunes with the incumbent (``g + h`` must
+beat it, with the admissible ``h``). Rounds of weight > 1 are *guided*: their
+priority also counts :meth:`AStarSearch.corridor_penalty` (objects at their
+goal inside a push-only object's corridor), which finds first plans where the
+admissible heuristic's plateaus stall; weight-1 rounds never are. The plan's
 certificate: its actions, the bound, whether it is proven optimal (actions ==
 bound) and whether a weight-1 round finished, which makes it optimal for that
 round's move set. With ``workers = 2`` two schedules run in parallel processes
-(a portfolio) and the better plan wins; a proven-optimal plan stops the other.
+(a portfolio: the guided schedule of the params and ``PORTFOLIO_SCHEDULE``
+unguided) and the better plan wins; a proven-optimal plan stops the other.
 """
 from __future__ import annotations
 
@@ -38,7 +43,7 @@ import heapq
 import itertools
 import queue as queue_mod
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 import shapely
@@ -63,8 +68,11 @@ BUFFER_GRID_STEP = 0.03
 STATE_KEY_STEP = 0.002
 #: OMPL's time limit (s) in the lazy push checks (a failed check costs all of it).
 OMPL_TIMEOUT_S = 0.5
-#: The second portfolio member's schedule (the first uses the params' own).
-PORTFOLIO_SCHEDULE = ((1.0,), (4,))
+#: The second portfolio member's schedule (weights, pools), run unguided; the first member
+#: runs the params' own schedule, guided. The corridor guidance finds first plans where
+#: the plain heuristic's plateaus stall (large push-only objects), and misleads on some
+#: small cases, so the two members are diverse where it matters.
+PORTFOLIO_SCHEDULE = ((3.0, 1.5, 1.0), (2, 3, 5))
 
 
 @dataclass(frozen=True)
@@ -80,6 +88,10 @@ class AStarParams:
         margin: safety margin (m) of buffer placements and pushes.
         weights: heuristic weight of each round.
         pools: buffer poses per object in each round.
+        grid_resolution: cell size (m) of the push C-space grids.
+        yaw_bins: yaw slices of the push C-space grids.
+        guided: rounds of weight > 1 are steered by
+            :meth:`AStarSearch.corridor_penalty` as well (weight-1 rounds never are).
     """
 
     seed: int = 0
@@ -87,8 +99,11 @@ class AStarParams:
     budget_s: float = 30.0
     max_actions: int = 20
     margin: float = DEFAULT_MARGIN
-    weights: tuple[float, ...] = (3.0, 1.5, 1.0)
-    pools: tuple[int, ...] = (2, 3, 5)
+    weights: tuple[float, ...] = (3.0, 2.0, 1.5, 1.0)
+    pools: tuple[int, ...] = (2, 3, 3, 5)
+    grid_resolution: float = 0.005
+    yaw_bins: int = 36
+    guided: bool = True
 
 
 @dataclass(eq=False)
@@ -120,7 +135,8 @@ class AStarSearch:
         self.case = case
         self.params = params
         push = PushMotion(case, margin=params.margin, seed=params.seed + 1,
-                          ompl_timeout_s=OMPL_TIMEOUT_S)
+                          ompl_timeout_s=OMPL_TIMEOUT_S,
+                          grid_resolution=params.grid_resolution, yaw_bins=params.yaw_bins)
         self.checker = MoveChecker(case, margin=params.margin, push_motion=push)
         self.goal_polys = np.asarray(case.footprints(case.goal), dtype=object)
         self._h_cache: dict[bytes, int] = {}
@@ -171,6 +187,23 @@ class AStarSearch:
         self._h_cache[k] = h
         return h
 
+    def corridor_penalty(self, state: np.ndarray) -> int:
+        """Inadmissible guidance for first-plan rounds: 2 for every object at its goal that
+        lies in the corridor (the convex hull of the current and goal footprints) of an
+        off-goal push-only object, since it will probably have to leave and come back."""
+        case = self.case
+        at = case.at_goal(state)
+        polys = np.asarray(case.footprints(state), dtype=object)
+        in_corridor = np.zeros(case.n, dtype=bool)
+        for i in np.flatnonzero(~at):
+            if not self.checker.uses_push(int(i)):
+                continue
+            hull = shapely.convex_hull(shapely.union(polys[i], self.goal_polys[i]))
+            hit = overlaps_elementwise(hull, polys)
+            hit[i] = False
+            in_corridor |= hit
+        return 2 * int(np.count_nonzero(in_corridor & at))
+
     # -- move generation -------------------------------------------------------
     def _buffer_grid(self, obj: int) -> np.ndarray:
         """Grid positions ``(m, 2)`` over the workspace for object ``obj``."""
@@ -191,6 +224,8 @@ class AStarSearch:
         poses = np.concatenate([np.column_stack([grid, np.full(len(grid), y)]) for y in yaws])
         ok = self.checker.free_mask(state, j, poses, by_distance=True)
         poses = poses[ok]
+        if len(poses) and self.checker.uses_push(j):
+            poses = self._push_reachable(state, j, poses)
         if len(poses) == 0:
             return []
         moved = self.case.objects[j].footprints(poses)
@@ -207,6 +242,16 @@ class AStarSearch:
         travel = np.linalg.norm(poses[:, :2] - state[j, :2], axis=1)
         order = np.lexsort((travel, corridor, blocked))
         return [(j, poses[k]) for k in order[:pool]]
+
+    def _push_reachable(self, state: np.ndarray, j: int, poses: np.ndarray) -> np.ndarray:
+        """The buffer poses a push can reach: by the conservative path grid when it admits
+        any (its yes almost always yields a path), else by the optimistic C-space grid.
+        Filtering here keeps unreachable buffers from failing one by one in lazy checks."""
+        for conservative in (True, False):
+            reach = self.checker.push.reachable(state, j, poses, conservative=conservative)
+            if reach.any():
+                return poses[reach]
+        return poses[:0]
 
     def _corridor_blockers(self, state: np.ndarray, i: int, pose: np.ndarray) -> list[int]:
         """Objects in push-only object ``i``'s way to ``pose``: those that overlap the convex
@@ -232,11 +277,14 @@ class AStarSearch:
         for i in np.flatnonzero(off):
             i = int(i)
             pose = self.goal_move(state, i)
+            if self.checker.uses_push(i):
+                # the corridor may be blocked even when the grid says yes (the lazy path
+                # check can still fail), and it matters before the goal is free too, so
+                # its blockers always get buffer moves
+                in_way.update(self._corridor_blockers(
+                    state, i, pose if pose is not None else case.goal[i]))
             if pose is not None:
                 if self.checker.uses_push(i):
-                    # the corridor may be blocked even when the grid says yes (the lazy
-                    # path check can still fail), so its blockers always get buffer moves
-                    in_way.update(self._corridor_blockers(state, i, pose))
                     if self.checker.push.reachable(state, i, pose[None])[0]:
                         moves.append((i, pose))
                 else:
@@ -251,9 +299,11 @@ class AStarSearch:
 
     # -- one round -------------------------------------------------------------
     def round(self, weight: float, pool: int, deadline: float,
-              incumbent: int) -> tuple[_Node | None, bool]:
+              incumbent: int, guided: bool = False) -> tuple[_Node | None, bool]:
         """Weighted A*; returns the best goal node found (or None) and whether the
-        round ran to completion (its open list emptied or its solution was popped)."""
+        round ran to completion (its open list emptied or its solution was popped).
+        ``guided`` adds :meth:`corridor_penalty` to the priority (not to the pruning
+        bound), for a first plan fast; such a round proves nothing."""
         case = self.case
         start = _Node(case.start.copy(), 0, 0.0)
         counter = itertools.count()
@@ -290,7 +340,8 @@ class AStarSearch:
                 child = _Node(child_state, g, node.cost + est, node, (obj, pose))
                 if not self.checker.uses_push(obj):
                     child.action = Action.pick_place(obj, node.state[obj], pose)
-                heapq.heappush(open_list, (g + weight * h, h, child.cost, next(counter), child))
+                hp = h + (self.corridor_penalty(child_state) if guided else 0)
+                heapq.heappush(open_list, (g + weight * hp, hp, child.cost, next(counter), child))
         return None, True
 
     def plan(self, weights, pools, deadline: float) -> tuple[list[Action], Certificate]:
@@ -299,13 +350,15 @@ class AStarSearch:
         best: _Node | None = None
         optimal_for_moves = False
         rounds = []
-        for weight, pool in zip(weights, pools):
+        for index, (weight, pool) in enumerate(zip(weights, pools)):
             if time.monotonic() > deadline:
                 break
             incumbent = best.g if best is not None else self.params.max_actions + 1
+            guided = self.params.guided and weight > 1.0
             t0 = time.monotonic()
-            found, complete = self.round(weight, pool, deadline, incumbent)
-            rounds.append({"weight": weight, "pool": pool, "complete": complete,
+            found, complete = self.round(weight, pool, deadline, incumbent, guided)
+            rounds.append({"weight": weight, "pool": pool, "guided": guided,
+                           "complete": complete,
                            "found": None if found is None else found.g,
                            "seconds": round(time.monotonic() - t0, 3)})
             if found is not None and (best is None or found.g < best.g):
@@ -362,9 +415,10 @@ def plan_astar(case: Case, params: AStarParams = AStarParams(), progress=None) -
 def _portfolio(case: Case, params: AStarParams) -> list:
     ctx = worker_context()
     out = ctx.Queue()
-    schedules = [(params.weights, params.pools), PORTFOLIO_SCHEDULE]
-    procs = [ctx.Process(target=_member, args=(case, params, w, p, params.budget_s, out),
-                         daemon=True) for w, p in schedules[:max(2, min(params.workers, 2))]]
+    members = [(params, params.weights, params.pools),
+               (replace(params, guided=False), *PORTFOLIO_SCHEDULE)]
+    procs = [ctx.Process(target=_member, args=(case, prm, w, p, params.budget_s, out),
+                         daemon=True) for prm, w, p in members]
     for p in procs:
         p.start()
     results = []

@@ -88,3 +88,21 @@ def test_portfolio_solves_and_leaves_no_process():
     plan = plan_astar(case, AStarParams(workers=2))
     assert plan.solved and validate_actions(case, plan.actions).valid
     assert {p.pid for p in mp.active_children()} == before
+
+
+def test_corridor_penalty_counts_objects_at_goal_in_a_push_corridor(case_dict):
+    from planning.case_io import case_from_dict
+
+    raw = case_dict
+    raw["objects"][1]["goal"] = [0.32, 0.30, 0.0]   # b's goal lies in the slab's corridor
+    case = case_from_dict(raw, "corridor.yaml")
+    search = AStarSearch(case, AStarParams())
+    b, slab = case.index("b"), case.index("slab")
+    state = case.start.copy()
+    assert search.corridor_penalty(state) == 0          # b is not at its goal yet
+    state[b] = case.goal[b]
+    assert search.corridor_penalty(state) == 2          # b must leave and come back
+    state[slab] = case.goal[slab]
+    assert search.corridor_penalty(state) == 0          # the slab is home: no corridor
+    # the guidance never enters the admissible heuristic
+    assert search.heuristic(case.start) <= len(plan_astar(case, AStarParams()).actions)
