@@ -115,6 +115,7 @@ class SimRobot:
         self._T_tool = T_flange_tool()
         self._home_q: np.ndarray | None = None
         self._before: np.ndarray | None = None
+        self._last_wp: ToolWaypoint | None = None
         self._observe_q: np.ndarray | None = None
 
     # -- life cycle -----------------------------------------------------------------
@@ -249,6 +250,7 @@ class SimRobot:
         name = self.case.objects[action.obj].name
         self.home()
         self._before = self.scene.poses()
+        self._last_wp = None
         self._cup_collides_with(action.obj, False)
         try:
             phases = plan_action(action, self.case, self.time_model, HOME_TOOL_YAW)
@@ -310,19 +312,19 @@ class SimRobot:
         held = self.suction.held is not None
         target = self.scene.objects[action.obj].body
         if phase.kind == MOVE:
-            start = self.tool_pose()
-            wp = ToolWaypoint(start[:3, 3].copy(), None)
-            yaw = float(np.arctan2(start[1, 0], start[0, 0]))
-            # keep the planned (unwrapped) yaw sequence: start from the planned yaw of the
-            # first segment's predecessor, i.e. the current yaw moved next to it
+            # start from the previous phase's planned (unwrapped) yaw, so that a wrist turn
+            # goes the way the plan says; at the first phase, from the current tool yaw
+            wp = self._last_wp
+            if wp is None:
+                pose = self.tool_pose()
+                end_yaw = phase.segments[0].end.yaw
+                yaw = end_yaw + float(np.angle(np.exp(1j * (np.arctan2(pose[1, 0], pose[0, 0]) - end_yaw))))
+                wp = ToolWaypoint(pose[:3, 3].copy(), yaw)
             for seg in phase.segments:
-                y0 = seg.end.yaw + float(np.angle(np.exp(1j * (yaw - seg.end.yaw))))
-                if wp.yaw is not None:
-                    y0 = wp.yaw
-                wp0 = ToolWaypoint(wp.xyz, y0)
-                for s in segment_samples(wp0, seg.end, seg.seconds, PHYSICS_DT, seg.t_acc):
-                    self._step_to(s, target, name)
+                for sample in segment_samples(wp, seg.end, seg.seconds, PHYSICS_DT, seg.t_acc):
+                    self._step_to(sample, target, name)
                 wp = seg.end
+            self._last_wp = wp
             if held:
                 self.suction.check(name)
         elif phase.kind == ATTACH:

@@ -155,3 +155,12 @@ def test_registry_builds_the_sim_backend(demo_case):
         robot.close()
     with pytest.raises(BadInputError, match="--robot"):
         create_robot("nope", demo_case)
+
+
+def test_object_placed_outside_the_workspace_is_reported(demo_robot, demo_case):
+    from robot.errors import ObjectLeftWorkspaceError
+    i = demo_case.index("convex2")
+    p = demo_robot.true_poses()
+    outside = [demo_case.workspace.x_min - 0.08, p[i, 1], p[i, 2]]
+    with pytest.raises(ObjectLeftWorkspaceError, match="convex2"):
+        demo_robot.execute(Action.pick_place(i, p[i], outside))
