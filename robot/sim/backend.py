@@ -143,6 +143,11 @@ class SimRobot:
         p.setPhysicsEngineParameter(fixedTimeStep=PHYSICS_DT, numSolverIterations=SOLVER_ITERATIONS,
                                     numSubSteps=0, deterministicOverlappingPairs=1)
         p.setGravity(0, 0, GRAVITY)
+        if self.gui:
+            ws = self.case.workspace
+            p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0)
+            p.resetDebugVisualizerCamera(1.3, 30.0, -45.0,
+                                         [(ws.x_min + ws.x_max) / 2, (ws.y_min + ws.y_max) / 2, 0.0])
         self.scene = Scene(p, self.case, table_z=self.time_model.table_z)
         self.scene.set_poses(self.start)
         self.arm = Arm(p)
