@@ -56,8 +56,10 @@ from planning.lower_bound import action_lower_bound, minimum_feedback_vertex_set
 from planning.motion.push_planner import PushMotion
 from planning.moves import DEFAULT_MARGIN, MoveChecker
 from planning.plan_io import Plan
+from planning.plan_shortening import shorten
 from planning.process_context import worker_context
 from planning.sampling import goal_variants
+from planning.validator import validate_actions
 
 #: Rows of :func:`planning.sampling.goal_variants` used as goal poses: the exact goal and
 #: the four axis shifts by 0.8 of the tolerance.
@@ -68,6 +70,8 @@ BUFFER_GRID_STEP = 0.03
 STATE_KEY_STEP = 0.002
 #: OMPL's time limit (s) in the lazy push checks (a failed check costs all of it).
 OMPL_TIMEOUT_S = 0.5
+#: Share of the budget kept for shortening the plan found (merging repeated moves).
+SHORTEN_SHARE = 0.1
 #: The second portfolio member's schedule (weights, pools), run unguided; the first member
 #: runs the params' own schedule, guided. The corridor guidance finds first plans where
 #: the plain heuristic's plateaus stall (large push-only objects), and misleads on some
@@ -118,7 +122,17 @@ class _Node:
 
 @dataclass
 class Certificate:
-    """What the plan is known to be."""
+    """What the plan is known to be.
+
+    Attributes:
+        actions: the plan's length.
+        lower_bound: the case's action lower bound (objects off goal + MFVS).
+        moveset_bound: the heuristic at the start: a bound for this move set.
+        proven_optimal: ``actions <= moveset_bound``.
+        optimal_for_move_set: a weight-1 round finished (no shorter plan in its move set).
+        rounds: per round: weight, pool, guided, complete, found, seconds.
+        shortened_by: actions removed after the search by :func:`planning.plan_shortening.shorten`.
+    """
 
     actions: int
     lower_bound: int
@@ -126,6 +140,7 @@ class Certificate:
     proven_optimal: bool
     optimal_for_move_set: bool
     rounds: list = field(default_factory=list)
+    shortened_by: int = 0
 
 
 class AStarSearch:
@@ -345,6 +360,10 @@ class AStarSearch:
         return None, True
 
     def plan(self, weights, pools, deadline: float) -> tuple[list[Action], Certificate]:
+        """Run the rounds until ``deadline`` (``time.monotonic()`` s) less the share kept for
+        shortening the plan found (:mod:`planning.plan_shortening`), then shorten it."""
+        final_deadline = deadline
+        deadline -= SHORTEN_SHARE * max(0.0, deadline - time.monotonic())
         bound = action_lower_bound(self.case).actions
         moveset_bound = self.heuristic(self.case.start)
         best: _Node | None = None
@@ -373,10 +392,16 @@ class AStarSearch:
             actions.append(n.action)
             n = n.parent
         actions.reverse()
+        shortened = 0
+        if best is not None and len(actions) > min(bound, moveset_bound):
+            shorter = shorten(self.case, self.checker, actions, final_deadline)
+            if len(shorter) < len(actions) and validate_actions(self.case, shorter).valid:
+                shortened = len(actions) - len(shorter)
+                actions = shorter
         cert = Certificate(actions=len(actions), lower_bound=bound, moveset_bound=moveset_bound,
                            proven_optimal=best is not None and len(actions) <= moveset_bound,
                            optimal_for_move_set=best is not None and optimal_for_moves,
-                           rounds=rounds)
+                           rounds=rounds, shortened_by=shortened)
         return actions, cert
 
 
