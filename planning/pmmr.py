@@ -36,7 +36,6 @@ import numpy as np
 
 from planning.actions import Action
 from planning.case import Case
-from planning.cost import action_cost
 from planning.lower_bound import action_lower_bound
 from planning.mcts_tree import (Node, add_virtual, backpropagate, best_child_by_ucb,
                                 best_root_child, should_widen)
@@ -174,7 +173,7 @@ class PMMRSearch:
             ok = np.flatnonzero(self.checker.feasible_mask(node.state, i, cand))
             rest += [(i, cand[k]) for k in ok]
         order = self.rng.permutation(len(rest))
-        costs = [action_cost(Action.pick_place(0, node.state[i], p)) for i, p in direct]
+        costs = [float(self.checker.cost_estimate(node.state, i, p[None])[0]) for i, p in direct]
         direct = [direct[k] for k in np.argsort(costs, kind="stable")]
         return direct + [rest[k] for k in order]
 
