@@ -20,7 +20,7 @@ from perception.heightmap import Grid, Heightmap, render_heightmap
 from perception.matching import Observation, match_objects
 from perception.points import deproject
 from perception.polygons import mask_polygon, polygon_extents
-from perception.pose_fit import fit_pose, principal_yaw
+from perception.pose_fit import fit_pose, nearest_equivalent, principal_yaw, shape_symmetry
 from perception.segmenters import HeightSegmenter, Segmenter
 from perception.table_plane import TablePlane, fit_table_plane
 
@@ -117,6 +117,17 @@ def _observation(mask: np.ndarray, hm: Heightmap, poly_world: np.ndarray,
     return Observation(area=area, extents=ext, height=top, color=color, centre=centre)
 
 
+_SHAPE_K: dict[bytes, int] = {}
+
+
+def _shape_symmetry(spec) -> int:
+    """:func:`shape_symmetry` of a case object's polygon, cached by its vertices."""
+    key = np.ascontiguousarray(spec.polygon, dtype=float).tobytes()
+    if key not in _SHAPE_K:
+        _SHAPE_K[key] = shape_symmetry(spec.polygon)
+    return _SHAPE_K[key]
+
+
 def workspace_grid(case, cfg: PerceptionConfig) -> Grid:
     """The heightmap grid: the case's workspace (or ``cfg.default_workspace``) plus margin."""
     x0, x1, y0, y1 = case.workspace.bounds if case is not None else cfg.default_workspace
@@ -125,7 +136,8 @@ def workspace_grid(case, cfg: PerceptionConfig) -> Grid:
 
 
 def perceive(frame: Frame, case=None, segmenter: Segmenter | None = None,
-             config: PerceptionConfig | None = None, strict: bool = True) -> SceneResult:
+             config: PerceptionConfig | None = None, strict: bool = True,
+             reference: np.ndarray | None = None) -> SceneResult:
     """Find the objects in ``frame``; with ``case``, name them and fit their poses.
 
     Args:
@@ -135,6 +147,11 @@ def perceive(frame: Frame, case=None, segmenter: Segmenter | None = None,
         config: perception settings.
         strict: raise when the objects found do not match the case (otherwise report
             them in ``unmatched`` / ``missing``).
+        reference: ``(n, 3)`` poses where the case's objects are believed to be (in a
+            percept-plan-act loop: the previous state); default the case's start. A camera
+            cannot tell identical copies apart, nor the yaws of a shape that looks the
+            same rotated (a rectangle declared ``symmetry: 1``): such ties go to the
+            assignment and the yaw closest to the reference.
 
     Raises:
         NoTablePlaneError: no table plane in the frame.
@@ -170,8 +187,9 @@ def perceive(frame: Frame, case=None, segmenter: Segmenter | None = None,
         return SceneResult(frame=frame.name, objects=objects, time_s=time.perf_counter() - t0,
                            heightmap=hm, plane=plane, segmenter=seg.name)
 
+    ref = np.asarray(case.start if reference is None else reference, dtype=float)
     assigned, extra, missing = match_objects(obs, case.objects, source=frame.name,
-                                             strict=strict)
+                                             strict=strict, reference=ref)
     by_spec = {j: i for i, j in assigned.items()}
     objects = []
     for j, spec in enumerate(case.objects):
@@ -181,6 +199,8 @@ def perceive(frame: Frame, case=None, segmenter: Segmenter | None = None,
         fit = fit_pose(masks[i], grid, spec.polygon, spec.symmetry,
                        cfg.coarse_step_deg, cfg.fine_step_deg, known=hm.valid,
                        viewpoint=np.asarray(frame.T_base_camera)[:2, 3])
+        pose = nearest_equivalent(fit.pose, spec.polygon, spec.symmetry,
+                                  _shape_symmetry(spec), ref[j, 2])
         if fit.score < cfg.min_score:
             if strict:
                 raise ObjectCountError(
@@ -190,7 +210,7 @@ def perceive(frame: Frame, case=None, segmenter: Segmenter | None = None,
             extra.append(i)
             missing.append(j)
             continue
-        objects.append(SceneObject(name=spec.name, pose=fit.pose, polygon=polys[i],
+        objects.append(SceneObject(name=spec.name, pose=pose, polygon=polys[i],
                                    height=obs[i].height, score=fit.score, mask=masks[i]))
     unmatched = [unnamed(i, f"obj{i}") for i in sorted(extra)]
     missing_names = [case.objects[j].name for j in sorted(missing)]

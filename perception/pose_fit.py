@@ -281,6 +281,48 @@ def refine_pose(mask: np.ndarray, grid: Grid, polygon: np.ndarray, pose: np.ndar
     return sol.x
 
 
+def shape_symmetry(polygon: np.ndarray, min_iou: float = 0.97) -> int:
+    """The rotational symmetry order of the polygon's *shape* about its area centroid:
+    the largest k in (6, 4, 3, 2) whose 2 pi / k rotation overlaps the polygon with IoU
+    >= ``min_iou``, else 1. A rectangle declared ``symmetry: 1`` still has shape symmetry
+    2: a camera cannot tell its two 180-degree-apart yaws apart."""
+    from shapely import affinity
+    from shapely.geometry import Polygon
+
+    poly = Polygon(np.asarray(polygon, dtype=float))
+    c = poly.centroid
+    for k in (6, 4, 3, 2):
+        rot = affinity.rotate(poly, 360.0 / k, origin=c)
+        inter = poly.intersection(rot).area
+        if inter / max(poly.union(rot).area, 1e-18) >= min_iou:
+            return k
+    return 1
+
+
+def nearest_equivalent(pose: np.ndarray, polygon: np.ndarray, symmetry: int,
+                       shape_k: int, reference_yaw: float) -> np.ndarray:
+    """Among the poses whose footprints look the same as ``pose``'s (rotations by
+    multiples of 2 pi / ``shape_k`` about the centroid), the one whose yaw is closest to
+    ``reference_yaw`` modulo the declared ``symmetry``; yaw then reduced into
+    ``(-pi/k, pi/k]`` (``k = symmetry``)."""
+    period = 2.0 * np.pi / max(int(symmetry), 1)
+    best, best_err = None, np.inf
+    for m in range(max(int(shape_k), 1)):
+        cand = equivalent_pose(pose, polygon, 1, pose[2])
+        cand = _rotate_about_centroid(cand, polygon, m * 2.0 * np.pi / shape_k)
+        d = np.mod(cand[2] - reference_yaw + period / 2.0, period) - period / 2.0
+        if abs(d) < best_err - 1e-9:
+            best, best_err = cand, abs(d)
+    return equivalent_pose(best, polygon, symmetry, float(reduce_yaw(best[2], symmetry)))
+
+
+def _rotate_about_centroid(pose: np.ndarray, polygon: np.ndarray, angle: float) -> np.ndarray:
+    c_o = polygon_centroid(np.asarray(polygon, dtype=float))
+    c_w = pose[:2] + _rotation(pose[2]) @ c_o
+    yaw = pose[2] + angle
+    return np.array([*(c_w - _rotation(yaw) @ c_o), yaw])
+
+
 def principal_yaw(mask: np.ndarray) -> float:
     """Major-axis direction (rad, modulo pi, in (-pi/2, pi/2]) of ``mask`` from its second
     moments, in the base frame (grid rows are +y, cols +x)."""

@@ -1,6 +1,6 @@
 """Record the replay-test frames in ``tests/data/frames/`` from the PyBullet mirror.
 
-This is a script, not a test. It builds five small cases by hand (seeded; shapes from
+This is a script, not a test. It builds six small cases by hand (seeded; shapes from
 :mod:`planning.shapes`), places each in :class:`robot.sim.backend.SimRobot` at its start
 arrangement, takes one frame from the observe pose with ``SimRobot.capture()`` (848x480
 D455-like RGB-D, camera 0.58 m above the workspace centre looking down) and saves, per
@@ -14,7 +14,9 @@ frame directory ``tests/data/frames/<name>/``:
 Frames: ``touching`` (objects in contact: split by colour and by a height step),
 ``nonconvex`` (L, T and star shapes), ``rotated`` (rectangles, a square and a convex
 shape at awkward yaws), ``border`` (objects against every workspace edge and a corner),
-``push_only`` (a large push-only slab with small objects around and against it).
+``push_only`` (a large push-only slab with small objects around and against it),
+``twins`` (identical uncoloured copies declared ``symmetry: 1``: identity and the
+180-degree yaw ambiguity are resolved by the reference, here the case's start).
 
 Usage (from the repository root)::
 
@@ -145,10 +147,21 @@ def case_push_only(rng: np.random.Generator) -> Case:
                      [ps, pa, [-0.25, -0.35, -0.4], [-0.22, -0.66, 1.1]])
 
 
+def case_twins() -> Case:
+    """Identical uncoloured copies, declared without symmetry although their shapes have
+    it: only the reference (the case's start) tells which copy is which and which of the
+    two look-alike yaws is meant."""
+    box = rect(0.10, 0.05)
+    objs = [obj(f"twin{i}", box, 0.05, None, 1) for i in range(3)]
+    objs.append(obj("twin_slab", rect(0.16, 0.10), 0.04, None, 1, push_only=True))
+    return make_case("twins", objs, [[-0.2, -0.4, 2.8], [0.1, -0.45, -0.4],
+                                     [-0.05, -0.65, -2.9], [0.25, -0.62, 1.9]])
+
+
 def build_cases() -> list[Case]:
     rng = np.random.default_rng(SEED)
     return [case_touching(), case_nonconvex(rng), case_rotated(rng), case_border(rng),
-            case_push_only(rng)]
+            case_push_only(rng), case_twins()]
 
 
 def record(case: Case, out: Path) -> Path:

@@ -57,3 +57,16 @@ def test_non_strict_reports_missing():
     obs = [_obs(SPECS[j], rng) for j in (3, 1)]
     assigned, unmatched, missing = match_objects(obs, SPECS, strict=False)
     assert assigned == {0: 3, 1: 1} and missing == [0, 2]
+
+
+def test_identical_copies_go_to_the_nearest_reference():
+    twin = [_spec("a", 0.10, 0.05, 0.05, (0.5, 0.5, 0.5)), _spec("b", 0.10, 0.05, 0.05, (0.5, 0.5, 0.5))]
+    rng = np.random.default_rng(4)
+    obs = [_obs(twin[0], rng), _obs(twin[1], rng)]
+    obs = [Observation(o.area, o.extents, o.height, o.color, np.array(c))
+           for o, c in zip(obs, [(0.3, -0.4), (-0.2, -0.6)])]
+    ref = np.array([[-0.19, -0.61, 0.0], [0.31, -0.41, 1.0]])
+    assigned, _, _ = match_objects(obs, twin, reference=ref)
+    assert assigned == {0: 1, 1: 0}
+    assigned, _, _ = match_objects(obs, twin, reference=ref[::-1])
+    assert assigned == {0: 0, 1: 1}

@@ -72,3 +72,24 @@ def test_mask_polygon_in_world_coordinates():
     assert abs(polygon_area(poly) - 0.0072) < 0.0072 * 0.06
     assert np.allclose(polygon_extents(poly), [0.06, 0.12], atol=0.004)
     assert np.isclose(np.degrees(principal_yaw(m)), np.degrees(0.4), atol=1.0)
+
+
+def test_shape_symmetry_orders():
+    from perception.pose_fit import shape_symmetry
+    assert shape_symmetry(L_SHAPE) == 1
+    assert shape_symmetry(RECT) == 2
+    assert shape_symmetry(SQUARE) == 4
+    hexagon = np.array([[np.cos(t), np.sin(t)] for t in np.arange(6) * np.pi / 3]) * 0.04
+    assert shape_symmetry(hexagon) == 6
+
+
+def test_nearest_equivalent_picks_the_reference_side():
+    from perception.pose_fit import nearest_equivalent
+    # A rectangle declared symmetry 1: the camera cannot tell yaw 0.3 from 0.3 + pi.
+    p = nearest_equivalent(np.array([0.2, -0.15, 0.3]), RECT, 1, 2, reference_yaw=3.3)
+    assert np.isclose(p[2], 0.3 + np.pi - 2 * np.pi) and np.allclose(p[:2], [0.2, -0.15])
+    p = nearest_equivalent(np.array([0.2, -0.15, 0.3]), RECT, 1, 2, reference_yaw=0.0)
+    assert np.isclose(p[2], 0.3)
+    # An L has no such ambiguity: the reference does not change the answer.
+    p = nearest_equivalent(np.array([0.2, -0.15, 0.3]), L_SHAPE, 1, 1, reference_yaw=3.3)
+    assert np.isclose(p[2], 0.3)

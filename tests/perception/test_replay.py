@@ -29,8 +29,8 @@ NOISE_DROP = 0.05        # fraction of pixels without depth
 HEIGHT_TOL = 0.004
 
 
-def test_five_frames_are_recorded():
-    assert set(FRAMES) >= {"touching", "nonconvex", "rotated", "border", "push_only"}
+def test_frames_are_recorded():
+    assert set(FRAMES) >= {"touching", "nonconvex", "rotated", "border", "push_only", "twins"}
     for name in FRAMES:
         size = sum(p.stat().st_size for p in (FRAMES_DIR / name).iterdir())
         assert size <= 1_000_000
