@@ -19,7 +19,7 @@ from perception.frame import Frame
 from perception.heightmap import Grid, Heightmap, render_heightmap
 from perception.matching import Observation, match_objects
 from perception.points import deproject
-from perception.polygons import mask_polygon, polygon_extents
+from perception.polygons import mask_polygon, polygon_area, polygon_extents
 from perception.pose_fit import fit_pose, nearest_equivalent, principal_yaw, shape_symmetry
 from perception.segmenters import HeightSegmenter, Segmenter
 from perception.table_plane import TablePlane, fit_table_plane
@@ -117,6 +117,27 @@ def _observation(mask: np.ndarray, hm: Heightmap, poly_world: np.ndarray,
     return Observation(area=area, extents=ext, height=top, color=color, centre=centre)
 
 
+def _split_merged(masks: list[np.ndarray], case, grid: Grid, seg: HeightSegmenter
+                  ) -> list[np.ndarray]:
+    """Fewer regions than case objects: cut the regions big enough to hold two objects
+    with the case's footprints (:func:`~perception.model_split.split_region`); keep the
+    result only if it finds the case's count."""
+    from perception.model_split import split_region
+
+    polys = [np.asarray(o.polygon, dtype=float) for o in case.objects]
+    areas = sorted(polygon_area(p) for p in polys)
+    two_smallest = (areas[0] + areas[1]) if len(areas) > 1 else np.inf
+    px = grid.pixel_size ** 2
+    out = []
+    for m in masks:
+        if m.sum() * px >= 0.9 * two_smallest:
+            out += split_region(m, polys, grid.pixel_size, case.n - len(masks) + 1,
+                                min_area=seg.min_area)
+        else:
+            out.append(m)
+    return out if len(out) == case.n else masks
+
+
 _SHAPE_K: dict[bytes, int] = {}
 
 
@@ -170,6 +191,10 @@ def perceive(frame: Frame, case=None, segmenter: Segmenter | None = None,
     grid = workspace_grid(case, cfg)
     hm = render_heightmap(pts, cols, plane, grid, max_height=cfg.max_height)
     masks = seg.segment(hm.height, hm.color, grid.pixel_size)
+    if (case is not None and len(masks) < case.n and isinstance(seg, HeightSegmenter)
+            and not seg.watershed):
+        # Too few regions: touching objects of the same colour and height.
+        masks = _split_merged(masks, case, grid, seg)
     polys = [mask_polygon(m, grid) for m in masks]
     obs = [_observation(m, hm, p, cfg) for m, p in zip(masks, polys)]
 

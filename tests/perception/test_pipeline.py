@@ -112,3 +112,15 @@ def test_object_off_the_workspace_is_named():
     with pytest.raises(OffWorkspaceError) as info:
         perceive(f, case)
     assert "object 'ell'" in info.value.one_line()
+
+
+def test_touching_look_alikes_are_split_when_the_case_says_two():
+    grey = (0.6, 0.6, 0.6)
+    objs = (ObjectSpec("sq", ("pick_place",), _rect(0.08, 0.08), 0.05, 4, grey),
+            ObjectSpec("bar", ("pick_place",), _rect(0.12, 0.05), 0.05, 2, grey))
+    start = np.array([[-0.05, -0.5, 0.0], [0.05, -0.5, 0.0]])   # touching, no gap
+    case = Case(name="lookalike", workspace=Workspace(-0.36, 0.42, -0.76, -0.24),
+                objects=objs, start=start, goal=start.copy())
+    f = render_prisms(objs, start)
+    assert len(perceive(f).objects) == 1          # one region without the case
+    check_poses(poses_for_case(perceive(f, case), case), case, start, 0.003, 3.0)
