@@ -33,7 +33,8 @@ from planning.planners import PlannerOptions, run_planner
 from robot.errors import RobotFault
 
 #: Planners that choose one action per search from the current state (the paper's PMMR):
-#: with ``replan="every"`` they are asked for one action at a time.
+#: with ``replan="every"`` they are asked for one action at a time (one search of their
+#: per-step budget), warm-started with the rest of their previous plan.
 ONLINE_PLANNERS = frozenset({"pmmr"})
 
 STOP_REASONS = ("solved", "max_actions", "no_plan", "not_solved", "robot_fault",
@@ -129,6 +130,8 @@ class Episode:
         self.robot_time_s = 0.0
         self.state: np.ndarray | None = None
         self.step = 0
+        #: the previous plan after its first action, as ``(obj, pose)`` moves
+        self.remainder: tuple = ()
 
     # -- pieces ----------------------------------------------------------------
     def _observe(self) -> np.ndarray:
@@ -150,6 +153,9 @@ class Episode:
     def _plan(self, state: np.ndarray, online: bool) -> Plan:
         left = self.settings.max_actions - len(self.executed)
         options = replace(self.settings.options, max_actions=1 if online else left)
+        if online and self.remainder:
+            # warm start: the rest of the previous plan, if it still solves from here
+            options = replace(options, extra={**options.extra, "incumbent": self.remainder})
         sub = replace(self.case, start=state.copy())
         plan = run_planner(self.settings.planner, sub, options)
         self.plan_time_s += plan.plan_time_s
@@ -213,6 +219,8 @@ class Episode:
                         reason = "no_plan"
                         break
                     plan_queue = list(plan.actions[:1] if s.replan == "every" else plan.actions)
+                    self.remainder = tuple((int(a.obj), tuple(float(v) for v in a.path[-1]))
+                                           for a in plan.actions[1:])
                 self._execute(plan_queue.pop(0))
                 self.step += 1
                 if s.replan == "every" or not plan_queue:

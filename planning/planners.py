@@ -44,7 +44,7 @@ PLANNER_OPTIONS: dict[str, set[str]] = {
     "hbfs": {"restarts", "step_budget_s"},
     "astar": set(),
     "pmmr": {"iterations", "depth", "base_reward", "c", "top_k", "rollouts_per_task",
-             "reuse_subtree", "widen_k", "widen_alpha"},
+             "reuse_subtree", "widen_k", "widen_alpha", "incumbent"},
 }
 
 

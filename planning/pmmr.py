@@ -72,6 +72,9 @@ class PMMRParams:
         rollouts_per_task: simulations per worker task (and per selected leaf).
         margin: safety margin (m) of placement and push checks.
         reuse_subtree: keep the executed child's subtree for the next step.
+        incumbent: a warm start: moves ``((obj, (x, y, yaw)), ...)`` believed to solve the
+            case from its start (e.g. the rest of the previous plan in a percept-plan-act
+            loop). When they still do, they are the first best complete plan.
     """
 
     seed: int = 0
@@ -91,6 +94,7 @@ class PMMRParams:
     rollouts_per_task: int = 4
     margin: float = DEFAULT_MARGIN
     reuse_subtree: bool = True
+    incumbent: tuple = ()
 
 
 # ----------------------------------------------------------------- workers
@@ -338,6 +342,7 @@ class PMMRSearch:
         step_times: list[float] = []
         root = self.make_node(case.start.copy(), 0, 0.0)
         self.start_bound = action_lower_bound(case).actions
+        self._adopt_incumbent()
         while not root.solved and len(actions) < p.max_actions:
             t0 = time.monotonic()
             bound = action_lower_bound(case, root.state).actions
@@ -369,6 +374,18 @@ class PMMRSearch:
             else:
                 root = self.make_node(child.state, child.depth, child.cost)
         return self._better_of(actions), step_times
+
+    def _adopt_incumbent(self) -> None:
+        """Take ``params.incumbent`` as the best complete plan if it still solves the case."""
+        moves = [(int(obj), np.asarray(pose, dtype=float)) for obj, pose in self.params.incumbent]
+        if not moves or self._materialise(moves, self.case.start.copy()) is None:
+            return
+        s, cost = self.case.start.copy(), 0.0
+        for obj, pose in moves:
+            cost += float(self.checker.cost_estimate(s, obj, pose[None])[0])
+            s[obj] = pose
+        self.best_complete, self.best_complete_cost = moves, cost
+        self.stats["incumbent_adopted"] = 1
 
     def _better_of(self, actions: list[Action]) -> list[Action]:
         """The executed plan, or the best complete plan seen if that is shorter (anytime)."""

@@ -127,3 +127,23 @@ def test_parallel_run_uses_workers_and_leaves_none_behind():
     assert report.valid and plan.solved, report.errors
     assert plan.extra["worker_pids"] >= 2
     assert set(p.pid for p in mp.active_children()) == before
+
+
+def test_a_valid_incumbent_warm_starts_the_search(small_case):
+    from planning.astar import AStarParams, plan_astar
+
+    reference = plan_astar(small_case, AStarParams(weights=(1.0,), pools=(2,)))
+    assert reference.solved
+    moves = tuple((a.obj, tuple(a.path[-1])) for a in reference.actions)
+    plan = plan_pmmr(small_case, PMMRParams(iterations=4, max_actions=1, incumbent=moves))
+    # the incumbent is taken as the best complete plan, so the plan is at least as short
+    assert plan.extra.get("incumbent_adopted") == 1
+    assert plan.solved and len(plan.actions) <= len(reference.actions)
+    assert validate_actions(small_case, plan.actions).valid
+
+
+def test_an_incumbent_that_no_longer_solves_is_ignored(small_case):
+    wrong = ((0, (0.5, 0.05, 0.0)),)  # moves one object somewhere: does not solve the case
+    plan = plan_pmmr(small_case, PMMRParams(iterations=4, max_actions=1, incumbent=wrong))
+    assert "incumbent_adopted" not in plan.extra
+    assert validate_actions(small_case, plan.actions).valid
