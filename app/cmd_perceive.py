@@ -23,7 +23,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="mask source (default: height; sam needs the 'sam' extra)")
     p.add_argument("--sam-checkpoint", default=None,
                    help="segment-anything checkpoint (.pth); without it SAM has random weights")
-    p.add_argument("--sam-model", default="vit_b", help="segment-anything model type (vit_b)")
+    p.add_argument("--sam-model", default=None,
+                   help="segment-anything model type: vit_b (default), vit_l or vit_h")
     p.add_argument("--json", dest="json_out", default=None, help="write remp-scene/1 JSON here")
     p.add_argument("--out", default=None, help="write an overlay picture (PNG) here")
     return p
@@ -33,6 +34,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``perceive``; returns the exit code. Raises RempError subclasses on failure."""
     from rich.console import Console
 
+    from perception.config import PerceptionConfig
     from perception.frame_io import load_frame, load_ground_truth
     from perception.pipeline import perceive
     from perception.segmenters import create_segmenter
@@ -43,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     options = {}
     if args.segmenter == "sam":
         options = {"checkpoint": args.sam_checkpoint, "model_type": args.sam_model}
-    segmenter = create_segmenter(args.segmenter, **options)
+    segmenter = create_segmenter(args.segmenter, config=PerceptionConfig(), **options)
     result = perceive(frame, case, segmenter=segmenter, strict=False)
     console = Console()
     truth = _truth(load_ground_truth(args.frame_dir), case)

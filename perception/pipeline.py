@@ -23,6 +23,7 @@ from perception.polygons import mask_polygon, polygon_area, polygon_extents
 from perception.pose_fit import fit_pose, nearest_equivalent, principal_yaw, shape_symmetry
 from perception.segmenters import HeightSegmenter, Segmenter
 from perception.table_plane import TablePlane, fit_table_plane
+from planning.errors import BadInputError
 
 FORMAT = "remp-scene/1"
 
@@ -101,8 +102,7 @@ class SceneResult:
                 "off_workspace": list(self.off_workspace)}
 
 
-def _observation(mask: np.ndarray, hm: Heightmap, poly_world: np.ndarray,
-                 cfg: PerceptionConfig) -> Observation:
+def _observation(mask: np.ndarray, hm: Heightmap, cfg: PerceptionConfig) -> Observation:
     hs = hm.height[mask]
     hs = hs[np.isfinite(hs)]
     top = float(np.percentile(hs, cfg.top_percentile)) if hs.size else 0.0
@@ -196,7 +196,7 @@ def perceive(frame: Frame, case=None, segmenter: Segmenter | None = None,
         # Too few regions: touching objects of the same colour and height.
         masks = _split_merged(masks, case, grid, seg)
     polys = [mask_polygon(m, grid) for m in masks]
-    obs = [_observation(m, hm, p, cfg) for m, p in zip(masks, polys)]
+    obs = [_observation(m, hm, cfg) for m in masks]
 
     def unnamed(i: int, name: str) -> SceneObject:
         m = masks[i]
@@ -213,6 +213,9 @@ def perceive(frame: Frame, case=None, segmenter: Segmenter | None = None,
                            heightmap=hm, plane=plane, segmenter=seg.name)
 
     ref = np.asarray(case.start if reference is None else reference, dtype=float)
+    if ref.shape != (case.n, 3) or not np.all(np.isfinite(ref)):
+        raise BadInputError(f"reference must be {case.n} finite poses [x, y, yaw], got shape "
+                            f"{ref.shape}", source=frame.name, field="reference")
     assigned, extra, missing = match_objects(obs, case.objects, source=frame.name,
                                              strict=strict, reference=ref)
     by_spec = {j: i for i, j in assigned.items()}

@@ -9,9 +9,11 @@ from perception.segmenters.height import HeightSegmenter
 __all__ = ["Segmenter", "HeightSegmenter", "clean_mask", "create_segmenter"]
 
 
-def create_segmenter(name: str, **options) -> Segmenter:
+def create_segmenter(name: str, config=None, **options) -> Segmenter:
     """``"height"`` -> :class:`HeightSegmenter`, ``"sam"`` -> :class:`SamSegmenter`.
 
+    ``config`` (a :class:`~perception.config.PerceptionConfig`) gives SAM's checkpoint,
+    model type and prompt grid; ``options`` override any field.
     Raises :class:`~planning.errors.BadInputError` (field ``--segmenter``) for other names.
     """
     from planning.errors import BadInputError
@@ -20,5 +22,9 @@ def create_segmenter(name: str, **options) -> Segmenter:
         return HeightSegmenter(**options)
     if name == "sam":
         from perception.segmenters.sam import SamSegmenter
+        if config is not None:
+            defaults = {"checkpoint": config.sam_checkpoint, "model_type": config.sam_model_type,
+                        "points_per_side": config.sam_points_per_side}
+            options = {**defaults, **{k: v for k, v in options.items() if v is not None}}
         return SamSegmenter(**options)
     raise BadInputError(f"unknown segmenter {name!r}; choose height or sam", source="--segmenter")

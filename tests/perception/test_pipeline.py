@@ -124,3 +124,9 @@ def test_touching_look_alikes_are_split_when_the_case_says_two():
     f = render_prisms(objs, start)
     assert len(perceive(f).objects) == 1          # one region without the case
     check_poses(poses_for_case(perceive(f, case), case), case, start, 0.003, 3.0)
+
+
+def test_bad_reference_is_bad_input(frame):
+    from planning.errors import BadInputError
+    with pytest.raises(BadInputError, match="reference"):
+        perceive(frame, _case(), reference=np.zeros((2, 3)))

@@ -93,3 +93,12 @@ def test_sam_end_to_end_on_a_recorded_frame_random_weights():
     doc = json.loads(json.dumps(res.to_dict()))
     assert doc["format"] == "remp-scene/1" and doc["segmenter"] == "sam"
     assert len(doc["objects"]) + len(doc["missing"]) == case.n
+
+
+def test_config_supplies_sam_settings():
+    from perception.config import PerceptionConfig
+    cfg = PerceptionConfig(sam_checkpoint="/ckpt/sam_vit_b.pth", sam_points_per_side=8)
+    seg = create_segmenter("sam", config=cfg)
+    assert (seg.checkpoint, seg.model_type, seg.points_per_side) == ("/ckpt/sam_vit_b.pth",
+                                                                      "vit_b", 8)
+    assert create_segmenter("sam", config=cfg, model_type="vit_l").model_type == "vit_l"
