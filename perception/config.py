@@ -43,8 +43,8 @@ class PerceptionConfig:
     seed: int = 0
     top_percentile: float = 90.0
     workspace_tolerance: float = 0.006
-    coarse_step_deg: float = 3.0
-    fine_step_deg: float = 0.25
+    coarse_step_deg: float = 5.0
+    fine_step_deg: float = 1.0
     min_score: float = 0.75
     sam_checkpoint: str | None = None
     sam_model_type: str = "vit_b"

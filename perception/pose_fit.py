@@ -86,6 +86,7 @@ class _Scorer:
         crop[rr, cc] = 1
         self.mask = crop.astype(bool)
         self.maskf = self.mask.astype(np.float32)
+        self._inside = self._outside = None
         # Pixels without data (occluded) count neither for nor against the model.
         if known is None:
             self.weight = np.ones_like(self.maskf)
@@ -107,10 +108,20 @@ class _Scorer:
         return self.canvas.astype(np.float32) * np.float32(1.0 / 255.0)
 
     def iou(self, theta: float) -> float:
-        """Soft IoU: sum(min(model, mask)) / sum(max(model, mask))."""
-        model = self.raster(theta)
-        inter = float((np.minimum(model, self.maskf) * self.weight).sum())
-        union = float((np.maximum(model, self.maskf) * self.weight).sum())
+        """Soft IoU: sum(min(model, mask) w) / sum(max(model, mask) w), w the pixel weights.
+
+        With a binary mask, min = model * mask and max = mask + model * (1 - mask), so both
+        sums are dot products with precomputed weight images.
+        """
+        if self._inside is None:
+            w = self.weight.ravel()
+            m = self.maskf.ravel()
+            self._inside = (w * m).astype(np.float32)
+            self._outside = (w * (1.0 - m)).astype(np.float32)
+            self._mask_sum = float(self._inside.sum())
+        model = self.raster(theta).ravel()
+        inter = float(model @ self._inside)
+        union = self._mask_sum + float(model @ self._outside)
         return inter / union if union else 0.0
 
     def iou_at(self, pose: np.ndarray) -> float:
@@ -173,7 +184,7 @@ def _crop(img: np.ndarray, r0: int, c0: int, r1: int, c1: int) -> np.ndarray:
 
 
 def fit_pose(mask: np.ndarray, grid: Grid, polygon: np.ndarray, symmetry: int = 1,
-             coarse_step_deg: float = 3.0, fine_step_deg: float = 0.25,
+             coarse_step_deg: float = 5.0, fine_step_deg: float = 1.0,
              known: np.ndarray | None = None, viewpoint: np.ndarray | None = None
              ) -> PoseFit:
     """Fit the SE(2) pose of ``polygon`` (object frame, ``(m, 2)`` m) to ``mask``.
