@@ -19,6 +19,9 @@ class PerceptionConfig:
         plane_threshold: RANSAC inlier distance (m).
         plane_iterations: RANSAC iterations.
         plane_sample: points given to RANSAC (a seeded random subset).
+        max_table_offset: the fitted plane must pass within this distance (m) of the
+            nominal table top z = 0 under the workspace centre (else a large object's top
+            was taken for the table, or the calibration is off).
         seed: seed of every random choice in perception.
         top_percentile: the object's height is this percentile of its mask's heights.
         workspace_tolerance: a fitted footprint may leave the workspace by this much (m)
@@ -40,6 +43,7 @@ class PerceptionConfig:
     plane_threshold: float = 0.004
     plane_iterations: int = 300
     plane_sample: int = 20000
+    max_table_offset: float = 0.03
     seed: int = 0
     top_percentile: float = 90.0
     workspace_tolerance: float = 0.006

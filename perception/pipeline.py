@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from perception.config import PerceptionConfig
-from perception.errors import ObjectCountError, OffWorkspaceError, PerceptionError
+from perception.errors import (NoTablePlaneError, ObjectCountError, OffWorkspaceError,
+                               PerceptionError)
 from perception.frame import Frame
 from perception.heightmap import Grid, Heightmap, render_heightmap
 from perception.matching import Observation, match_objects
@@ -189,6 +190,12 @@ def perceive(frame: Frame, case=None, segmenter: Segmenter | None = None,
                             num_iterations=cfg.plane_iterations, sample_size=cfg.plane_sample,
                             seed=cfg.seed, source=frame.name)
     grid = workspace_grid(case, cfg)
+    x0, x1, y0, y1 = grid.bounds
+    centre_h = -float(plane.height_above(np.array([[(x0 + x1) / 2, (y0 + y1) / 2, 0.0]]))[0])
+    if abs(centre_h) > cfg.max_table_offset:
+        raise NoTablePlaneError(f"the plane found lies {centre_h * 1000:+.0f} mm from the "
+                                f"nominal table top z = 0 (limit {cfg.max_table_offset * 1000:.0f}"
+                                f" mm)", source=frame.name, field="table_plane")
     hm = render_heightmap(pts, cols, plane, grid, max_height=cfg.max_height)
     masks = seg.segment(hm.height, hm.color, grid.pixel_size)
     if (case is not None and len(masks) < case.n and isinstance(seg, HeightSegmenter)

@@ -130,3 +130,12 @@ def test_bad_reference_is_bad_input(frame):
     from planning.errors import BadInputError
     with pytest.raises(BadInputError, match="reference"):
         perceive(frame, _case(), reference=np.zeros((2, 3)))
+
+
+def test_a_raised_table_is_rejected(frame):
+    import dataclasses
+    from perception.errors import NoTablePlaneError
+    T = np.array(frame.T_base_camera, dtype=float)
+    T[2, 3] += 0.05                      # the camera thinks it is 5 cm higher than it is
+    with pytest.raises(NoTablePlaneError, match="nominal table top"):
+        perceive(dataclasses.replace(frame, T_base_camera=T), _case())
