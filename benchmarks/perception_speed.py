@@ -11,7 +11,8 @@ Default: every recorded ``remp-frame/1`` directory with ground truth under ``--f
 captures fresh frames with the PyBullet mirror (``robot.sim.backend.SimRobot``), one with
 the objects at the case's start and one at its goal, for every case file given (``.yaml``
 or the paper's ``.txt``; directories are searched for both); perception gets that state as
-its ``reference`` (what a run loop knows from its previous step).
+its ``reference`` (what a run loop knows from its previous step; ``--no-reference``
+leaves perception with the case's start, which is all it has for a first observation).
 
 Each frame is perceived once as a warm-up (which also pays the one-off ``import open3d``),
 then ``perceive(frame, case)`` + ``poses_for_case`` are timed ``--repeats`` times (wall
@@ -78,12 +79,16 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--segmenter", default="height")
     ap.add_argument("--noise", action="store_true")
+    ap.add_argument("--no-reference", action="store_true",
+                    help="do not give perception the state the objects were put in")
     args = ap.parse_args(argv)
     seg = create_segmenter(args.segmenter)
     all_times, cpu_times = [], []
     worst_pos, worst_yaw, n_frames, n_objects, n_incomplete = 0.0, 0.0, 0, 0, 0
     source = simulated(args.sim) if args.sim else recorded(Path(args.frames))
     for k, (label, frame, case, truth, reference) in enumerate(source):
+        if args.no_reference:
+            reference = None
         if args.noise:
             frame = add_depth_noise(frame, seed=100 + k)
         result = perceive(frame, case, segmenter=seg, strict=False, reference=reference)

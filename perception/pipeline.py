@@ -21,7 +21,7 @@ from perception.heightmap import Grid, Heightmap, render_heightmap
 from perception.matching import Observation, match_objects
 from perception.points import deproject
 from perception.polygons import mask_polygon, polygon_area, polygon_extents
-from perception.pose_fit import fit_pose, nearest_equivalent, principal_yaw, shape_symmetry
+from perception.pose_fit import fit_pose, nearest_equivalent, principal_yaw, yaw_ambiguities
 from perception.segmenters import HeightSegmenter, Segmenter
 from perception.table_plane import TablePlane, fit_table_plane
 from planning.errors import BadInputError
@@ -139,15 +139,15 @@ def _split_merged(masks: list[np.ndarray], case, grid: Grid, seg: HeightSegmente
     return out if len(out) == case.n else masks
 
 
-_SHAPE_K: dict[bytes, int] = {}
+_AMBIGUITIES: dict[bytes, np.ndarray] = {}
 
 
-def _shape_symmetry(spec) -> int:
-    """:func:`shape_symmetry` of a case object's polygon, cached by its vertices."""
+def _yaw_ambiguities(spec) -> np.ndarray:
+    """:func:`yaw_ambiguities` of a case object's polygon, cached by its vertices."""
     key = np.ascontiguousarray(spec.polygon, dtype=float).tobytes()
-    if key not in _SHAPE_K:
-        _SHAPE_K[key] = shape_symmetry(spec.polygon)
-    return _SHAPE_K[key]
+    if key not in _AMBIGUITIES:
+        _AMBIGUITIES[key] = yaw_ambiguities(spec.polygon)
+    return _AMBIGUITIES[key]
 
 
 def workspace_grid(case, cfg: PerceptionConfig) -> Grid:
@@ -172,8 +172,9 @@ def perceive(frame: Frame, case=None, segmenter: Segmenter | None = None,
         reference: ``(n, 3)`` poses where the case's objects are believed to be (in a
             percept-plan-act loop: the previous state); default the case's start. A camera
             cannot tell identical copies apart, nor the yaws of a shape that looks the
-            same rotated (a rectangle declared ``symmetry: 1``): such ties go to the
-            assignment and the yaw closest to the reference.
+            same rotated (a rectangle declared ``symmetry: 1``, a nearly round polygon):
+            such ties go to the assignment and the yaw closest to the reference
+            (:func:`~perception.pose_fit.yaw_ambiguities`).
 
     Raises:
         NoTablePlaneError: no table plane in the frame.
@@ -235,7 +236,7 @@ def perceive(frame: Frame, case=None, segmenter: Segmenter | None = None,
                        cfg.coarse_step_deg, cfg.fine_step_deg, known=hm.valid,
                        viewpoint=np.asarray(frame.T_base_camera)[:2, 3])
         pose = nearest_equivalent(fit.pose, spec.polygon, spec.symmetry,
-                                  _shape_symmetry(spec), ref[j, 2])
+                                  _yaw_ambiguities(spec), ref[j, 2])
         if fit.score < cfg.min_score:
             if strict:
                 raise ObjectCountError(

@@ -310,17 +310,44 @@ def shape_symmetry(polygon: np.ndarray, min_iou: float = 0.97) -> int:
     return 1
 
 
+def yaw_ambiguities(polygon: np.ndarray, min_iou: float = 0.975, step_deg: float = 2.0
+                    ) -> np.ndarray:
+    """Rotations (rad, about the area centroid, in [0, 2 pi)) that a camera cannot tell
+    from no rotation: 0 and every local maximum of the polygon's self-overlap profile
+    IoU(P, rot(P, a)) that reaches ``min_iou``. A rectangle gives {0, pi}; a nearly round
+    decagon gives ten; an L gives {0}."""
+    from shapely import affinity
+    from shapely.geometry import Polygon
+
+    poly = Polygon(np.asarray(polygon, dtype=float))
+    c = poly.centroid
+    angles = np.arange(0.0, 360.0, step_deg)
+
+    def self_iou(a: float) -> float:
+        rot = affinity.rotate(poly, a, origin=c)
+        return poly.intersection(rot).area / max(poly.union(rot).area, 1e-18)
+
+    prof = np.array([1.0] + [self_iou(a) for a in angles[1:]])
+    out = [0.0]
+    n = len(angles)
+    for i in range(1, n):
+        if prof[i] >= min_iou and prof[i] >= prof[i - 1] and prof[i] >= prof[(i + 1) % n]:
+            fine = angles[i] + np.arange(-step_deg, step_deg + 1e-9, 0.25)
+            best = fine[int(np.argmax([self_iou(a) for a in fine]))]
+            out.append(np.radians(best))
+    return np.array(out)
+
+
 def nearest_equivalent(pose: np.ndarray, polygon: np.ndarray, symmetry: int,
-                       shape_k: int, reference_yaw: float) -> np.ndarray:
+                       offsets: np.ndarray, reference_yaw: float) -> np.ndarray:
     """Among the poses whose footprints look the same as ``pose``'s (rotations by
-    multiples of 2 pi / ``shape_k`` about the centroid), the one whose yaw is closest to
-    ``reference_yaw`` modulo the declared ``symmetry``; yaw then reduced into
+    ``offsets`` about the centroid, see :func:`yaw_ambiguities`), the one whose yaw is
+    closest to ``reference_yaw`` modulo the declared ``symmetry``; yaw then reduced into
     ``(-pi/k, pi/k]`` (``k = symmetry``)."""
     period = 2.0 * np.pi / max(int(symmetry), 1)
     best, best_err = None, np.inf
-    for m in range(max(int(shape_k), 1)):
-        cand = equivalent_pose(pose, polygon, 1, pose[2])
-        cand = _rotate_about_centroid(cand, polygon, m * 2.0 * np.pi / shape_k)
+    for a in np.atleast_1d(offsets):
+        cand = _rotate_about_centroid(np.asarray(pose, dtype=float), polygon, float(a))
         d = np.mod(cand[2] - reference_yaw + period / 2.0, period) - period / 2.0
         if abs(d) < best_err - 1e-9:
             best, best_err = cand, abs(d)

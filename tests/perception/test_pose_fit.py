@@ -86,10 +86,19 @@ def test_shape_symmetry_orders():
 def test_nearest_equivalent_picks_the_reference_side():
     from perception.pose_fit import nearest_equivalent
     # A rectangle declared symmetry 1: the camera cannot tell yaw 0.3 from 0.3 + pi.
-    p = nearest_equivalent(np.array([0.2, -0.15, 0.3]), RECT, 1, 2, reference_yaw=3.3)
+    from perception.pose_fit import yaw_ambiguities
+    assert np.allclose(yaw_ambiguities(RECT), [0.0, np.pi])
+    assert np.allclose(yaw_ambiguities(SQUARE), np.arange(4) * np.pi / 2)
+    assert np.allclose(yaw_ambiguities(L_SHAPE), [0.0])
+    off = yaw_ambiguities(RECT)
+    p = nearest_equivalent(np.array([0.2, -0.15, 0.3]), RECT, 1, off, reference_yaw=3.3)
     assert np.isclose(p[2], 0.3 + np.pi - 2 * np.pi) and np.allclose(p[:2], [0.2, -0.15])
-    p = nearest_equivalent(np.array([0.2, -0.15, 0.3]), RECT, 1, 2, reference_yaw=0.0)
+    p = nearest_equivalent(np.array([0.2, -0.15, 0.3]), RECT, 1, off, reference_yaw=0.0)
     assert np.isclose(p[2], 0.3)
     # An L has no such ambiguity: the reference does not change the answer.
-    p = nearest_equivalent(np.array([0.2, -0.15, 0.3]), L_SHAPE, 1, 1, reference_yaw=3.3)
+    p = nearest_equivalent(np.array([0.2, -0.15, 0.3]), L_SHAPE, 1, [0.0], reference_yaw=3.3)
     assert np.isclose(p[2], 0.3)
+    # A nearly round decagon: ten look-alike yaws, 36 degrees apart.
+    t = np.arange(10) * np.pi / 5
+    deca = np.c_[0.045 * np.cos(t), 0.0445 * np.sin(t)]
+    assert len(yaw_ambiguities(deca)) >= 5
