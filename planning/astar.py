@@ -94,6 +94,9 @@ class AStarParams:
         pools: buffer poses per object in each round.
         grid_resolution: cell size (m) of the push C-space grids.
         yaw_bins: yaw slices of the push C-space grids.
+        filter_resolution, filter_yaw_bins: cell size (m) and yaw slices of the coarser
+            C-space grids that filter buffer poses of push-only objects by reachability
+            (``None``: the fine grids); the fine grids still decide every executed push.
         guided: rounds of weight > 1 are steered by
             :meth:`AStarSearch.corridor_penalty` as well (weight-1 rounds never are).
     """
@@ -108,6 +111,8 @@ class AStarParams:
     grid_resolution: float = 0.005
     yaw_bins: int = 36
     guided: bool = True
+    filter_resolution: float | None = 0.01
+    filter_yaw_bins: int = 24
 
 
 @dataclass(eq=False)
@@ -153,6 +158,10 @@ class AStarSearch:
                           ompl_timeout_s=OMPL_TIMEOUT_S,
                           grid_resolution=params.grid_resolution, yaw_bins=params.yaw_bins)
         self.checker = MoveChecker(case, margin=params.margin, push_motion=push)
+        #: a coarser push C-space, only to filter buffer poses by reachability (cheap)
+        self.filter_push = push if params.filter_resolution is None else PushMotion(
+            case, margin=params.margin, seed=params.seed + 2, use_ompl=False,
+            grid_resolution=params.filter_resolution, yaw_bins=params.filter_yaw_bins)
         self.goal_polys = np.asarray(case.footprints(case.goal), dtype=object)
         self._h_cache: dict[bytes, int] = {}
         self._succ_cache: dict[tuple, list] = {}
@@ -263,7 +272,7 @@ class AStarSearch:
         any (its yes almost always yields a path), else by the optimistic C-space grid.
         Filtering here keeps unreachable buffers from failing one by one in lazy checks."""
         for conservative in (True, False):
-            reach = self.checker.push.reachable(state, j, poses, conservative=conservative)
+            reach = self.filter_push.reachable(state, j, poses, conservative=conservative)
             if reach.any():
                 return poses[reach]
         return poses[:0]
