@@ -163,6 +163,8 @@ class SimRobot:
         """Disconnect the physics client (idempotent)."""
         if self.client is not None:
             try:
+                if self.scene is not None:
+                    self.scene.close()
                 self.client.disconnect()
             finally:
                 self.client = None
@@ -255,7 +257,8 @@ class SimRobot:
         name = self.case.objects[action.obj].name
         self.home()
         self._before = self.scene.poses()
-        self._last_wp = None
+        # home() left the arm exactly at the home joints, tool yaw HOME_TOOL_YAW
+        self._last_wp = ToolWaypoint(np.asarray(self.time_model.home, dtype=float), HOME_TOOL_YAW)
         self._cup_collides_with(action.obj, False)
         try:
             phases = plan_action(action, self.case, self.time_model, HOME_TOOL_YAW)
@@ -318,13 +321,8 @@ class SimRobot:
         target = self.scene.objects[action.obj].body
         if phase.kind == MOVE:
             # start from the previous phase's planned (unwrapped) yaw, so that a wrist turn
-            # goes the way the plan says; at the first phase, from the current tool yaw
+            # goes the way the plan says (the first phase starts at home)
             wp = self._last_wp
-            if wp is None:
-                pose = self.tool_pose()
-                end_yaw = phase.segments[0].end.yaw
-                yaw = end_yaw + float(np.angle(np.exp(1j * (np.arctan2(pose[1, 0], pose[0, 0]) - end_yaw))))
-                wp = ToolWaypoint(pose[:3, 3].copy(), yaw)
             for seg in phase.segments:
                 for sample in segment_samples(wp, seg.end, seg.seconds, PHYSICS_DT, seg.t_acc):
                     self._step_to(sample, target, name)

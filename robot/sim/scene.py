@@ -3,15 +3,17 @@
 Frames: the world frame is the robot base frame (z up); the table top is the plane
 ``z = table_z``. An object's pose is SE(2) ``[x, y, yaw]`` of its object frame (the case
 polygon's frame, origin = suction point) on the table; the object is the polygon
-extruded from the table top to its ``height`` (m). A concave polygon becomes one
-multibody whose base and fixed child links each carry one convex piece
-(:func:`robot.sim.convex.convex_pieces`); the visual is one (possibly concave) prism
-mesh on the base. Each body's frame is its centre of mass, offset from the object frame
+extruded from the table top to its ``height`` (m), one rigid body per object. A concave
+polygon's collision shape is a compound of convex prisms
+(:func:`robot.sim.convex.convex_pieces`, written as OBJ files to a temporary folder);
+the visual is one (possibly concave) prism mesh. Each body's frame is its centre of mass, offset from the object frame
 by ``T_obj_com`` (translation to the polygon centroid at half height).
 """
 from __future__ import annotations
 
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import shapely
@@ -35,6 +37,9 @@ OBJECT_FRICTION = 0.5
 #: objects creep in yaw (about 0.25 deg per 30 s measured, 0.015 deg with these values).
 OBJECT_SPINNING_FRICTION = 0.02
 OBJECT_ROLLING_FRICTION = 0.001
+#: Collision margin (m) of the object shapes. Bullet's default (about 1 mm per shape) makes
+#: objects touch 2 mm before their surfaces meet and float 1 mm above the table.
+OBJECT_COLLISION_MARGIN = 0.0002
 #: Object density (kg/m^3): light objects (pick-n-place allowed) and push-only ones.
 LIGHT_DENSITY = 500.0
 HEAVY_DENSITY = 1200.0
@@ -69,6 +74,18 @@ def _prism_mesh(polygon: np.ndarray, height: float, offset: np.ndarray):
         add([[*p, 0.0], [*q, height], [*p, height]], n)
     verts = (np.asarray(verts) - offset).tolist()
     return verts, idx, np.asarray(norms).tolist()
+
+
+def _write_prism_obj(path: Path, piece: np.ndarray, height: float, offset: np.ndarray) -> None:
+    """Write a convex prism (``piece`` ``(k, 2)`` extruded to ``height``, shifted by
+    ``-offset``) as a Wavefront OBJ file; PyBullet takes its convex hull."""
+    k = len(piece)
+    v = np.vstack([np.c_[piece, np.zeros(k)], np.c_[piece, np.full(k, height)]]) - offset
+    lines = [f"v {x:.9f} {y:.9f} {z:.9f}" for x, y, z in v]
+    lines.append("f " + " ".join(str(i + 1) for i in reversed(range(k))))
+    lines.append("f " + " ".join(str(k + i + 1) for i in range(k)))
+    lines += [f"f {i + 1} {(i + 1) % k + 1} {k + (i + 1) % k + 1} {k + i + 1}" for i in range(k)]
+    path.write_text("\n".join(lines) + "\n")
 
 
 def _ccw(polygon) -> np.ndarray:
@@ -110,6 +127,8 @@ class Scene:
         self.client = client
         self.case = case
         self.table_z = float(table_z)
+        #: folder of the objects' convex-piece OBJ files (removed by :meth:`close`)
+        self._mesh_dir = tempfile.TemporaryDirectory(prefix="remp_scene_")
         self.table = self._add_table(case.workspace)
         self.outline = self._add_outline(case.workspace)
         self.objects: list[SceneObject] = [self._add_object(i, o) for i, o in enumerate(case.objects)]
@@ -148,33 +167,27 @@ class Scene:
         com = np.array([poly.centroid.x, poly.centroid.y, h / 2])
         density = LIGHT_DENSITY if spec.can_pick else HEAVY_DENSITY
         mass = float(density * poly.area * h)
-        pieces = convex_pieces(polygon)
-        cols = []
-        for piece in pieces:
-            v = np.vstack([np.c_[piece, np.zeros(len(piece))], np.c_[piece, np.full(len(piece), h)]])
-            cols.append(p.createCollisionShape(p.GEOM_MESH, vertices=(v - com).tolist()))
+        files = []
+        for k, piece in enumerate(convex_pieces(polygon)):
+            path = Path(self._mesh_dir.name) / f"object{index}_piece{k}.obj"
+            _write_prism_obj(path, piece, h, com)
+            files.append(str(path))
+        col = p.createCollisionShapeArray([p.GEOM_MESH] * len(files), fileNames=files)
         rgb = spec.color if spec.color is not None else DEFAULT_COLORS[index % len(DEFAULT_COLORS)]
         verts, idx, norms = _prism_mesh(polygon, h, com)
         vis = p.createVisualShape(p.GEOM_MESH, vertices=verts, indices=idx, normals=norms,
                                   rgbaColor=[*rgb, 1.0])
-        areas = np.array([Polygon(pc).area for pc in pieces])
-        masses = mass * areas / areas.sum()
-        n_links = len(pieces) - 1
-        body = p.createMultiBody(
-            baseMass=float(masses[0]), baseCollisionShapeIndex=cols[0],
-            baseVisualShapeIndex=vis, basePosition=[0, 0, 5.0 + index],
-            linkMasses=[float(m) for m in masses[1:]],
-            linkCollisionShapeIndices=cols[1:], linkVisualShapeIndices=[-1] * n_links,
-            linkPositions=[[0, 0, 0]] * n_links, linkOrientations=[[0, 0, 0, 1]] * n_links,
-            linkInertialFramePositions=[[0, 0, 0]] * n_links,
-            linkInertialFrameOrientations=[[0, 0, 0, 1]] * n_links,
-            linkParentIndices=[0] * n_links, linkJointTypes=[p.JOINT_FIXED] * n_links,
-            linkJointAxis=[[0, 0, 1]] * n_links)
-        for link in range(-1, n_links):
-            p.changeDynamics(body, link, lateralFriction=OBJECT_FRICTION,
-                             spinningFriction=OBJECT_SPINNING_FRICTION,
-                             rollingFriction=OBJECT_ROLLING_FRICTION)
+        body = p.createMultiBody(baseMass=mass, baseCollisionShapeIndex=col,
+                                 baseVisualShapeIndex=vis, basePosition=[0, 0, 5.0 + index])
+        p.changeDynamics(body, -1, lateralFriction=OBJECT_FRICTION,
+                         spinningFriction=OBJECT_SPINNING_FRICTION,
+                         rollingFriction=OBJECT_ROLLING_FRICTION,
+                         collisionMargin=OBJECT_COLLISION_MARGIN)
         return SceneObject(spec.name, body, com, h, mass)
+
+    def close(self) -> None:
+        """Remove the temporary mesh files (the bodies live on in the client)."""
+        self._mesh_dir.cleanup()
 
     # -- poses ----------------------------------------------------------------------
     @property

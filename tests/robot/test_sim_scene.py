@@ -21,7 +21,9 @@ def scene(demo_case):
     client.setPhysicsEngineParameter(fixedTimeStep=1 / 240, numSolverIterations=50,
                                      deterministicOverlappingPairs=1)
     client.setGravity(0, 0, -9.81)
-    yield Scene(client, demo_case)
+    scene = Scene(client, demo_case)
+    yield scene
+    scene.close()
     client.disconnect()
 
 
@@ -29,9 +31,11 @@ def test_bodies_per_object(scene, demo_case):
     assert len(scene.objects) == demo_case.n
     for spec, obj in zip(demo_case.objects, scene.objects):
         assert obj.name == spec.name and obj.height == spec.height and obj.mass > 0
-        # one multibody; one convex piece per link (base included)
-        assert scene.client.getNumJoints(obj.body) == len(convex_pieces(spec.polygon)) - 1
-    assert any(scene.client.getNumJoints(o.body) > 0 for o in scene.objects)   # L3, T4 concave
+        # one rigid body whose compound shape has one convex piece per part
+        assert scene.client.getNumJoints(obj.body) == 0
+        shapes = scene.client.getCollisionShapeData(obj.body, -1)
+        assert len(shapes) == len(convex_pieces(spec.polygon))
+    assert len(convex_pieces(demo_case.objects[demo_case.index("L3")].polygon)) > 1
 
 
 def test_pose_round_trip_and_heights(scene, demo_case):
