@@ -16,6 +16,8 @@ class PerceptionConfig:
         default_workspace: ``(x_min, x_max, y_min, y_max)`` (m) used without a case.
         max_height: points higher than this above the table (m) are ignored.
         max_depth: depths beyond this (m) are invalid.
+        flying_jump: depth edges (m) whose in-between "flying" pixels are dropped
+            (:func:`perception.points.flying_pixels`); ``None`` keeps them.
         plane_threshold: RANSAC inlier distance (m).
         plane_iterations: RANSAC iterations.
         plane_sample: points given to RANSAC (a seeded random subset).
@@ -27,6 +29,8 @@ class PerceptionConfig:
         workspace_tolerance: a fitted footprint may leave the workspace by this much (m)
             before :class:`~perception.errors.OffWorkspaceError` is raised.
         coarse_step_deg, fine_step_deg: yaw search steps of the pose fit (degrees).
+        top_tolerance: for the pose fit, mask pixels further than this (m) from the
+            object's top height are treated as unknown (flying pixels, a neighbour's edge).
         min_score: a matched object whose fitted polygon overlaps its mask less than this
             (IoU) is rejected: it does not look like the case's object.
         sam_checkpoint: path of a segment-anything checkpoint (``.pth``), or ``None``
@@ -40,6 +44,7 @@ class PerceptionConfig:
     default_workspace: tuple[float, float, float, float] = PAPER_WORKSPACE
     max_height: float = 0.30
     max_depth: float = 3.0
+    flying_jump: float | None = 0.01
     plane_threshold: float = 0.004
     plane_iterations: int = 300
     plane_sample: int = 20000
@@ -49,6 +54,7 @@ class PerceptionConfig:
     workspace_tolerance: float = 0.006
     coarse_step_deg: float = 5.0
     fine_step_deg: float = 1.0
+    top_tolerance: float = 0.012
     min_score: float = 0.75
     sam_checkpoint: str | None = None
     sam_model_type: str = "vit_b"

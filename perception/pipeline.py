@@ -186,7 +186,7 @@ def perceive(frame: Frame, case=None, segmenter: Segmenter | None = None,
     t0 = time.perf_counter()
     cfg = config or PerceptionConfig()
     seg = segmenter or HeightSegmenter()
-    pts, cols = deproject(frame, max_depth=cfg.max_depth)
+    pts, cols = deproject(frame, max_depth=cfg.max_depth, flying_jump=cfg.flying_jump)
     plane = fit_table_plane(pts, distance_threshold=cfg.plane_threshold,
                             num_iterations=cfg.plane_iterations, sample_size=cfg.plane_sample,
                             seed=cfg.seed, source=frame.name)
@@ -232,8 +232,14 @@ def perceive(frame: Frame, case=None, segmenter: Segmenter | None = None,
         if j not in by_spec:
             continue
         i = by_spec[j]
-        fit = fit_pose(masks[i], grid, spec.polygon, spec.symmetry,
-                       cfg.coarse_step_deg, cfg.fine_step_deg, known=hm.valid,
+        # Prisms have flat tops: pixels far from the top height are not evidence.
+        off_top = masks[i] & (np.abs(np.nan_to_num(hm.height, nan=0.0) - obs[i].height)
+                              > cfg.top_tolerance)
+        fit_mask = masks[i] & ~off_top
+        if fit_mask.sum() < 0.5 * masks[i].sum():
+            fit_mask, off_top = masks[i], np.zeros_like(off_top)
+        fit = fit_pose(fit_mask, grid, spec.polygon, spec.symmetry,
+                       cfg.coarse_step_deg, cfg.fine_step_deg, known=hm.valid & ~off_top,
                        viewpoint=np.asarray(frame.T_base_camera)[:2, 3])
         pose = nearest_equivalent(fit.pose, spec.polygon, spec.symmetry,
                                   _yaw_ambiguities(spec), ref[j, 2])

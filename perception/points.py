@@ -1,14 +1,34 @@
 """Depth image -> coloured point cloud in the robot base frame."""
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from perception.errors import PerceptionError
 from perception.frame import Frame
 
 
-def deproject(frame: Frame, stride: int = 1, max_depth: float = 3.0
-              ) -> tuple[np.ndarray, np.ndarray]:
+def flying_pixels(depth: np.ndarray, min_jump: float = 0.01, margin: float = 0.2
+                  ) -> np.ndarray:
+    """Pixels that hang between the two sides of a depth edge ("flying pixels").
+
+    A pixel whose 3x3 neighbourhood spans more than ``min_jump`` metres of depth and whose
+    own depth is farther than ``margin`` of that span (and at least 3 mm) from both the
+    nearest and the farthest neighbour: real edge pixels belong to one side or the other.
+    Invalid (0) pixels are ignored as neighbours. Returns ``(H, W)`` bool.
+    """
+    d = np.asarray(depth, dtype=np.float32)
+    valid = np.isfinite(d) & (d > 0)
+    k = np.ones((3, 3), np.uint8)
+    hi = cv2.dilate(np.where(valid, d, 0.0).astype(np.float32), k)
+    lo = cv2.erode(np.where(valid, d, np.inf).astype(np.float32), k)
+    span = hi - lo
+    gap = np.maximum(margin * span, 0.003)
+    return valid & (span > min_jump) & (d - lo > gap) & (hi - d > gap)
+
+
+def deproject(frame: Frame, stride: int = 1, max_depth: float = 3.0,
+              flying_jump: float | None = 0.01) -> tuple[np.ndarray, np.ndarray]:
     """Back-project every valid depth pixel of ``frame`` into the base frame.
 
     Pinhole model (OpenCV camera frame): ``x = (u - cx) z / fx``, ``y = (v - cy) z / fy``
@@ -19,6 +39,8 @@ def deproject(frame: Frame, stride: int = 1, max_depth: float = 3.0
         frame: the RGB-D frame; depth in metres, 0 or non-finite = invalid.
         stride: use every ``stride``-th row and column (1 = all pixels).
         max_depth: depths beyond this (m) are treated as invalid.
+        flying_jump: drop :func:`flying_pixels` at depth edges of more than this (m);
+            ``None`` keeps them.
 
     Returns:
         ``(points, colors)``: ``(N, 3)`` float32 base-frame coordinates in metres and
@@ -31,6 +53,8 @@ def deproject(frame: Frame, stride: int = 1, max_depth: float = 3.0
     depth = np.asarray(frame.depth, dtype=np.float32)[::stride, ::stride]
     color = np.asarray(frame.color)[::stride, ::stride]
     valid = np.isfinite(depth) & (depth > 0) & (depth <= max_depth)
+    if flying_jump is not None:
+        valid &= ~flying_pixels(depth, min_jump=flying_jump)
     if not valid.any():
         raise PerceptionError("no valid depth pixel", source=frame.name, field="depth")
     T = np.asarray(frame.T_base_camera, dtype=np.float32)

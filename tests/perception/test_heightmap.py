@@ -64,3 +64,13 @@ def test_deproject_known_pixel():
     cam = np.array([(6 - 3.5) * 0.8 / 4.0, (1 - 2.5) * 0.8 / 5.0, 0.8])
     assert pts.shape == (1, 3) and cols.shape == (1, 3)
     assert np.allclose(pts[0], T[:3, :3] @ cam + T[:3, 3], atol=1e-6)
+
+
+def test_flying_pixels_are_the_in_between_ones():
+    from perception.points import flying_pixels
+    d = np.full((5, 8), 0.60, np.float32)
+    d[:, 4:] = 0.55                      # a 5 cm step: both sides are real
+    d[2, 4] = 0.575                      # a mixed return on the edge
+    d[0, 0] = 0.0                        # invalid pixels are no neighbours
+    fly = flying_pixels(d)
+    assert fly[2, 4] and fly.sum() == 1

@@ -25,6 +25,8 @@ NOISY_POS_TOL = 0.006
 NOISY_YAW_TOL_DEG = 5.0
 NOISE_SIGMA = 0.0015     # m, Gaussian depth noise
 NOISE_DROP = 0.05        # fraction of pixels without depth
+#: Share of depth-edge pixels turned into mixed ("flying") returns in the flying test.
+FLYING_FRACTION = 0.35
 #: Heights are only used for matching; the sim's objects read about 1 mm tall.
 HEIGHT_TOL = 0.004
 
@@ -79,3 +81,13 @@ def test_noisy_frame(name):
     seed = FRAMES.index(name) + 100
     noisy = add_depth_noise(frame, seed=seed, sigma=NOISE_SIGMA, drop=NOISE_DROP)
     _check(noisy, case, gt, NOISY_POS_TOL, NOISY_YAW_TOL_DEG)
+
+
+@pytest.mark.parametrize("name", FRAMES)
+def test_flying_pixels_and_noise(name):
+    from perception.depth_noise import add_flying_pixels
+    frame, case, gt = _load(name)
+    seed = FRAMES.index(name) + 200
+    bad = add_depth_noise(add_flying_pixels(frame, seed=seed, fraction=FLYING_FRACTION), seed=seed,
+                          sigma=NOISE_SIGMA, drop=NOISE_DROP)
+    _check(bad, case, gt, NOISY_POS_TOL, NOISY_YAW_TOL_DEG)
