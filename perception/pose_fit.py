@@ -2,14 +2,18 @@
 
 Given the object's polygon ``P`` (object frame, m) with area centroid ``c_o``, and the
 mask's centroid ``c_w`` (base frame), a yaw ``theta`` places the polygon at
-``[x, y] = c_w - R(theta) c_o``. ``theta`` maximises the IoU between the mask and the
-polygon rasterised (anti-aliased, soft IoU) on the heightmap grid (coarse search over one symmetry period, then a
-fine search around the best and a parabolic refinement). Yaw is reported modulo the
-object's symmetry, in ``(-pi/k, pi/k]``, with ``[x, y]`` consistent with it.
+``[x, y] = c_w - R(theta) c_o``. ``theta`` maximises the soft IoU between the mask and
+the polygon rasterised with anti-aliased edges on the heightmap grid: a coarse search over
+one symmetry period, then a fine search around the two best coarse yaws with a parabolic
+refinement. Pixels without data that another object hid are left out of the overlap
+(:func:`occlusion_weights`).
 
-The IoU landscape of a pixel mask has small ripples (staircase edges), so the best yaw is
-finally refined, with the position, by a robust least-squares fit of the polygon's
-boundary to the mask's boundary pixels (signed distances, :func:`refine_pose`).
+The IoU landscape of a pixel mask has small ripples (staircase edges), so the pose is
+finally refined, position and yaw together, by a robust least-squares fit of the
+polygon's boundary to the mask's boundary pixels (signed distances, :func:`refine_pose`).
+Yaw is reported modulo the object's symmetry, in ``(-pi/k, pi/k]``, with ``[x, y]``
+consistent with it; :func:`yaw_ambiguities` / :func:`nearest_equivalent` resolve yaws a
+camera cannot tell apart towards a reference.
 """
 from __future__ import annotations
 
@@ -290,24 +294,6 @@ def refine_pose(mask: np.ndarray, grid: Grid, polygon: np.ndarray, pose: np.ndar
                         x_scale=[ps, ps, ps / max(np.max(np.linalg.norm(poly, axis=1)), ps)],
                         max_nfev=60)
     return sol.x
-
-
-def shape_symmetry(polygon: np.ndarray, min_iou: float = 0.97) -> int:
-    """The rotational symmetry order of the polygon's *shape* about its area centroid:
-    the largest k in (6, 4, 3, 2) whose 2 pi / k rotation overlaps the polygon with IoU
-    >= ``min_iou``, else 1. A rectangle declared ``symmetry: 1`` still has shape symmetry
-    2: a camera cannot tell its two 180-degree-apart yaws apart."""
-    from shapely import affinity
-    from shapely.geometry import Polygon
-
-    poly = Polygon(np.asarray(polygon, dtype=float))
-    c = poly.centroid
-    for k in (6, 4, 3, 2):
-        rot = affinity.rotate(poly, 360.0 / k, origin=c)
-        inter = poly.intersection(rot).area
-        if inter / max(poly.union(rot).area, 1e-18) >= min_iou:
-            return k
-    return 1
 
 
 def yaw_ambiguities(polygon: np.ndarray, min_iou: float = 0.975, step_deg: float = 2.0

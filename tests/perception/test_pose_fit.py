@@ -74,15 +74,6 @@ def test_mask_polygon_in_world_coordinates():
     assert np.isclose(np.degrees(principal_yaw(m)), np.degrees(0.4), atol=1.0)
 
 
-def test_shape_symmetry_orders():
-    from perception.pose_fit import shape_symmetry
-    assert shape_symmetry(L_SHAPE) == 1
-    assert shape_symmetry(RECT) == 2
-    assert shape_symmetry(SQUARE) == 4
-    hexagon = np.array([[np.cos(t), np.sin(t)] for t in np.arange(6) * np.pi / 3]) * 0.04
-    assert shape_symmetry(hexagon) == 6
-
-
 def test_nearest_equivalent_picks_the_reference_side():
     from perception.pose_fit import nearest_equivalent
     # A rectangle declared symmetry 1: the camera cannot tell yaw 0.3 from 0.3 + pi.
