@@ -11,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.path import Path as MplPath
 
-from perception.depth_noise import add_depth_noise  # noqa: F401  (re-exported for tests)
 from perception.frame import D455_848x480, Frame, Intrinsics
 
 TABLE_RGB = np.array([150, 150, 145], dtype=np.uint8)

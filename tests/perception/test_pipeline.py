@@ -10,7 +10,8 @@ from perception.errors import ObjectCountError, OffWorkspaceError, PerceptionErr
 from perception.pipeline import FORMAT, perceive, poses_for_case
 from perception.polygons import polygon_centroid
 from perception.pose_fit import equivalent_pose
-from perception_synth import add_depth_noise, render_prisms
+from perception.depth_noise import add_depth_noise
+from perception_synth import render_prisms
 from planning.case import Case, ObjectSpec, Workspace, yaw_error
 
 #: Synthetic frames are exact up to 1 mm depth quantisation.
