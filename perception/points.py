@@ -8,14 +8,15 @@ from perception.errors import PerceptionError
 from perception.frame import Frame
 
 
-def flying_pixels(depth: np.ndarray, min_jump: float = 0.01, margin: float = 0.2
-                  ) -> np.ndarray:
+def flying_pixels(depth: np.ndarray, min_jump: float = 0.01, margin: float = 0.2,
+                  min_gap: float = 0.005) -> np.ndarray:
     """Pixels that hang between the two sides of a depth edge ("flying pixels").
 
     A pixel whose 3x3 neighbourhood spans more than ``min_jump`` metres of depth and whose
-    own depth is farther than ``margin`` of that span (and at least 3 mm) from both the
+    own depth is farther than ``margin`` of that span (and at least ``min_gap``) from both the
     nearest and the farthest neighbour: real edge pixels belong to one side or the other.
-    Invalid (0) pixels are ignored as neighbours. Returns ``(H, W)`` bool.
+    ``min_gap`` (m) keeps ordinary depth noise (about 1-2 mm at 0.5 m) from flagging real
+    edge pixels. Invalid (0) pixels are ignored as neighbours. Returns ``(H, W)`` bool.
     """
     d = np.asarray(depth, dtype=np.float32)
     valid = np.isfinite(d) & (d > 0)
@@ -23,7 +24,7 @@ def flying_pixels(depth: np.ndarray, min_jump: float = 0.01, margin: float = 0.2
     hi = cv2.dilate(np.where(valid, d, 0.0).astype(np.float32), k)
     lo = cv2.erode(np.where(valid, d, np.inf).astype(np.float32), k)
     span = hi - lo
-    gap = np.maximum(margin * span, 0.003)
+    gap = np.maximum(margin * span, min_gap)
     return valid & (span > min_jump) & (d - lo > gap) & (hi - d > gap)
 
 

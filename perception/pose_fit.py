@@ -296,12 +296,14 @@ def refine_pose(mask: np.ndarray, grid: Grid, polygon: np.ndarray, pose: np.ndar
     return sol.x
 
 
-def yaw_ambiguities(polygon: np.ndarray, min_iou: float = 0.975, step_deg: float = 2.0
+def yaw_ambiguities(polygon: np.ndarray, min_iou: float = 0.96, step_deg: float = 2.0
                     ) -> np.ndarray:
     """Rotations (rad, about the area centroid, in [0, 2 pi)) that a camera cannot tell
     from no rotation: 0 and every local maximum of the polygon's self-overlap profile
     IoU(P, rot(P, a)) that reaches ``min_iou``. A rectangle gives {0, pi}; a nearly round
-    decagon gives ten; an L gives {0}."""
+    decagon gives ten; an L gives {0}. ``min_iou`` = 0.96: on 2 mm pixels with depth noise,
+    masks of a 9 cm decagon 36 degrees apart (self-IoU 0.968) were measured to be confused
+    (paper case_8_4, o1)."""
     from shapely import affinity
     from shapely.geometry import Polygon
 
