@@ -26,7 +26,7 @@ import numpy as np
 
 from perception.frame import D455_848x480, Frame, Intrinsics
 from planning.actions import Action
-from planning.case import Case
+from planning.case import PICK_PLACE, Case
 from planning.cost import RobotTimeModel, trapezoid_time
 from robot.errors import (NoIKSolutionError, ObjectLeftWorkspaceError, RobotFault,
                           SuctionLostError, UnexpectedCollisionError)
@@ -334,6 +334,10 @@ class SimRobot:
             self.suction.attach(self.scene.objects[action.obj].body, name)
             self._hold(phase.seconds)
             self.suction.check(name)
+            if action.kind == PICK_PLACE and not self.case.objects[action.obj].can_pick:
+                # a push-only object is too heavy for the vacuum to lift
+                raise SuctionLostError(f"too heavy to lift ({self.scene.objects[action.obj].mass:.2f} kg, "
+                                       f"push-only)", obj=name)
         elif phase.kind == RELEASE:
             half = phase.seconds / 2.0
             self._hold(half)

@@ -164,3 +164,11 @@ def test_object_placed_outside_the_workspace_is_reported(demo_robot, demo_case):
     outside = [demo_case.workspace.x_min - 0.08, p[i, 1], p[i, 2]]
     with pytest.raises(ObjectLeftWorkspaceError, match="convex2"):
         demo_robot.execute(Action.pick_place(i, p[i], outside))
+
+
+def test_lifting_a_push_only_object_loses_suction(demo_robot, demo_case):
+    i = demo_case.index("convex1")
+    p = demo_robot.true_poses()
+    with pytest.raises(SuctionLostError, match="too heavy"):
+        demo_robot.execute(Action.pick_place(i, p[i], p[i] + [0.0, 0.05, 0.0]))
+    assert np.allclose(demo_robot.true_poses()[i, :2], p[i, :2], atol=1e-3)
