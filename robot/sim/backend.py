@@ -28,8 +28,9 @@ from perception.frame import D455_848x480, Frame, Intrinsics
 from planning.actions import Action
 from planning.case import PICK_PLACE, Case
 from planning.cost import RobotTimeModel, trapezoid_time
-from robot.errors import (NoIKSolutionError, ObjectLeftWorkspaceError, RobotFault,
-                          SuctionLostError, UnexpectedCollisionError)
+from planning.errors import BadInputError
+from robot.errors import (ObjectLeftWorkspaceError, RobotFault, SuctionLostError,
+                          UnexpectedCollisionError)
 from robot.interface import ExecutionResult
 from robot.sim.arm import Arm
 from robot.sim.camera import T_flange_camera, WristCamera
@@ -95,9 +96,10 @@ class SimRobot:
         self.gui = bool(gui)
         self.seed = int(seed)
         self.rng = np.random.default_rng(seed)
-        self.start = np.array(case.start if start is None else start, dtype=float).reshape(-1, 3)
+        self.start = np.array(case.start if start is None else start, dtype=float)
         if self.start.shape != (case.n, 3):
-            raise ValueError(f"start must be ({case.n}, 3), got {self.start.shape}")
+            raise BadInputError(f"start poses must be ({case.n}, 3), got {self.start.shape}",
+                                source=case.name, field="start")
         self.time_model = time_model if time_model is not None else RobotTimeModel()
         self.margin = float(margin)
         self.intrinsics = intrinsics

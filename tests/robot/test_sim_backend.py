@@ -172,3 +172,9 @@ def test_lifting_a_push_only_object_loses_suction(demo_robot, demo_case):
     with pytest.raises(SuctionLostError, match="too heavy"):
         demo_robot.execute(Action.pick_place(i, p[i], p[i] + [0.0, 0.05, 0.0]))
     assert np.allclose(demo_robot.true_poses()[i, :2], p[i, :2], atol=1e-3)
+
+
+def test_bad_start_shape_is_bad_input(demo_case):
+    from robot.sim.backend import SimRobot
+    with pytest.raises(BadInputError, match="start"):
+        SimRobot(demo_case, start=np.zeros((2, 3)))
