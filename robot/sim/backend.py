@@ -254,6 +254,9 @@ class SimRobot:
     def execute(self, action: Action) -> ExecutionResult:
         """Carry out one pick-n-place or push; raises a :class:`RobotFault` on failure."""
         self.connect()
+        if not 0 <= action.obj < self.case.n:
+            raise BadInputError(f"action names object {action.obj}; the case has {self.case.n}",
+                                source=self.case.name, field="obj")
         index = self._actions
         self._actions += 1
         name = self.case.objects[action.obj].name
