@@ -76,3 +76,13 @@ def test_background_depth_is_invalid_zero():
     from robot.sim.camera import depth_from_buffer, FAR_M, NEAR_M
     d = depth_from_buffer(np.array([[1.0, 0.0]]), NEAR_M, FAR_M)
     assert d[0, 0] == 0.0 and np.isclose(d[0, 1], NEAR_M)
+
+
+def test_the_arm_and_cup_stay_out_of_view(demo_robot, demo_case):
+    """Every pixel sees the table or an object: nothing nearer than the tallest top."""
+    f = demo_robot.capture()
+    tallest = max(o.height for o in demo_case.objects)
+    cam_height = f.T_base_camera[2, 3]
+    assert np.all(f.depth > 0.0)                         # the table fills the view
+    assert f.depth.min() > cam_height - tallest - HEIGHT_TOL
+    assert f.depth.max() < cam_height / np.cos(np.radians(60))
