@@ -33,8 +33,8 @@ OUTLINE_RGBA = (0.1, 0.1, 0.1, 1.0)
 #: Friction coefficients (unitless) of the table and the objects.
 TABLE_FRICTION = 0.5
 OBJECT_FRICTION = 0.5
-#: Torsional (spinning) and rolling friction of the objects (m); without them resting
-#: objects creep in yaw (about 0.25 deg per 30 s measured, 0.015 deg with these values).
+#: Torsional (spinning) and rolling friction of the objects (m). Resting objects creep at
+#: most about 0.05 deg in yaw and 0.05 mm per 30 s (measured on demo and case_8_1).
 OBJECT_SPINNING_FRICTION = 0.02
 OBJECT_ROLLING_FRICTION = 0.001
 #: Collision margin (m) of the object shapes. Bullet's default (about 1 mm per shape) makes
