@@ -32,9 +32,12 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help="planning budget in seconds (HBFS/A*: per plan; PMMR: per step)")
     p.add_argument("--workers", type=int, default=1, help="planner worker processes (default 1)")
     p.add_argument("--seed", type=int, default=0, help="seed of planner and simulator (default 0)")
-    p.add_argument("--perception", default="truth", choices=PERCEPTION_MODES,
-                   help="truth: poses from the simulator; rgbd: the RGB-D pipeline "
-                   "(default: truth)")
+    p.add_argument("--perception", default="rgbd", choices=PERCEPTION_MODES,
+                   help="rgbd: the RGB-D pipeline on the wrist camera's frames (default); "
+                   "truth: poses read from the simulator")
+    p.add_argument("--goal-from-image", action="store_true",
+                   help="perceive the goal arrangement from a rendered goal image and plan "
+                   "against it (the paper's start image + goal image)")
     p.add_argument("--segmenter", default="height", choices=("height", "sam"),
                    help="segmenter of --perception rgbd (default: height)")
     p.add_argument("--replan", default="every", choices=("every", "never"),
@@ -50,11 +53,48 @@ def add_parser(sub) -> argparse.ArgumentParser:
     return p
 
 
+def _segmenter(args: argparse.Namespace, config):
+    from perception.segmenters import create_segmenter
+    return create_segmenter(args.segmenter, config=config.perception)
+
+
 def _observer(args: argparse.Namespace, config):
     if args.perception == "truth":
         return TruthObserver()
-    from perception.segmenters import create_segmenter
-    return RgbdObserver(segmenter=create_segmenter(args.segmenter))
+    return RgbdObserver(segmenter=_segmenter(args, config), config=config.perception)
+
+
+def goal_from_image(case, args, config, out: Path):
+    """The case with its goal replaced by the poses perceived in a goal image.
+
+    The simulator renders the goal arrangement (a separate backend instance with the
+    objects at ``case.goal``); the frame is saved under ``out/goal_frame`` and perceived
+    with the case's shapes. Returns ``(case, details)``.
+    """
+    from dataclasses import replace
+
+    from perception.frame_io import save_frame
+    from perception.pipeline import perceive, poses_for_case
+    from robot.registry import create_robot
+
+    if args.robot != "sim":
+        raise BadInputError("a goal image can only be rendered with --robot sim for now",
+                            source="--goal-from-image")
+    robot = create_robot("sim", case, start=case.goal, seed=args.seed,
+                         time_model=config.robot_time)
+    try:
+        robot.connect()
+        frame = robot.capture()
+    finally:
+        robot.close()
+    save_frame(frame, out / "goal_frame")
+    result = perceive(frame, case, segmenter=_segmenter(args, config), config=config.perception,
+                      reference=case.goal)
+    goal = poses_for_case(result, case)
+    errors = {name: {"dx": float(goal[i, 0] - case.goal[i, 0]),
+                     "dy": float(goal[i, 1] - case.goal[i, 1])} for i, name in enumerate(case.names)}
+    return replace(case, goal=goal), {"goal_frame": "goal_frame", "perceived_goal_errors": errors,
+                                       "perception_s": result.time_s}
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -71,10 +111,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     if out.exists() and (out / "summary.json").exists():
         raise BadInputError("run directory already holds a finished run; choose another --out",
                             source=str(out))
-    robot = create_robot(args.robot, case, gui=args.gui, seed=args.seed,
-                         time_model=config.robot_time)
     console = Console(stderr=True)
     recorder = RunRecorder(out)
+    if args.goal_from_image:
+        with console.status(f"{case.name}: perceiving the goal image"):
+            case, details = goal_from_image(case, args, config, out)
+        recorder.event("goal_perceived", goal={n: case.goal[i] for i, n in enumerate(case.names)},
+                       **details)
+    robot = create_robot(args.robot, case, gui=args.gui, seed=args.seed,
+                         time_model=config.robot_time)
     settings = RunSettings(planner=args.planner, options=options, replan=args.replan,
                            max_actions=max_actions)
     status = console.status(f"{case.name}: starting the {args.robot} robot")

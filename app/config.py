@@ -10,6 +10,10 @@ robot_time:            # planning.cost.RobotTimeModel; see its docstring for uni
   home: [0.03, -0.50, 0.45]
   tool_speed: 0.5
   push_speed: 0.1
+perception:            # perception.config.PerceptionConfig; see its docstring for units
+  pixel_size: 0.002    # m per heightmap pixel
+  sam_checkpoint: /path/to/sam_vit_b_01ec64.pth   # for --segmenter sam
+  sam_model_type: vit_b
 ```
 
 Command-line flags override the file. Unknown sections or fields are errors that
@@ -24,6 +28,7 @@ from typing import Any
 
 import yaml
 
+from perception.config import PerceptionConfig
 from planning.cost import RobotTimeModel
 from planning.errors import BadInputError
 
@@ -47,6 +52,7 @@ class AppConfig:
 
     planning: PlanningConfig = field(default_factory=PlanningConfig)
     robot_time: RobotTimeModel = field(default_factory=RobotTimeModel)
+    perception: PerceptionConfig = field(default_factory=PerceptionConfig)
 
 
 def _coerce(value: Any, default: Any, source: str, name: str) -> Any:
@@ -74,6 +80,17 @@ def _coerce(value: Any, default: Any, source: str, name: str) -> Any:
             raise BadInputError(f"expected finite numbers, got {value!r}", source=source,
                                 field=name)
         return tuple(float(v) for v in value)
+    if default is None:
+        # optional fields without a typed default (paths, optional thresholds)
+        if value is not None and not isinstance(value, (str, int, float)) \
+                or isinstance(value, bool):
+            raise BadInputError(f"expected a path or a number, got {value!r}", source=source,
+                                field=name)
+        return value
+    if isinstance(default, str):
+        if not isinstance(value, str):
+            raise BadInputError(f"expected a string, got {value!r}", source=source, field=name)
+        return value
     return value
 
 
@@ -113,4 +130,6 @@ def load_config(path: str | Path | None) -> AppConfig:
                             field=unknown[0])
     return AppConfig(planning=_section(config.planning, raw.get("planning"), source, "planning"),
                      robot_time=_section(config.robot_time, raw.get("robot_time"), source,
-                                         "robot_time"))
+                                         "robot_time"),
+                     perception=_section(config.perception, raw.get("perception"), source,
+                                         "perception"))

@@ -46,8 +46,12 @@ class StateObserver(Protocol):
 
     name: str
 
-    def observe(self, robot, case: Case) -> tuple[np.ndarray, dict]:
-        """The observed state and details for the event log (e.g. per-object scores)."""
+    def observe(self, robot, case: Case, expected: np.ndarray) -> tuple[np.ndarray, dict]:
+        """The observed state and details for the event log (e.g. per-object scores).
+
+        ``expected`` ``(n, 3)`` is what the robot believes the state is (the last observed
+        state with the moved object at its commanded pose): a prior for telling identical
+        objects and look-alike yaws apart, never a substitute for seeing."""
 
 
 class TruthObserver:
@@ -55,7 +59,7 @@ class TruthObserver:
 
     name = "truth"
 
-    def observe(self, robot, case: Case) -> tuple[np.ndarray, dict]:
+    def observe(self, robot, case: Case, expected: np.ndarray) -> tuple[np.ndarray, dict]:
         if not hasattr(robot, "true_poses"):
             raise RempError(f"robot '{robot.name}' has no ground truth; use --perception rgbd")
         return np.asarray(robot.true_poses(), dtype=float), {}
@@ -70,11 +74,12 @@ class RgbdObserver:
         self.segmenter = segmenter
         self.config = config
 
-    def observe(self, robot, case: Case) -> tuple[np.ndarray, dict]:
+    def observe(self, robot, case: Case, expected: np.ndarray) -> tuple[np.ndarray, dict]:
         from perception.pipeline import perceive, poses_for_case
 
         frame = robot.capture()
-        result = perceive(frame, case, segmenter=self.segmenter, config=self.config)
+        result = perceive(frame, case, segmenter=self.segmenter, config=self.config,
+                          reference=expected)
         state = poses_for_case(result, case)
         scores = {o.name: float(o.score) for o in result.objects}
         return state, {"frame": frame.name, "scores": scores, "pipeline_s": result.time_s}
@@ -132,14 +137,17 @@ class Episode:
         self.step = 0
         #: the previous plan after its first action, as ``(obj, pose)`` moves
         self.remainder: tuple = ()
+        #: the state the robot believes in: the last observation + commanded poses since
+        self.expected = case.start.copy()
 
     # -- pieces ----------------------------------------------------------------
     def _observe(self) -> np.ndarray:
         t0 = time.monotonic()
-        state, details = self.observer.observe(self.robot, self.case)
+        state, details = self.observer.observe(self.robot, self.case, self.expected)
         seconds = time.monotonic() - t0
         self.perception_time_s += seconds
         self.state = state
+        self.expected = state.copy()
         self.rec.event("observation", step=self.step, perception=self.observer.name,
                        seconds=seconds, poses=_state_dict(self.case, state),
                        at_goal=[bool(v) for v in self.case.at_goal(state)], **details)
@@ -176,6 +184,8 @@ class Episode:
         self.robot_time_s += result.robot_time_s
         self.rec.robot_time_s = self.robot_time_s
         self.executed.append(action)
+        self.expected = self.expected.copy()
+        self.expected[action.obj] = action.path[-1]
         fields = {}
         if result.poses_after is not None:
             err = pose_errors(self.case, action.obj, np.asarray(result.poses_after)[action.obj],

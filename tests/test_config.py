@@ -21,12 +21,24 @@ def test_overrides(tmp_path):
     assert cfg.robot_time.home == (0.0, -0.4, 0.5) and cfg.robot_time.push_speed == 0.05
 
 
+def test_perception_section(tmp_path):
+    p = tmp_path / "c.yaml"
+    p.write_text("perception: {pixel_size: 0.003, sam_checkpoint: /models/sam_vit_b.pth}\n")
+    cfg = load_config(p)
+    assert cfg.perception.pixel_size == 0.003
+    assert cfg.perception.sam_checkpoint == "/models/sam_vit_b.pth"
+    assert cfg.perception.sam_model_type == "vit_b"
+
+
 @pytest.mark.parametrize("text, field", [
     ("planing: {}\n", "planing"),
     ("planning: {margn: 1}\n", "planning.margn"),
     ("planning: {margin: fast}\n", "planning.margin"),
     ("planning: {max_actions: 2.5}\n", "planning.max_actions"),
     ("robot_time: {home: [0, 1]}\n", "robot_time.home"),
+    ("perception: {pixel_size: -1}\n", "perception.pixel_size"),
+    ("perception: {sam_model_type: 3}\n", "perception.sam_model_type"),
+    ("perception: {sam_checkpoint: [a]}\n", "perception.sam_checkpoint"),
 ])
 def test_errors_name_file_and_field(tmp_path, text, field):
     p = tmp_path / "bad.yaml"

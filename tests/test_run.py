@@ -32,7 +32,7 @@ def test_headless_run_of_a_four_object_case_is_solved(tmp_path):
     assert code == 0
     assert summary["format"] == "remp-run/1"
     assert summary["solved"] and summary["stop_reason"] == "solved"
-    assert summary["robot"] == "sim" and summary["perception"] == "truth"
+    assert summary["robot"] == "sim" and summary["perception"] == "rgbd"
     case = resolve_case("gen_4_a")
     assert set(summary["final_errors"]) == set(case.names)
     tol = case.tolerance
@@ -56,7 +56,7 @@ def test_headless_run_of_a_four_object_case_is_solved(tmp_path):
 def test_replan_never_plans_once_and_verifies(tmp_path):
     out = tmp_path / "run"
     code = main(["run", "--robot", "sim", "--case", "gen_4_a", "--replan", "never",
-                 "--no-images", "--out", str(out)])
+                 "--perception", "truth", "--no-images", "--out", str(out)])
     summary = json.loads((out / "summary.json").read_text())
     kinds = [e["event"] for e in _events(out)]
     assert code == 0 and summary["solved"]
@@ -64,6 +64,22 @@ def test_replan_never_plans_once_and_verifies(tmp_path):
     # one observation at the start, one to verify at the end
     assert kinds.count("observation") == 2
     assert not (out / "run.gif").exists()
+
+
+def test_goal_from_image_plans_against_the_perceived_goal(tmp_path):
+    out = tmp_path / "run"
+    code = main(["run", "--robot", "sim", "--case", "gen_4_a", "--goal-from-image",
+                 "--planner", "astar", "--no-images", "--out", str(out)])
+    summary = json.loads((out / "summary.json").read_text())
+    events = _events(out)
+    assert code == 0 and summary["solved"]
+    assert events[0]["event"] == "goal_perceived"
+    case = resolve_case("gen_4_a")
+    # the perceived goal is close to the case's own (perception tolerance: 4 mm)
+    for name, err in events[0]["perceived_goal_errors"].items():
+        assert abs(err["dx"]) < 0.004 and abs(err["dy"]) < 0.004, name
+    assert (out / "goal_frame" / "frame.json").exists()
+    assert set(events[0]["goal"]) == set(case.names)
 
 
 class KinematicRobot:

@@ -1,0 +1,118 @@
+"""End-to-end simulated runs over many cases: ``remp-app run --robot sim`` per case.
+
+Usage::
+
+    python benchmarks/sim_runs.py CASES_OR_DIRS... --planner pmmr --budget 2 \
+        [--perception truth|rgbd] [--replan every|never] [--workers 2] [--seed 0] \
+        [--limit N] --out DIR
+
+Writes ``DIR/runs/<case>/`` (each a run directory: events.jsonl, summary.json, plans/),
+``DIR/results.csv`` (one row per case, appended and flushed as each run ends) and
+prints completion, mean actions, mean robot time (simulated seconds), planning and
+perception time, and the landing error of executed actions (commanded vs measured pose
+of the moved object; mean and max over all actions).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import statistics
+import time
+from pathlib import Path
+
+from app.config import load_config
+from app.run_loop import Episode, RgbdObserver, RunSettings, TruthObserver
+from app.run_record import RunRecorder
+from planning.case_io import load_case
+from planning.planners import PlannerOptions
+from robot.registry import create_robot
+
+FIELDS = ["case", "n_objects", "planner", "perception", "replan", "solved", "actions",
+          "robot_time_s", "plan_time_s", "perception_time_s", "wall_s", "exec_mean_mm",
+          "exec_max_mm", "exec_mean_deg", "exec_max_deg", "stop_reason", "error"]
+
+
+def case_files(items: list[str]) -> list[Path]:
+    files: list[Path] = []
+    for item in items:
+        p = Path(item)
+        if p.is_dir():
+            files += sorted(q for q in p.iterdir() if q.suffix in (".yaml", ".txt"))
+        else:
+            files.append(p)
+    return files
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("cases", nargs="+")
+    ap.add_argument("--planner", default="pmmr")
+    ap.add_argument("--budget", type=float, default=None)
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--perception", default="truth", choices=("truth", "rgbd"))
+    ap.add_argument("--replan", default="every", choices=("every", "never"))
+    ap.add_argument("--max-actions", type=int, default=20)
+    ap.add_argument("--limit", type=int, default=None, help="only the first N cases")
+    ap.add_argument("--out", required=True)
+    args = ap.parse_args(argv)
+
+    config = load_config(None)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    files = case_files(args.cases)[: args.limit]
+    rows = []
+    with open(out / "results.csv", "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=FIELDS)
+        writer.writeheader()
+        for k, path in enumerate(files):
+            case = load_case(path)
+            options = PlannerOptions(seed=args.seed, workers=args.workers, budget_s=args.budget,
+                                     max_actions=args.max_actions,
+                                     margin=config.planning.margin)
+            settings = RunSettings(args.planner, options, args.replan, args.max_actions)
+            observer = TruthObserver() if args.perception == "truth" else RgbdObserver()
+            robot = create_robot("sim", case, seed=args.seed, time_model=config.robot_time)
+            rec = RunRecorder(out / "runs" / case.name)
+            t0 = time.monotonic()
+            try:
+                s = Episode(robot, case, settings, observer, rec, config.robot_time,
+                            draw_steps=False).run()
+            finally:
+                rec.close()
+            ex = s.get("execution_error", {})
+            row = {"case": case.name, "n_objects": case.n, "planner": args.planner,
+                   "perception": args.perception, "replan": args.replan,
+                   "solved": s["solved"], "actions": s["actions"],
+                   "robot_time_s": round(s["robot_time_s"], 3),
+                   "plan_time_s": round(s["plan_time_s"], 3),
+                   "perception_time_s": round(s["perception_time_s"], 3),
+                   "wall_s": round(time.monotonic() - t0, 2),
+                   "exec_mean_mm": round(ex.get("mean_mm", math.nan), 3),
+                   "exec_max_mm": round(ex.get("max_mm", math.nan), 3),
+                   "exec_mean_deg": round(ex.get("mean_deg", math.nan), 3),
+                   "exec_max_deg": round(ex.get("max_deg", math.nan), 3),
+                   "stop_reason": s["stop_reason"], "error": s.get("error", "")}
+            writer.writerow(row)
+            fh.flush()
+            rows.append((row, s))
+            print(f"[{k + 1}/{len(files)}] {case.name}: {s['stop_reason']}, {s['actions']} actions, "
+                  f"robot {s['robot_time_s']:.1f} s, plan {s['plan_time_s']:.1f} s, "
+                  f"wall {row['wall_s']:.0f} s", flush=True)
+    solved = [r for r, _ in rows if r["solved"]]
+    print(f"\n{len(solved)}/{len(rows)} solved ({100 * len(solved) / max(1, len(rows)):.1f} %)")
+    if solved:
+        print(f"mean actions (solved) {statistics.mean(r['actions'] for r in solved):.2f}; "
+              f"mean robot time (solved) {statistics.mean(r['robot_time_s'] for r in solved):.1f} s; "
+              f"median plan time {statistics.median(r['plan_time_s'] for r, _ in rows):.1f} s; "
+              f"median perception time per run {statistics.median(r['perception_time_s'] for r, _ in rows):.2f} s")
+    errs = [s["execution_error"] for _, s in rows if "execution_error" in s]
+    if errs:
+        print(f"landing error per run: mean of means {statistics.mean(e['mean_mm'] for e in errs):.2f} mm / "
+              f"{statistics.mean(e['mean_deg'] for e in errs):.2f} deg; worst "
+              f"{max(e['max_mm'] for e in errs):.2f} mm / {max(e['max_deg'] for e in errs):.2f} deg")
+
+
+if __name__ == "__main__":
+    main()
