@@ -41,8 +41,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--segmenter", default="height", choices=("height", "sam"),
                    help="segmenter of --perception rgbd (default: height)")
     p.add_argument("--replan", default="every", choices=("every", "never"),
-                   help="every: replan from the observed state after each action (default); "
-                   "never: plan once and verify at the end")
+                   help="every: observe after each action and replan when the rest of the "
+                   "plan no longer holds from the observed state (PMMR: a new search every "
+                   "action) (default); never: plan once and verify at the end")
     p.add_argument("--max-actions", type=int, default=None,
                    help="stop unsolved after this many actions (default 20)")
     p.add_argument("--gui", action="store_true", help="show the simulator's window")

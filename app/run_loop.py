@@ -7,7 +7,11 @@ One episode on one :class:`robot.interface.Robot`:
    through the perception pipeline);
 3. stop if it satisfies the goal test or the action budget is spent;
 4. plan from the observed state (``replan="every"``: before every action, executing
-   the plan's first action; ``"never"``: once, executing the whole plan, then verifying);
+   the plan's first action; ``"never"``: once, executing the whole plan, then verifying).
+   With ``every``, a planner that returns whole plans (HBFS, A*) is called again only
+   when the rest of its previous plan, started from the observed poses, no longer
+   solves the case in exact geometry (true footprints, every push swept at 1 mm);
+   online planners (PMMR) search again after every action, the paper's protocol;
 5. execute, record, go to 2.
 
 Everything is written to the run directory as it happens (:class:`app.run_record.RunRecorder`);
@@ -29,6 +33,7 @@ from planning.case import Case, yaw_error
 from planning.cost import RobotTimeModel
 from planning.errors import RempError
 from planning.plan_io import Plan, write_plan
+from planning.validator import validate_actions
 from planning.planners import PlannerOptions, run_planner
 from robot.errors import RobotFault
 
@@ -137,6 +142,8 @@ class Episode:
         self.step = 0
         #: the previous plan after its first action, as ``(obj, pose)`` moves
         self.remainder: tuple = ()
+        #: the previous plan after its first action, as actions
+        self.rest: list[Action] = []
         #: the state the robot believes in: the last observation + commanded poses since
         self.expected = case.start.copy()
 
@@ -158,8 +165,32 @@ class Episode:
                         f"{len(self.executed)} actions, robot {self.robot_time_s:.1f} s")
         return state
 
+    def _still_valid_rest(self, state: np.ndarray) -> list[Action] | None:
+        """The previous plan's remaining actions, started from the observed poses, when they
+        still solve the case from ``state`` in exact geometry (true footprints, every push
+        swept); else ``None``."""
+        if not self.rest:
+            return None
+        rebased = []
+        for k, a in enumerate(self.rest):
+            if k == 0 or all(b.obj != a.obj for b in self.rest[:k]):
+                path = a.path.copy()
+                path[0] = state[a.obj]
+                a = Action(a.kind, a.obj, path)
+            rebased.append(a)
+        report = validate_actions(self.case, rebased, start=state)
+        return rebased if report.valid and report.solved else None
+
     def _plan(self, state: np.ndarray, online: bool) -> Plan:
         left = self.settings.max_actions - len(self.executed)
+        if not online:
+            rest = self._still_valid_rest(state)
+            if rest is not None:
+                plan = Plan(case=self.case.name, planner=self.settings.planner,
+                            params={"reused": True}, actions=rest, solved=True, plan_time_s=0.0)
+                self.rec.event("plan", step=self.step, planner=self.settings.planner,
+                               actions=len(rest), solved=True, plan_time_s=0.0, reused=True)
+                return plan
         options = replace(self.settings.options, max_actions=1 if online else left)
         if online and self.remainder:
             # warm start: the rest of the previous plan, if it still solves from here
@@ -231,6 +262,7 @@ class Episode:
                     plan_queue = list(plan.actions[:1] if s.replan == "every" else plan.actions)
                     self.remainder = tuple((int(a.obj), tuple(float(v) for v in a.path[-1]))
                                            for a in plan.actions[1:])
+                    self.rest = list(plan.actions[1:])
                 self._execute(plan_queue.pop(0))
                 self.step += 1
                 if s.replan == "every" or not plan_queue:

@@ -50,7 +50,10 @@ def test_headless_run_of_a_four_object_case_is_solved(tmp_path):
     assert summary["robot_time_s"] > 0
     assert (out / "run.gif").exists()
     assert len(list((out / "steps").glob("step_*.png"))) == summary["actions"] + 1
-    assert len(list((out / "plans").glob("step_*.json"))) == summary["actions"]
+    plans = [e for e in events if e["event"] == "plan"]
+    fresh = [e for e in plans if not e.get("reused")]
+    assert len(plans) == summary["actions"] and len(fresh) >= 1
+    assert len(list((out / "plans").glob("step_*.json"))) == len(fresh)
 
 
 def test_replan_never_plans_once_and_verifies(tmp_path):
@@ -160,6 +163,28 @@ def test_ctrl_c_stops_the_robot_and_still_writes_the_summary(tmp_path):
     assert robot.stopped and robot.closed
     written = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert written["stop_reason"] == "interrupted"
+
+
+class DriftingRobot(KinematicRobot):
+    """Lands the first moved object 5 cm beside its target: the plan's rest must be replanned."""
+
+    def execute(self, action):
+        result = super().execute(action)
+        if self.executed == 1:
+            self.state[action.obj, 0] += 0.05
+        return result
+
+
+def test_the_rest_of_a_plan_is_reused_only_while_it_still_holds(tmp_path):
+    case = resolve_case("gen_4_a")
+    summary = _episode(tmp_path / "exact", KinematicRobot(case), case)
+    plans = [e for e in _events(tmp_path / "exact" / "run") if e["event"] == "plan"]
+    assert summary["solved"] and not plans[0].get("reused")
+    assert all(e.get("reused") for e in plans[1:])
+    summary = _episode(tmp_path / "drift", DriftingRobot(case), case)
+    plans = [e for e in _events(tmp_path / "drift" / "run") if e["event"] == "plan"]
+    assert summary["solved"]
+    assert not plans[1].get("reused")  # the observed state broke the old plan: replanned
 
 
 def test_the_loop_counts_robot_time_from_the_robot(tmp_path):
