@@ -27,7 +27,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--robot", default="sim", help="robot backend (default: sim)")
     p.add_argument("--case", default="demo",
                    help="case file or packaged case name (default: demo)")
-    p.add_argument("--planner", default="hbfs", help="hbfs, pmmr or astar (default: hbfs)")
+    p.add_argument("--planner", default="astar", help="astar, hbfs or pmmr (default: astar)")
     p.add_argument("--budget", type=float, default=None,
                    help="planning budget in seconds (HBFS/A*: per plan; PMMR: per step)")
     p.add_argument("--workers", type=int, default=1, help="planner worker processes (default 1)")

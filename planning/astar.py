@@ -268,14 +268,11 @@ class AStarSearch:
         return [(j, poses[k]) for k in order[:pool]]
 
     def _push_reachable(self, state: np.ndarray, j: int, poses: np.ndarray) -> np.ndarray:
-        """The buffer poses a push can reach: by the conservative path grid when it admits
-        any (its yes almost always yields a path), else by the optimistic C-space grid.
-        Filtering here keeps unreachable buffers from failing one by one in lazy checks."""
-        for conservative in (True, False):
-            reach = self.filter_push.reachable(state, j, poses, conservative=conservative)
-            if reach.any():
-                return poses[reach]
-        return poses[:0]
+        """The buffer poses a push may reach, by the coarse optimistic C-space grid
+        (:attr:`filter_push`). This keeps most unreachable buffers from failing one by one
+        in lazy checks; the conservative grid is not used here because its false
+        negatives removed buffers that optimal plans need."""
+        return poses[self.filter_push.reachable(state, j, poses, conservative=False)]
 
     def _corridor_blockers(self, state: np.ndarray, i: int, pose: np.ndarray) -> list[int]:
         """Objects in push-only object ``i``'s way to ``pose``: those that overlap the convex

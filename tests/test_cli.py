@@ -48,8 +48,8 @@ def test_usage_error_exit_code(small_yaml):
 def test_plan_then_validate(small_yaml, tmp_path, capsys):
     plan_path = tmp_path / "plan.json"
     png = tmp_path / "plan.png"
-    assert main(["plan", str(small_yaml), "--json", str(plan_path), "--out", str(png),
-                 "--restarts", "2"]) == 0
+    assert main(["plan", str(small_yaml), "--planner", "hbfs", "--json", str(plan_path),
+                 "--out", str(png), "--restarts", "2"]) == 0
     out = capsys.readouterr().out
     assert "SOLVED" in out and "push" in out
     doc = json.loads(plan_path.read_text())
@@ -82,8 +82,8 @@ def test_validate_rejects_malformed_plan(small_yaml, tmp_path, capsys):
 
 def test_bench_writes_table(tmp_path, small_yaml, capsys):
     out = tmp_path / "bench"
-    assert main(["bench", str(small_yaml), "demo", "--trials", "2", "--restarts", "2",
-                 "--out", str(out)]) == 0
+    assert main(["bench", str(small_yaml), "demo", "--planner", "hbfs", "--trials", "2",
+                 "--restarts", "2", "--out", str(out)]) == 0
     rows = list(csv.DictReader((out / "results.csv").open()))
     assert len(rows) == 4
     assert list(rows[0])[:14] == ["case", "n_objects", "planner", "params", "trial", "seed",
@@ -128,3 +128,10 @@ def test_bench_budget_sweep(tmp_path, small_yaml):
     assert sorted(r["label"] for r in rows) == ["hbfs-10", "hbfs-5", "pmmr-10", "pmmr-5"]
     assert (out / "budget_sweep.png").stat().st_size > 1000
     assert "| pmmr-5 |" in (out / "summary.md").read_text()
+
+
+def test_the_default_planner_is_astar(small_yaml, tmp_path):
+    plan_path = tmp_path / "plan.json"
+    assert main(["plan", str(small_yaml), "--json", str(plan_path)]) == 0
+    doc = json.loads(plan_path.read_text())
+    assert doc["planner"] == "astar" and doc["solved"] is True
