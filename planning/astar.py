@@ -164,6 +164,8 @@ class AStarSearch:
             grid_resolution=params.filter_resolution, yaw_bins=params.filter_yaw_bins)
         self.goal_polys = np.asarray(case.footprints(case.goal), dtype=object)
         self._h_cache: dict[bytes, int] = {}
+        self._adj_cache: dict[bytes, np.ndarray] = {}
+        self._variant_cache: dict[tuple, np.ndarray] = {}
         self._succ_cache: dict[tuple, list] = {}
         self._grid_cache: dict[int, np.ndarray] = {}
         self.expanded = 0
@@ -190,26 +192,61 @@ class AStarSearch:
         return None
 
     # -- heuristic -------------------------------------------------------------
-    def heuristic(self, state: np.ndarray) -> int:
-        """Admissible lower bound on the actions left in this move set (module docstring)."""
+    def heuristic(self, state: np.ndarray, parent: np.ndarray | None = None,
+                  moved: int | None = None) -> int:
+        """Admissible lower bound on the actions left in this move set (module docstring).
+
+        With the ``parent`` state and the ``moved`` object that leads from it to ``state``,
+        the dependency graph is updated from the parent's (only the moved object's row and
+        column change) instead of being rebuilt."""
         k = self.key(state)
         h = self._h_cache.get(k)
         if h is not None:
             return h
         case = self.case
         at = case.at_goal(state)
-        polys = np.asarray(case.footprints(state), dtype=object)
-        adj = np.zeros((case.n, case.n), dtype=bool)
-        for i in np.flatnonzero(~at):
-            variants = case.objects[i].footprints(self.goal_poses(state, int(i)))
-            hit = overlaps_elementwise(variants[:, None], polys[None, :]).all(axis=0)
-            hit[i] = False
-            adj[i] = hit
+        adj = self._dependencies(state, at, parent, moved)
+        self._adj_cache[k] = adj
         mfvs, _ = minimum_feedback_vertex_set_size(adj)
         cleared_at_goal = int(np.count_nonzero(adj.any(axis=0) & at))
         h = int(np.count_nonzero(~at)) + mfvs + 2 * cleared_at_goal
         self._h_cache[k] = h
         return h
+
+    def _goal_variant_footprints(self, state: np.ndarray, i: int) -> np.ndarray:
+        """Footprints of object ``i``'s goal poses (they depend on its yaw: symmetry)."""
+        k = (i, round(float(state[i, 2]) / STATE_KEY_STEP))
+        polys = self._variant_cache.get(k)
+        if polys is None:
+            polys = self.case.objects[i].footprints(self.goal_poses(state, i))
+            self._variant_cache[k] = polys
+        return polys
+
+    def _dependencies(self, state: np.ndarray, at: np.ndarray, parent: np.ndarray | None,
+                      moved: int | None) -> np.ndarray:
+        """``(n, n)`` bool: ``adj[i, j]`` when every goal pose of off-goal ``i`` overlaps ``j``."""
+        case = self.case
+        base = None if parent is None else self._adj_cache.get(self.key(parent))
+        if base is None:
+            polys = np.asarray(case.footprints(state), dtype=object)
+            adj = np.zeros((case.n, case.n), dtype=bool)
+            rows = np.flatnonzero(~at)
+        else:
+            adj = base.copy()
+            moved_poly = case.objects[moved].footprint(state[moved])
+            for i in np.flatnonzero(~at):
+                if i != moved:
+                    adj[i, moved] = bool(overlaps_elementwise(
+                        self._goal_variant_footprints(state, int(i)), moved_poly).all())
+            adj[moved] = False
+            rows = [moved] if not at[moved] else []
+            polys = np.asarray(case.footprints(state), dtype=object) if len(rows) else None
+        for i in rows:
+            variants = self._goal_variant_footprints(state, int(i))
+            hit = overlaps_elementwise(variants[:, None], polys[None, :]).all(axis=0)
+            hit[i] = False
+            adj[i] = hit
+        return adj
 
     def corridor_penalty(self, state: np.ndarray) -> int:
         """Inadmissible guidance for first-plan rounds: 2 for every object at its goal that
@@ -353,7 +390,7 @@ class AStarSearch:
                 g = node.g + 1
                 if best_g.get(ck, 1 << 30) <= g:
                     continue
-                h = self.heuristic(child_state)
+                h = self.heuristic(child_state, node.state, obj)
                 if g + h >= incumbent:
                     continue
                 best_g[ck] = g

@@ -106,3 +106,25 @@ def test_corridor_penalty_counts_objects_at_goal_in_a_push_corridor(case_dict):
     assert search.corridor_penalty(state) == 0          # the slab is home: no corridor
     # the guidance never enters the admissible heuristic
     assert search.heuristic(case.start) <= len(plan_astar(case, AStarParams()).actions)
+
+
+def test_incremental_heuristic_equals_the_rebuilt_one():
+    case = resolve_case("gen_8_a")
+    inc, full = AStarSearch(case, AStarParams()), AStarSearch(case, AStarParams())
+    rng = np.random.default_rng(0)
+    state = case.start.copy()
+    inc.heuristic(state)
+    checked = 0
+    for _ in range(12):
+        moves = inc.successors(state, 3)
+        if not moves:
+            break
+        for obj, pose in moves[:5]:
+            child = state.copy()
+            child[obj] = pose
+            assert inc.heuristic(child, state, obj) == full.heuristic(child)
+            checked += 1
+        obj, pose = moves[int(rng.integers(len(moves)))]
+        state = state.copy()
+        state[obj] = pose
+    assert checked >= 20
