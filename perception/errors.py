@@ -8,29 +8,16 @@
 """
 from __future__ import annotations
 
-from planning.errors import BadInputError, RempError
+from planning.errors import BadInputError, LocatedError
 
 
-class PerceptionError(RempError):
+class PerceptionError(LocatedError):
     """Perception could not turn a frame into a state.
 
-    Attributes:
-        reason: what went wrong, in a few words.
-        source: the frame (directory or name) at fault.
-        obj: the object concerned, when there is one.
-        field: the field or stage concerned (e.g. ``depth``, ``table_plane``).
+    Attributes (of :class:`~planning.errors.LocatedError`): ``reason``; ``source``, the
+    frame (directory or name) at fault; ``obj``, the object concerned, when there is one;
+    ``field``, the field or stage concerned (e.g. ``depth``, ``table_plane``).
     """
-
-    def __init__(self, reason: str, source: str | None = None, obj: str | None = None,
-                 field: str | None = None):
-        self.reason = reason
-        self.source = source
-        self.obj = obj
-        self.field = field
-        RempError.__init__(self, self.one_line())
-
-    def one_line(self) -> str:
-        return BadInputError.one_line(self)  # same "source, object 'o', field 'f': reason"
 
 
 class FrameFormatError(PerceptionError, BadInputError):

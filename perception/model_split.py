@@ -13,6 +13,7 @@ import cv2
 import numpy as np
 
 from perception.polygons import polygon_area, polygon_centroid
+from perception.segmenters.base import grow_labels
 
 
 def _template(polygon: np.ndarray, yaw: float, pixel_size: float) -> np.ndarray:
@@ -80,17 +81,7 @@ def split_region(region: np.ndarray, polygons: list[np.ndarray], pixel_size: flo
     if placed < 2:
         return [region]
     # Every region pixel goes to the nearest placed footprint.
-    inside = np.pad(crop, pad)
-    k3 = np.ones((3, 3), np.uint8)
-    for _ in range(max(crop.shape)):
-        todo = inside & (labels == 0)
-        if not todo.any():
-            break
-        grown = cv2.dilate(labels.astype(np.float32), k3).astype(np.int32)
-        add = todo & (grown > 0)
-        if not add.any():
-            break
-        labels[add] = grown[add]
+    labels = grow_labels(labels, np.pad(crop, pad), max_iter=max(crop.shape))
     out = []
     for k in range(1, placed + 1):
         m = np.zeros(region.shape, bool)

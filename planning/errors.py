@@ -10,8 +10,8 @@ class RempError(Exception):
     """Base class of every error remp-app raises on purpose."""
 
 
-class BadInputError(RempError):
-    """A file or argument the user gave is malformed or inconsistent (exit code 2).
+class LocatedError(RempError):
+    """An error that says where: the file (or argument, or frame), the object, the field.
 
     Attributes:
         source: the file (or argument) at fault, e.g. ``cases/c1.yaml``.
@@ -37,6 +37,10 @@ class BadInputError(RempError):
         if self.field:
             where.append(f"field '{self.field}'")
         return (": ".join([", ".join(where), self.reason]) if where else self.reason)
+
+
+class BadInputError(LocatedError):
+    """A file or argument the user gave is malformed or inconsistent (exit code 2)."""
 
 
 class CaseFormatError(BadInputError):

@@ -38,3 +38,19 @@ def clean_mask(mask: np.ndarray) -> np.ndarray:
     filled = np.zeros_like(comp)
     cv2.drawContours(filled, contours, -1, 1, thickness=cv2.FILLED)
     return filled.astype(bool)
+
+
+def grow_labels(labels: np.ndarray, region: np.ndarray, max_iter: int = 50) -> np.ndarray:
+    """Geodesic dilation of ``labels`` (int32, 0 = none) inside ``region`` until stable."""
+    k3 = np.ones((3, 3), np.uint8)
+    labels = labels.copy()
+    for _ in range(max_iter):
+        todo = region & (labels == 0)
+        if not todo.any():
+            break
+        grown = cv2.dilate(labels.astype(np.float32), k3).astype(np.int32)
+        add = todo & (grown > 0)
+        if not add.any():
+            break
+        labels[add] = grown[add]
+    return labels

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from perception.segmenters.base import clean_mask
+from perception.segmenters.base import clean_mask, grow_labels
 
 
 @dataclass
@@ -64,7 +64,7 @@ class HeightSegmenter:
             if stats[i, cv2.CC_STAT_AREA] * px_area >= self.min_seed_area:
                 labels[seeds == i] = next_label
                 next_label += 1
-        labels = _grow(labels, fg.astype(bool))
+        labels = grow_labels(labels, fg.astype(bool))
         # Regions that had no seed (thin, all edge) keep their own label.
         rest = (fg.astype(bool) & (labels == 0)).astype(np.uint8)
         n2, rl, st2, _ = cv2.connectedComponentsWithStats(rest, connectivity=8)
@@ -86,22 +86,6 @@ class HeightSegmenter:
         return _disjoint(masks)
 
 
-def _grow(labels: np.ndarray, region: np.ndarray, max_iter: int = 50) -> np.ndarray:
-    """Geodesic dilation of ``labels`` (int32, 0 = none) inside ``region`` until stable."""
-    k3 = np.ones((3, 3), np.uint8)
-    labels = labels.copy()
-    for _ in range(max_iter):
-        todo = region & (labels == 0)
-        if not todo.any():
-            break
-        grown = cv2.dilate(labels.astype(np.float32), k3).astype(np.int32)
-        add = todo & (grown > 0)
-        if not add.any():
-            break
-        labels[add] = grown[add]
-    return labels
-
-
 def _watershed_split(mask: np.ndarray, ratio: float, min_seed_px: float) -> list[np.ndarray]:
     """Split ``mask`` at necks: seeds = distance transform above ``ratio`` of its maximum."""
     m = mask.astype(np.uint8)
@@ -118,7 +102,7 @@ def _watershed_split(mask: np.ndarray, ratio: float, min_seed_px: float) -> list
         labels[sl == i] = j
     # Flood the seeds level by level, from the inside out (a watershed on -distance).
     for level in np.linspace(ratio, 0.0, 8)[1:]:
-        labels = _grow(labels, mask & (dist >= level * dist.max()))
+        labels = grow_labels(labels, mask & (dist >= level * dist.max()))
     return [labels == j for j in range(1, len(keep) + 1)]
 
 
