@@ -32,19 +32,12 @@ def run(args: argparse.Namespace) -> int:
 
     from perception.frame_io import CASE_FILE, GroundTruth, save_frame
     from planning.case_io import resolve_case, save_case
-    from robot.interface import GroundTruth as TruthCapable
-    from robot.registry import create_robot
+    from robot.registry import capture_arrangement
 
     case = resolve_case(args.case)
     poses = np.array(case.start if args.state == "start" else case.goal, dtype=float)
     out = Path(args.out)
-    robot = create_robot(args.robot, case, start=poses, seed=args.seed)
-    try:
-        robot.connect()
-        frame = robot.capture()
-        truth = robot.true_poses() if isinstance(robot, TruthCapable) else None
-    finally:
-        robot.close()
+    frame, truth = capture_arrangement(args.robot, case, poses, seed=args.seed)
     frame = dataclasses.replace(frame, name=out.name or frame.name)
     save_case(case, out / CASE_FILE)
     gt = None if truth is None else GroundTruth(names=case.names, poses=truth, case=CASE_FILE)

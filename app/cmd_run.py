@@ -76,18 +76,13 @@ def goal_from_image(case, args, config, out: Path):
 
     from perception.frame_io import save_frame
     from perception.pipeline import perceive, poses_for_case
-    from robot.registry import create_robot
+    from robot.registry import capture_arrangement
 
     if args.robot != "sim":
         raise BadInputError("a goal image can only be rendered with --robot sim for now",
                             source="--goal-from-image")
-    robot = create_robot("sim", case, start=case.goal, seed=args.seed,
-                         time_model=config.robot_time)
-    try:
-        robot.connect()
-        frame = robot.capture()
-    finally:
-        robot.close()
+    frame, _ = capture_arrangement("sim", case, case.goal, seed=args.seed,
+                                   time_model=config.robot_time)
     save_frame(frame, out / "goal_frame")
     result = perceive(frame, case, segmenter=_segmenter(args, config), config=config.perception,
                       reference=case.goal)

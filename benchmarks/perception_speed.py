@@ -53,7 +53,7 @@ def recorded(frames_dir: Path):
 
 def simulated(specs: list[str]):
     """Yield the same for fresh sim captures at each case's start and goal."""
-    from robot.sim.backend import SimRobot
+    from robot.registry import capture_arrangement
 
     files = []
     for s in specs:
@@ -62,13 +62,7 @@ def simulated(specs: list[str]):
     for f in files:
         case = load_case(f)
         for which, poses in (("start", case.start), ("goal", case.goal)):
-            robot = SimRobot(case, start=poses)
-            try:
-                robot.connect()
-                frame = robot.capture()
-                truth = robot.true_poses()
-            finally:
-                robot.close()
+            frame, truth = capture_arrangement("sim", case, poses)
             yield f"{case.name}:{which}", frame, case, truth, poses
 
 

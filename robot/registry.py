@@ -29,3 +29,21 @@ def create_robot(name: str, case: Any, **options: Any):
     module_name, factory = BACKENDS[name].split(":")
     module = importlib.import_module(module_name)
     return getattr(module, factory)(case, **options)
+
+
+def capture_arrangement(name: str, case: Any, poses, **options: Any):
+    """One RGB-D frame of ``case``'s objects placed at ``poses`` ``(n, 3)`` (backends that
+    can place objects, e.g. ``sim``), and the backend's true poses when it has them.
+
+    Returns ``(frame, true_poses or None)``; the backend is closed again.
+    """
+    from robot.interface import GroundTruth
+
+    robot = create_robot(name, case, start=poses, **options)
+    try:
+        robot.connect()
+        frame = robot.capture()
+        truth = robot.true_poses() if isinstance(robot, GroundTruth) else None
+    finally:
+        robot.close()
+    return frame, truth

@@ -165,19 +165,13 @@ def build_cases() -> list[Case]:
 
 
 def record(case: Case, out: Path) -> Path:
-    from robot.sim.backend import SimRobot
+    from robot.registry import capture_arrangement
 
     directory = out / case.name.removeprefix("frame_")
     directory.mkdir(parents=True, exist_ok=True)
     case_path = save_case(case, directory / "case.yaml")
     load_case(case_path)                         # the written case passes every rule
-    robot = SimRobot(case, start=case.start)
-    try:
-        robot.connect()
-        frame = robot.capture()
-        truth = robot.true_poses()
-    finally:
-        robot.close()
+    frame, truth = capture_arrangement("sim", case, case.start)
     frame = dataclasses.replace(frame, name=directory.name)
     save_frame(frame, directory, GroundTruth(names=case.names, poses=truth, case="case.yaml"))
     return directory
