@@ -9,9 +9,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from app.exit_codes import EXIT_BAD_INPUT, EXIT_NOT_SOLVED, EXIT_ROBOT_FAULT
 from planning.errors import BadInputError, RempError
-
-EXIT_OK, EXIT_NOT_SOLVED, EXIT_BAD_INPUT, EXIT_ROBOT_FAULT = 0, 1, 2, 3
 
 
 class _Parser(argparse.ArgumentParser):

@@ -10,7 +10,7 @@ import argparse
 import json
 from pathlib import Path
 
-EXIT_OK, EXIT_NOT_FOUND = 0, 1
+from app.exit_codes import EXIT_NOT_SOLVED, EXIT_OK
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
         from perception.overlay import save_overlay
         console.print(f"wrote {save_overlay(result, args.out, case)}")
     if case is not None and not result.complete:
-        return EXIT_NOT_FOUND
+        return EXIT_NOT_SOLVED  # not every object found
     return EXIT_OK
 
 

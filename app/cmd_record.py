@@ -10,7 +10,7 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-EXIT_OK = 0
+from app.exit_codes import EXIT_OK
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:

@@ -11,13 +11,13 @@ from pathlib import Path
 
 from rich.console import Console
 
+from app.exit_codes import EXIT_NOT_SOLVED, EXIT_OK, EXIT_ROBOT_FAULT
 from app.options import check_positive, config_from, planner_options
 from app.run_loop import Episode, RgbdObserver, RunSettings, TruthObserver
 from app.run_record import RunRecorder
 from planning.case_io import resolve_case
 from planning.errors import BadInputError
 
-EXIT_OK, EXIT_NOT_SOLVED, EXIT_ROBOT_FAULT = 0, 1, 3
 PERCEPTION_MODES = ("truth", "rgbd")
 
 
