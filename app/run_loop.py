@@ -140,8 +140,6 @@ class Episode:
         self.robot_time_s = 0.0
         self.state: np.ndarray | None = None
         self.step = 0
-        #: the previous plan after its first action, as ``(obj, pose)`` moves
-        self.remainder: tuple = ()
         #: the previous plan after its first action, as actions
         self.rest: list[Action] = []
         #: the state the robot believes in: the last observation + commanded poses since
@@ -173,7 +171,7 @@ class Episode:
             return None
         rebased = []
         for k, a in enumerate(self.rest):
-            if k == 0 or all(b.obj != a.obj for b in self.rest[:k]):
+            if all(b.obj != a.obj for b in self.rest[:k]):  # its first move in the rest
                 path = a.path.copy()
                 path[0] = state[a.obj]
                 a = Action(a.kind, a.obj, path)
@@ -192,9 +190,10 @@ class Episode:
                                actions=len(rest), solved=True, plan_time_s=0.0, reused=True)
                 return plan
         options = replace(self.settings.options, max_actions=1 if online else left)
-        if online and self.remainder:
+        if online and self.rest:
             # warm start: the rest of the previous plan, if it still solves from here
-            options = replace(options, extra={**options.extra, "incumbent": self.remainder})
+            moves = tuple((int(a.obj), tuple(float(v) for v in a.path[-1])) for a in self.rest)
+            options = replace(options, extra={**options.extra, "incumbent": moves})
         sub = replace(self.case, start=state.copy())
         plan = run_planner(self.settings.planner, sub, options)
         self.plan_time_s += plan.plan_time_s
@@ -260,8 +259,6 @@ class Episode:
                         reason = "no_plan"
                         break
                     plan_queue = list(plan.actions[:1] if s.replan == "every" else plan.actions)
-                    self.remainder = tuple((int(a.obj), tuple(float(v) for v in a.path[-1]))
-                                           for a in plan.actions[1:])
                     self.rest = list(plan.actions[1:])
                 self._execute(plan_queue.pop(0))
                 self.step += 1

@@ -187,6 +187,21 @@ def test_the_rest_of_a_plan_is_reused_only_while_it_still_holds(tmp_path):
     assert not plans[1].get("reused")  # the observed state broke the old plan: replanned
 
 
+def test_pmmr_searches_again_after_every_action(tmp_path):
+    case = resolve_case("gen_4_a")
+    settings = RunSettings(planner="pmmr", options=PlannerOptions(seed=0, extra={"iterations": 40}),
+                           replan="every", max_actions=12)
+    rec = RunRecorder(tmp_path / "run")
+    try:
+        summary = Episode(KinematicRobot(case), case, settings, TruthObserver(), rec,
+                          RobotTimeModel(), draw_steps=False).run()
+    finally:
+        rec.close()
+    plans = [e for e in _events(tmp_path / "run") if e["event"] == "plan"]
+    assert summary["solved"]
+    assert len(plans) == summary["actions"] and not any(e.get("reused") for e in plans)
+
+
 def test_the_loop_counts_robot_time_from_the_robot(tmp_path):
     case = resolve_case("gen_4_a")
     robot = KinematicRobot(case)
