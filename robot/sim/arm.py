@@ -45,10 +45,6 @@ class Arm:
                                     targetPositions=q.tolist(), forces=[HOLD_FORCE] * 6)
         self.q = q.copy()
 
-    def joint_positions(self) -> np.ndarray:
-        """``(6,)`` current joint angles (rad) as PyBullet reports them."""
-        return np.array([s[0] for s in self.client.getJointStates(self.body, self.joints)])
-
     def link_transform(self, link: int) -> np.ndarray:
         """``(4, 4)`` world pose of ``link``'s frame (= its inertial frame here)."""
         s = self.client.getLinkState(self.body, link, computeForwardKinematics=True)
