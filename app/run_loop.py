@@ -188,7 +188,9 @@ class Episode:
                             params={"reused": True}, actions=rest, solved=True, plan_time_s=0.0)
                 self.rec.event("plan", step=self.step, planner=self.settings.planner,
                                actions=len(rest), solved=True, plan_time_s=0.0, reused=True)
+                self.on_step(f"step {self.step}: the plan still holds ({len(rest)} to go)")
                 return plan
+        self.on_step(f"step {self.step}: planning with {self.settings.planner}")
         options = replace(self.settings.options, max_actions=1 if online else left)
         if online and self.rest:
             # warm start: the rest of the previous plan, if it still solves from here
@@ -252,7 +254,6 @@ class Episode:
                     if s.replan == "never" and planned_once:
                         reason = "not_solved"
                         break
-                    self.on_step(f"planning step {self.step} with {s.planner}")
                     plan = self._plan(state, online)
                     planned_once = True
                     if not plan.actions:
