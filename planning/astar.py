@@ -6,10 +6,12 @@ safety margin is waived at goals, as in the other planners) or to a buffer
 pose. Buffer poses come from a grid over the workspace (``BUFFER_GRID_STEP``)
 at the object's current and goal yaw, kept when free, ranked by how many goals
 of other off-goal objects they block, then by whether they sit in a push-only
-object's straight corridor, then by travel; the ``pool`` best are used. Only
-objects that are in the way get buffer moves: those on the goal of an object
-off its goal, and for a push-only object whose goal move is infeasible, those
-in its corridor (overlapping the convex hull of its current and goal footprints).
+object's straight corridor, then by travel; the ``pool`` best are used. Buffer
+poses of push-only objects must also be reachable by a push according to a
+coarse C-space grid (``filter_resolution``). Only objects that are in the way
+get buffer moves: those on the goal of an object off its goal, and those in the
+corridor of an off-goal push-only object (overlapping the convex hull of its
+current and goal footprints), whether its goal is free yet or not.
 
 Costs and heuristic. ``g`` counts actions; ``h`` is the action lower bound for
 this move set: objects off goal + MFVS of the dependency graph whose edge
@@ -36,6 +38,11 @@ bound) and whether a weight-1 round finished, which makes it optimal for that
 round's move set. With ``workers = 2`` two schedules run in parallel processes
 (a portfolio: the guided schedule of the params and ``PORTFOLIO_SCHEDULE``
 unguided) and the better plan wins; a proven-optimal plan stops the other.
+
+Shortening. The last ``SHORTEN_SHARE`` of the budget goes to
+:func:`planning.plan_shortening.shorten` (merge or drop repeated moves of one
+object); a shorter plan is kept only if it validates in exact geometry, and the
+certificate records ``shortened_by``.
 """
 from __future__ import annotations
 
