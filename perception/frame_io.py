@@ -161,6 +161,26 @@ def _pose_matrix(raw: Any, src: str) -> np.ndarray:
     return T
 
 
+def _read_png(path: Path, intr: Intrinsics, field: str, dtype, channels: int | None,
+              expected: str) -> np.ndarray:
+    """Read one PNG of a frame (``cv2.IMREAD_UNCHANGED``) and check its dtype, channel count
+    (``None``: single channel) and size against the intrinsics; one-line errors name
+    ``path`` and ``field``."""
+    if not path.is_file():
+        raise FrameFormatError("missing file", source=str(path))
+    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if img is None:
+        raise FrameFormatError("not a readable PNG image", source=str(path))
+    shape_ok = img.ndim == 2 if channels is None else (img.ndim == 3 and img.shape[2] == channels)
+    if img.dtype != dtype or not shape_ok:
+        raise FrameFormatError(f"expected {expected}, got dtype {img.dtype} shape {img.shape}",
+                               source=str(path), field=field)
+    if img.shape[:2] != (intr.height, intr.width):
+        raise FrameFormatError(f"image is {img.shape[1]}x{img.shape[0]}, intrinsics say "
+                               f"{intr.width}x{intr.height}", source=str(path), field=field)
+    return img
+
+
 def load_frame(directory: str | Path) -> Frame:
     """Read a ``remp-frame/1`` directory into a :class:`~perception.frame.Frame`.
 
@@ -183,33 +203,11 @@ def load_frame(directory: str | Path) -> Frame:
         if not isinstance(val, str):
             raise FrameFormatError(f"expected a string, got {val!r}", source=src, field=fld)
 
-    color_path = directory / COLOR_FILE
-    if not color_path.is_file():
-        raise FrameFormatError("missing file", source=str(color_path))
-    bgr = cv2.imread(str(color_path), cv2.IMREAD_UNCHANGED)
-    if bgr is None:
-        raise FrameFormatError("not a readable PNG image", source=str(color_path))
-    if bgr.dtype != np.uint8 or bgr.ndim != 3 or bgr.shape[2] != 3:
-        raise FrameFormatError(f"expected 8-bit 3-channel RGB, got dtype {bgr.dtype} shape "
-                               f"{bgr.shape}", source=str(color_path), field="color")
-    if bgr.shape[:2] != (intr.height, intr.width):
-        raise FrameFormatError(f"image is {bgr.shape[1]}x{bgr.shape[0]}, intrinsics say "
-                               f"{intr.width}x{intr.height}", source=str(color_path),
-                               field="color")
-
+    bgr = _read_png(directory / COLOR_FILE, intr, "color", np.uint8, 3,
+                    "8-bit 3-channel RGB")
+    raw = _read_png(directory / DEPTH_FILE, intr, "depth", np.uint16, None,
+                    "a 16-bit single-channel PNG")
     depth_path = directory / DEPTH_FILE
-    if not depth_path.is_file():
-        raise FrameFormatError("missing file", source=str(depth_path))
-    raw = cv2.imread(str(depth_path), cv2.IMREAD_UNCHANGED)
-    if raw is None:
-        raise FrameFormatError("not a readable PNG image", source=str(depth_path))
-    if raw.dtype != np.uint16 or raw.ndim != 2:
-        raise FrameFormatError(f"expected a 16-bit single-channel PNG, got dtype {raw.dtype} "
-                               f"shape {raw.shape}", source=str(depth_path), field="depth")
-    if raw.shape != (intr.height, intr.width):
-        raise FrameFormatError(f"image is {raw.shape[1]}x{raw.shape[0]}, intrinsics say "
-                               f"{intr.width}x{intr.height}", source=str(depth_path),
-                               field="depth")
     if not np.any(raw):
         raise FrameFormatError("no valid depth pixel (all zero)", source=str(depth_path),
                                field="depth")
