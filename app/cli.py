@@ -45,6 +45,12 @@ def _add_planner_options(p: argparse.ArgumentParser, multi: bool = False) -> Non
     p.add_argument("--top-k", type=int, default=None, help="PMMR rewards kept for Q (default 100)")
     p.add_argument("--no-base-reward", action="store_true",
                    help="PMMR ablation: do not subtract the base reward R_b")
+    p.add_argument("--action-set", choices=("targeted", "paper"), default=None,
+                   help="PMMR action set: targeted (A* move set, targeted rollouts; default) "
+                   "or paper (the release's sampling and random rollouts)")
+    p.add_argument("--no-follow-incumbent", action="store_true",
+                   help="PMMR ablation: execute the highest-Q child even when a complete plan "
+                   "seen says otherwise (the paper's rule)")
     p.add_argument("--config", default=None, help="YAML configuration file")
 
 

@@ -99,7 +99,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     config = config_from(args)
     check_positive(args.max_actions, "--max-actions")
     args.iterations = args.restarts = args.depth = args.top_k = args.c = None
-    args.no_base_reward = False
+    args.no_base_reward = args.no_follow_incumbent = False
+    args.action_set = None
     options = planner_options(args, config)
     case = resolve_case(args.case)
     max_actions = options.max_actions

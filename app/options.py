@@ -47,6 +47,10 @@ def planner_extra(args: argparse.Namespace) -> dict:
         extra["c"] = args.c
     if getattr(args, "no_base_reward", False):
         extra["base_reward"] = False
+    if getattr(args, "action_set", None) is not None:
+        extra["action_set"] = args.action_set
+    if getattr(args, "no_follow_incumbent", False):
+        extra["follow_incumbent"] = False
     planners = [p.strip() for p in args.planner.split(",") if p.strip()]
     check_options(planners, extra)
     return extra

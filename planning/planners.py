@@ -44,7 +44,8 @@ PLANNER_OPTIONS: dict[str, set[str]] = {
     "hbfs": {"restarts", "step_budget_s"},
     "astar": set(),
     "pmmr": {"iterations", "depth", "base_reward", "c", "top_k", "rollouts_per_task",
-             "reuse_subtree", "widen_k", "widen_alpha", "incumbent"},
+             "reuse_subtree", "widen_k", "widen_alpha", "incumbent", "action_set",
+             "follow_incumbent"},
 }
 
 

@@ -35,6 +35,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from planning.actions import Action
+from planning.astar import AStarParams, AStarSearch
 from planning.case import Case
 from planning.lower_bound import action_lower_bound
 from planning.mcts_tree import (Node, add_virtual, backpropagate, best_child_by_ucb,
@@ -42,13 +43,16 @@ from planning.mcts_tree import (Node, add_virtual, backpropagate, best_child_by_
 from planning.moves import DEFAULT_MARGIN, MoveChecker
 from planning.plan_io import Plan
 from planning.process_context import worker_context
-from planning.pmmr_rollout import RewardModel, rollouts
+from planning.pmmr_rollout import RewardModel, rollouts, targeted_rollout_checker
+from planning.validator import validate_actions
 from planning.sampling import EXPANSION_COUNTS, buffer_candidates, goal_variants
 
 #: Expansion candidates per push-only object drawn from its free configuration space.
 CSPACE_SAMPLES = 16
 #: Pending rollout tasks per worker (keeps workers busy while the master selects).
 TASKS_PER_WORKER = 2
+#: ``PMMRParams.action_set`` values.
+ACTION_SETS = ("targeted", "paper")
 
 
 @dataclass(frozen=True)
@@ -75,6 +79,19 @@ class PMMRParams:
         incumbent: a warm start: moves ``((obj, (x, y, yaw)), ...)`` believed to solve the
             case from its start (e.g. the rest of the previous plan in a percept-plan-act
             loop). When they still do, they are the first best complete plan.
+        plan_wait: while no complete plan through the executed history is known, a step
+            searches on past ``budget_s``, up to ``plan_wait * budget_s`` (1 = the paper's
+            fixed step; not used when ``iterations`` ends the steps).
+        action_set: ``"targeted"`` (default; beyond the paper): tree expansions use the A*
+            move set (goal moves, and buffer moves of the objects in the way, ranked;
+            :meth:`planning.astar.AStarSearch.successors`), children ordered by the
+            action lower bound of their state, and rollouts use the targeted policy
+            (:mod:`planning.pmmr_rollout`); ``"paper"``: the release's sampled action
+            set and theta_sim-biased random rollouts.
+        buffer_pool: buffer poses per object in the way (``action_set="targeted"``).
+        follow_incumbent: when the best complete plan seen continues the executed
+            history, execute its next move rather than the highest-Q child, so the
+            result is never worse than a plan already found (off: the paper's rule).
     """
 
     seed: int = 0
@@ -95,23 +112,35 @@ class PMMRParams:
     margin: float = DEFAULT_MARGIN
     reuse_subtree: bool = True
     incumbent: tuple = ()
+    plan_wait: float = 3.0
+    action_set: str = "targeted"
+    buffer_pool: int = 4
+    follow_incumbent: bool = True
 
 
 # ----------------------------------------------------------------- workers
 _WORKER: dict = {}
 
 
-def _init_worker(case: Case, margin: float, seed: int) -> None:
+def _init_worker(case: Case, margin: float, seed: int, action_set: str) -> None:
     """Pool initializer: the case's static geometry lives in the worker process."""
     _WORKER["case"] = case
-    _WORKER["checker"] = MoveChecker(case, margin=margin, seed=seed)
+    _WORKER["checker"] = _rollout_checker(case, margin, seed, action_set)
 
 
-def _rollout_task(state, depth, cost, max_depth, rewards: RewardModel, count, task_seed):
+def _rollout_checker(case: Case, margin: float, seed: int, action_set: str) -> MoveChecker:
+    """The rollouts' checker: the targeted policy's grid-only one, or the paper's."""
+    if action_set == "targeted":
+        return targeted_rollout_checker(case, margin, seed)
+    return MoveChecker(case, margin=margin, seed=seed)
+
+
+def _rollout_task(state, depth, cost, max_depth, rewards: RewardModel, count, task_seed, policy):
     """``count`` rollouts from one leaf in a worker: returns, a solving move list (or None), pid."""
     case, checker = _WORKER["case"], _WORKER["checker"]
     rng = np.random.default_rng(task_seed)
-    values, solution = rollouts(case, checker, rewards, state, depth, cost, max_depth, count, rng)
+    values, solution = rollouts(case, checker, rewards, state, depth, cost, max_depth, count, rng,
+                                policy)
     return values, solution, os.getpid()
 
 
@@ -141,14 +170,26 @@ class PMMRSearch:
         self.pool = pool
         self.seeds = np.random.SeedSequence(params.seed)
         self.rng = np.random.default_rng(self.seeds.spawn(1)[0])
-        self.checker = MoveChecker(case, margin=params.margin, seed=params.seed + 1)
+        if params.action_set not in ACTION_SETS:
+            raise ValueError(f"unknown PMMR action set {params.action_set!r}; "
+                             f"expected one of {ACTION_SETS}")
+        self.moves = None
+        if params.action_set == "targeted":
+            self.moves = AStarSearch(case, AStarParams(seed=params.seed + 1, margin=params.margin))
+            self.checker = self.moves.checker
+        else:
+            self.checker = MoveChecker(case, margin=params.margin, seed=params.seed + 1)
         self.max_rel_depth = params.depth if params.depth is not None else 2 * case.n + 2
         self.task_counter = 0
         self.best_complete: list[tuple[int, np.ndarray]] | None = None
         self.best_complete_cost = np.inf
         self.worker_pids: set[int] = set()
+        self.policy = "targeted" if params.action_set == "targeted" else "paper"
+        self.rollout_checker = (self.checker if pool is not None or self.moves is None else
+                                _rollout_checker(case, params.margin, params.seed + 101,
+                                                 params.action_set))
         self.stats = {"simulations": 0, "expansions": 0, "steps": 0, "reused_nodes": 0,
-                      "anytime_plan_used": 0}
+                      "anytime_plan_used": 0, "plans_rejected": 0}
 
     # -- tree construction --------------------------------------------------
     def make_node(self, state, depth, cost, parent=None, action=None) -> Node:
@@ -157,6 +198,23 @@ class PMMRSearch:
                     parent=parent, action=action)
 
     def _candidates(self, node: Node) -> list:
+        """Untried moves from ``node``, best first (see ``PMMRParams.action_set``)."""
+        if self.moves is not None:
+            return self._targeted_candidates(node)
+        return self._paper_candidates(node)
+
+    def _targeted_candidates(self, node: Node) -> list:
+        """The A* move set at ``node``, ordered by the lower bound of the child state
+        (then goal moves before buffer moves, then the move set's own ranking)."""
+        moves = self.moves.successors(node.state, self.params.buffer_pool)
+        h = []
+        for obj, pose in moves:
+            child = node.state.copy()
+            child[obj] = pose
+            h.append(self.moves.heuristic(child, node.state, obj))
+        return [moves[k] for k in np.argsort(h, kind="stable")]
+
+    def _paper_candidates(self, node: Node) -> list:
         """Feasible moves from ``node``: direct-to-goal ones first, then the rest shuffled."""
         direct, rest = [], []
         for i in range(self.case.n):
@@ -215,6 +273,11 @@ class PMMRSearch:
         total = node.cost + cost
         if self.best_complete is None or (len(moves), total) < (len(self.best_complete),
                                                                  self.best_complete_cost):
+            # only plans whose pushes have exact paths are kept: rollouts and expansions
+            # decide pushes on C-space grids, which can be optimistic
+            if len(moves) > self.params.max_actions or not self._executable(moves):
+                self.stats["plans_rejected"] += 1
+                return
             self.best_complete = moves
             self.best_complete_cost = total
 
@@ -262,19 +325,23 @@ class PMMRSearch:
         seed = int(np.random.SeedSequence([self.params.seed, 7, self.task_counter])
                    .generate_state(1)[0])
         return (leaf.state, leaf.depth - root.depth, leaf.cost - root.cost,
-                self.max_rel_depth, rewards, self.params.rollouts_per_task, seed)
+                self.max_rel_depth, rewards, self.params.rollouts_per_task, seed, self.policy)
 
     # -- one step -----------------------------------------------------------
     def search(self, root: Node, lower_bound_here: int) -> None:
         """Grow the tree under ``root`` until the step's budget, iterations or an optimal plan."""
         p = self.params
         rewards = RewardModel.for_root(self.case, root.at_goal, p.base_reward, p.beta, p.gamma)
-        deadline = time.monotonic() + p.budget_s
+        start = time.monotonic()
+        deadline, longest = start + p.budget_s, start + p.budget_s * max(1.0, p.plan_wait)
         done = 0
         in_flight: dict = {}
         limit = p.iterations if p.iterations is not None else float("inf")
         try:
-            while done < limit and time.monotonic() < deadline:
+            while done < limit:
+                now = time.monotonic()
+                if now >= longest or (now >= deadline and self._plan_continues_history()):
+                    break
                 if self._optimal_found(lower_bound_here):
                     break
                 if self.pool is not None and len(in_flight) >= p.workers * TASKS_PER_WORKER:
@@ -291,9 +358,9 @@ class PMMRSearch:
                     continue
                 args = self._task_args(leaf, root, rewards)
                 if self.pool is None:
-                    rng = np.random.default_rng(args[-1])
-                    vals, solution = rollouts(self.case, self.checker, rewards, *args[:4],
-                                              p.rollouts_per_task, rng)
+                    rng = np.random.default_rng(args[-2])
+                    vals, solution = rollouts(self.case, self.rollout_checker, rewards, *args[:4],
+                                              p.rollouts_per_task, rng, self.policy)
                     self._record_rollout_solution(leaf, solution)
                     backpropagate(path, vals, p.top_k, virtual=False)
                     done += len(vals)
@@ -305,6 +372,10 @@ class PMMRSearch:
             while in_flight:
                 self._collect(in_flight, block=True)
         self.stats["simulations"] += done
+
+    def _plan_continues_history(self) -> bool:
+        """Whether a complete plan through the executed history is known."""
+        return self.best_complete is not None and self._same_prefix(self.best_complete)
 
     def _dead(self, node: Node) -> bool:
         return node.exhausted and all(self._dead(c) for c in node.children) and not node.solved
@@ -341,6 +412,7 @@ class PMMRSearch:
         actions: list[Action] = []
         step_times: list[float] = []
         root = self.make_node(case.start.copy(), 0, 0.0)
+        self.root_state = root.state
         self.start_bound = action_lower_bound(case).actions
         self._adopt_incumbent()
         while not root.solved and len(actions) < p.max_actions:
@@ -367,6 +439,7 @@ class PMMRSearch:
                 break
             actions.append(action)
             self.history_moves.append(child.action)
+            self.root_state = child.state
             if p.reuse_subtree:
                 child.parent = None
                 self.stats["reused_nodes"] += reset_statistics(child)
@@ -408,6 +481,15 @@ class PMMRSearch:
         base reward) go to the child whose own state scores best, then to visits.
         """
         rewards = RewardModel.for_root(self.case, root.at_goal, self.params.base_reward)
+        followed = self._incumbent_child(root) if self.params.follow_incumbent else None
+        if followed is not None:
+            obj, pose = followed.action
+            action = self.checker.make_action(root.state, obj, pose)
+            if action is not None:
+                self.stats["incumbent_steps"] = self.stats.get("incumbent_steps", 0) + 1
+                return followed, action
+            root.children.remove(followed)
+            self.best_complete = None
         while True:
             child = best_root_child(
                 root, lambda ch: rewards.state_reward(ch.at_goal, ch.cost - root.cost))
@@ -420,6 +502,33 @@ class PMMRSearch:
             if action is not None:
                 return child, action
             root.children.remove(child)
+
+    def _incumbent_child(self, root: Node) -> Node | None:
+        """The root child that makes the next move of the best complete plan, when that plan
+        continues the executed history (made if the tree does not hold it yet)."""
+        plan = self.best_complete
+        k = len(self.history_moves)
+        if plan is None or len(plan) <= k or not self._same_prefix(plan):
+            return None
+        obj, pose = plan[k]
+        for child in root.children:
+            if child.action[0] == obj and np.array_equal(child.action[1], pose):
+                return child
+        state = root.state.copy()
+        state[obj] = pose
+        cost = float(self.checker.cost_estimate(root.state, obj, pose[None])[0])
+        child = self.make_node(state, root.depth + 1, root.cost + cost, root, (obj, pose))
+        root.children.append(child)
+        return child
+
+    def _executable(self, moves: list) -> bool:
+        """Whether ``moves`` (from the episode's start, through the executed history) has
+        exact push paths and passes the validator from the current root."""
+        tail = self._materialise(moves[len(self.history_moves):], self.root_state)
+        if tail is None:
+            return False
+        report = validate_actions(self.case, tail, start=self.root_state)
+        return report.valid and report.solved
 
     def _same_prefix(self, moves: list) -> bool:
         """Whether ``moves`` starts with the executed history (same objects and poses)."""
@@ -447,7 +556,8 @@ def plan_pmmr(case: Case, params: PMMRParams = PMMRParams(), progress=None) -> P
     if params.workers > 1:
         pool = ProcessPoolExecutor(max_workers=params.workers, mp_context=worker_context(),
                                    initializer=_init_worker,
-                                   initargs=(case, params.margin, params.seed + 101))
+                                   initargs=(case, params.margin, params.seed + 101,
+                                             params.action_set))
     try:
         search = PMMRSearch(case, params, pool)
         actions, step_times = search.run()

@@ -147,3 +147,67 @@ def test_an_incumbent_that_no_longer_solves_is_ignored(small_case):
     plan = plan_pmmr(small_case, PMMRParams(iterations=4, max_actions=1, incumbent=wrong))
     assert "incumbent_adopted" not in plan.extra
     assert validate_actions(small_case, plan.actions).valid
+
+
+# ------------------------------------------------------------ targeted action set
+def test_rollout_scene_without_margin_rejects_containment(small_case):
+    """A pose whose footprint contains (or lies inside) another object's is not free, even
+    with margin 0 (shapely's ``overlaps`` predicate is False for containment)."""
+    from planning.pmmr_rollout import RolloutScene
+
+    scene = RolloutScene(small_case, small_case.start, margin=0.0)
+    inside = small_case.start[0].copy()          # the slab (12 x 8 cm) over box a (6 x 6 cm)
+    assert not scene.free(2, inside[None])[0]
+    touching = small_case.start[0] + (0.09, 0.0, 0.0)  # slab edge meets a's edge: not overlap
+    assert scene.free(2, touching[None])[0]
+
+
+def test_targeted_rollouts_reach_the_goal_and_respect_the_bound(small_case):
+    from planning.lower_bound import action_lower_bound
+    from planning.pmmr_rollout import rollouts, targeted_rollout_checker
+
+    checker = targeted_rollout_checker(small_case, 0.004, seed=0)
+    rewards = RewardModel.for_root(small_case, small_case.at_goal(small_case.start))
+    rng = np.random.default_rng(0)
+    values, best = rollouts(small_case, checker, rewards, small_case.start, 0, 0.0,
+                            2 * small_case.n + 2, 8, rng, policy="targeted")
+    assert best is not None
+    assert len(best) >= action_lower_bound(small_case).actions
+    end = small_case.start.copy()
+    for obj, pose in best:
+        end[obj] = pose
+    assert small_case.is_solved(end)
+    # a solved rollout of m moves earns R_g - cost - R_b discounted; some must be positive
+    assert max(values) > 0.0
+
+
+def test_paper_action_set_still_solves(small_case):
+    plan = plan_pmmr(small_case, PMMRParams(seed=0, iterations=150, budget_s=30,
+                                            action_set="paper", follow_incumbent=False))
+    assert plan.solved and validate_actions(small_case, plan.actions).valid
+
+
+def test_unknown_action_set_is_refused(small_case):
+    with pytest.raises(ValueError, match="action set"):
+        plan_pmmr(small_case, PMMRParams(action_set="bogus"))
+
+
+def test_complete_plans_that_do_not_validate_are_not_kept(small_case):
+    """The best complete plan is only replaced by plans that pass the validator."""
+    from planning.pmmr import PMMRSearch
+
+    search = PMMRSearch(small_case, PMMRParams(), pool=None)
+    search.history_moves = []
+    root = search.make_node(small_case.start.copy(), 0, 0.0)
+    search.root_state = root.state
+    overlapping = [(0, small_case.start[1].copy())]   # a onto b: overlaps, solves nothing
+    search._record_complete(root, overlapping, 0.0)
+    assert search.best_complete is None and search.stats["plans_rejected"] == 1
+
+
+def test_targeted_pmmr_meets_the_bound_on_the_small_case(small_case):
+    from planning.lower_bound import action_lower_bound
+
+    plan = plan_pmmr(small_case, PMMRParams(seed=0, iterations=100, budget_s=30))
+    assert plan.solved and validate_actions(small_case, plan.actions).valid
+    assert len(plan.actions) == action_lower_bound(small_case).actions
