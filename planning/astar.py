@@ -35,7 +35,11 @@ goal inside a push-only object's corridor), which finds first plans where the
 admissible heuristic's plateaus stall; weight-1 rounds never are. The plan's
 certificate: its actions, the bound, whether it is proven optimal (actions ==
 bound) and whether a weight-1 round finished, which makes it optimal for that
-round's move set. With ``workers = 2`` two schedules run in parallel processes
+round's move set. On hard cases, runs of the targeted rollout policy
+(:mod:`planning.targeted_rollout`, validated exactly) may supply a shorter
+incumbent between rounds (:meth:`AStarSearch.rollout_incumbent`); the rounds that
+follow prune with it, and the certificate's claims still hold for the plan
+returned. With ``workers = 2`` two schedules run in parallel processes
 (a portfolio: the guided schedule of the params and ``PORTFOLIO_SCHEDULE``
 unguided) and the better plan wins; a proven-optimal plan stops the other.
 
@@ -65,12 +69,10 @@ from planning.moves import DEFAULT_MARGIN, MoveChecker
 from planning.plan_io import Plan
 from planning.plan_shortening import shorten
 from planning.process_context import worker_context
-from planning.sampling import goal_variants
+from planning.sampling import AXIS_GOAL_VARIANT_ROWS, goal_variants
+from planning.targeted_rollout import targeted_checker, targeted_plan
 from planning.validator import validate_actions
 
-#: Rows of :func:`planning.sampling.goal_variants` used as goal poses: the exact goal and
-#: the four axis shifts by 0.8 of the tolerance.
-GOAL_POSE_ROWS = [0, 9, 10, 11, 12]
 #: Spacing (m) of the buffer grid over the workspace.
 BUFFER_GRID_STEP = 0.03
 #: Quantisation (m and rad) of the closed-set state keys.
@@ -79,6 +81,15 @@ STATE_KEY_STEP = 0.002
 OMPL_TIMEOUT_S = 0.5
 #: Share of the budget kept for shortening the plan found (merging repeated moves).
 SHORTEN_SHARE = 0.1
+#: Runs of the targeted rollout policy tried for an incumbent, and the largest share of
+#: the remaining budget they may take.
+INCUMBENT_ROLLOUTS = 200
+INCUMBENT_SHARE = 0.4
+#: Expansions after which a case counts as hard enough for the rollout phase (the
+#: cases solved in about a second need fewer than 30).
+INCUMBENT_AFTER_EXPANSIONS = 40
+#: The second portfolio member's seed offset (its rollouts and OMPL differ from the first's).
+PORTFOLIO_SEED_OFFSET = 1
 #: The second portfolio member's schedule (weights, pools), run unguided; the first member
 #: runs the params' own schedule, guided. The corridor guidance finds first plans where
 #: the plain heuristic's plateaus stall (large push-only objects), and misleads on some
@@ -106,6 +117,8 @@ class AStarParams:
             (``None``: the fine grids); the fine grids still decide every executed push.
         guided: rounds of weight > 1 are steered by
             :meth:`AStarSearch.corridor_penalty` as well (weight-1 rounds never are).
+        rollout_incumbent: after the first round, runs of the targeted rollout policy
+            may give a shorter incumbent (:meth:`AStarSearch.rollout_incumbent`).
     """
 
     seed: int = 0
@@ -120,6 +133,7 @@ class AStarParams:
     guided: bool = True
     filter_resolution: float | None = 0.01
     filter_yaw_bins: int = 24
+    rollout_incumbent: bool = True
 
 
 @dataclass(eq=False)
@@ -175,6 +189,7 @@ class AStarSearch:
         self._variant_cache: dict[tuple, np.ndarray] = {}
         self._succ_cache: dict[tuple, list] = {}
         self._grid_cache: dict[int, np.ndarray] = {}
+        self._rollout_checker: MoveChecker | None = None
         self.expanded = 0
 
     # -- keys and goal poses ---------------------------------------------------
@@ -184,10 +199,10 @@ class AStarSearch:
 
     def goal_poses(self, state: np.ndarray, i: int) -> np.ndarray:
         """The goal poses of the move set: the exact goal and four shifted by
-        ``GOAL_SHIFT`` of the tolerance along +-x, +-y (the heuristic tests the same set)."""
+        0.8 of the tolerance along +-x, +-y (the heuristic tests the same set)."""
         poses = goal_variants(self.case.goal[i], self.case.tolerance.position,
                               self.case.objects[i].symmetry, float(state[i, 2]))
-        return poses[GOAL_POSE_ROWS]
+        return poses[list(AXIS_GOAL_VARIANT_ROWS)]
 
     def goal_move(self, state: np.ndarray, i: int) -> np.ndarray | None:
         """The goal pose ``i`` would move to: exact goal first, margin kept if possible."""
@@ -409,20 +424,76 @@ class AStarSearch:
                 heapq.heappush(open_list, (g + weight * hp, hp, child.cost, next(counter), child))
         return None, True
 
+    def rollout_incumbent(self, deadline: float, incumbent: int) -> list[Action] | None:
+        """The shortest of up to ``INCUMBENT_ROLLOUTS`` runs of the targeted rollout policy
+        (:mod:`planning.targeted_rollout`) that beats ``incumbent`` actions and passes the
+        validator, or ``None``; stops at ``deadline``. Seeded by ``params.seed``."""
+        if self._rollout_checker is None:
+            self._rollout_checker = targeted_checker(self.case, self.params.margin,
+                                                     self.params.seed + 3)
+        rng = np.random.default_rng(np.random.SeedSequence([self.params.seed, 11]))
+        best = None
+        for k in range(INCUMBENT_ROLLOUTS):
+            if time.monotonic() > deadline:
+                break
+            limit = min(incumbent, self.params.max_actions + 1) - 1
+            if best is not None:
+                limit = min(limit, len(best) - 1)
+            moves = targeted_plan(self.case, self._rollout_checker, self.case.start, rng,
+                                  limit, defer=bool(k % 2))
+            if moves is None:
+                continue
+            actions = self._materialise(moves)
+            if actions is not None and validate_actions(self.case, actions).solved:
+                best = actions
+        return best
+
+    def _materialise(self, moves) -> list[Action] | None:
+        """Executable actions for ``moves`` from the start (push paths planned), or None."""
+        state, out = self.case.start.copy(), []
+        for obj, pose in moves:
+            action = self.checker.make_action(state, obj, pose)
+            if action is None:
+                return None
+            out.append(action)
+            state = action.apply(state)
+        return out
+
     def plan(self, weights, pools, deadline: float) -> tuple[list[Action], Certificate]:
         """Run the rounds until ``deadline`` (``time.monotonic()`` s) less the share kept for
-        shortening the plan found (:mod:`planning.plan_shortening`), then shorten it."""
+        shortening the plan found (:mod:`planning.plan_shortening`), then shorten it.
+
+        On hard cases (at a round boundary after ``INCUMBENT_AFTER_EXPANSIONS``
+        expansions without meeting the bound; easy cases never pay for it) the targeted
+        rollout policy gets up to ``INCUMBENT_SHARE`` of the remaining budget for a
+        shorter incumbent (:meth:`rollout_incumbent`), which prunes the later rounds."""
         final_deadline = deadline
         deadline -= SHORTEN_SHARE * max(0.0, deadline - time.monotonic())
         bound = action_lower_bound(self.case).actions
         moveset_bound = self.heuristic(self.case.start)
         best: _Node | None = None
+        rollout_plan: list[Action] | None = None
+        rolled = False
         optimal_for_moves = False
         rounds = []
         for index, (weight, pool) in enumerate(zip(weights, pools)):
             if time.monotonic() > deadline:
                 break
+            if (self.params.rollout_incumbent and rollout_plan is None and not rolled
+                    and index >= 1 and self.expanded >= INCUMBENT_AFTER_EXPANSIONS):
+                rolled = True
+                t0 = time.monotonic()
+                share = INCUMBENT_SHARE * max(0.0, deadline - t0)
+                rollout_plan = self.rollout_incumbent(
+                    t0 + share, best.g if best is not None else self.params.max_actions + 1)
+                rounds.append({"rollouts": True,
+                               "found": None if rollout_plan is None else len(rollout_plan),
+                               "seconds": round(time.monotonic() - t0, 3)})
+                if rollout_plan is not None and len(rollout_plan) <= min(bound, moveset_bound):
+                    break
             incumbent = best.g if best is not None else self.params.max_actions + 1
+            if rollout_plan is not None:
+                incumbent = min(incumbent, len(rollout_plan))
             guided = self.params.guided and weight > 1.0
             t0 = time.monotonic()
             found, complete = self.round(weight, pool, deadline, incumbent, guided)
@@ -442,15 +513,18 @@ class AStarSearch:
             actions.append(n.action)
             n = n.parent
         actions.reverse()
+        if rollout_plan is not None and (best is None or len(rollout_plan) < len(actions)):
+            actions = rollout_plan
         shortened = 0
-        if best is not None and len(actions) > min(bound, moveset_bound):
+        found_any = best is not None or rollout_plan is not None
+        if found_any and len(actions) > min(bound, moveset_bound):
             shorter = shorten(self.case, self.checker, actions, final_deadline)
             if len(shorter) < len(actions) and validate_actions(self.case, shorter).valid:
                 shortened = len(actions) - len(shorter)
                 actions = shorter
         cert = Certificate(actions=len(actions), lower_bound=bound, moveset_bound=moveset_bound,
-                           proven_optimal=best is not None and len(actions) <= moveset_bound,
-                           optimal_for_move_set=best is not None and optimal_for_moves,
+                           proven_optimal=found_any and len(actions) <= moveset_bound,
+                           optimal_for_move_set=found_any and optimal_for_moves,
                            rounds=rounds, shortened_by=shortened)
         return actions, cert
 
@@ -491,7 +565,8 @@ def _portfolio(case: Case, params: AStarParams) -> list:
     ctx = worker_context()
     out = ctx.Queue()
     members = [(params, params.weights, params.pools),
-               (replace(params, guided=False), *PORTFOLIO_SCHEDULE)]
+               (replace(params, guided=False, seed=params.seed + PORTFOLIO_SEED_OFFSET),
+                *PORTFOLIO_SCHEDULE)]
     procs = [ctx.Process(target=_member, args=(case, prm, w, p, params.budget_s, out),
                          daemon=True) for prm, w, p in members]
     for p in procs:

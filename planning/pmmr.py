@@ -43,7 +43,8 @@ from planning.mcts_tree import (Node, add_virtual, backpropagate, best_child_by_
 from planning.moves import DEFAULT_MARGIN, MoveChecker
 from planning.plan_io import Plan
 from planning.process_context import worker_context
-from planning.pmmr_rollout import RewardModel, rollouts, targeted_rollout_checker
+from planning.pmmr_rollout import RewardModel, rollouts
+from planning.targeted_rollout import targeted_checker
 from planning.validator import validate_actions
 from planning.sampling import EXPANSION_COUNTS, buffer_candidates, goal_variants
 
@@ -131,7 +132,7 @@ def _init_worker(case: Case, margin: float, seed: int, action_set: str) -> None:
 def _rollout_checker(case: Case, margin: float, seed: int, action_set: str) -> MoveChecker:
     """The rollouts' checker: the targeted policy's grid-only one, or the paper's."""
     if action_set == "targeted":
-        return targeted_rollout_checker(case, margin, seed)
+        return targeted_checker(case, margin, seed)
     return MoveChecker(case, margin=margin, seed=seed)
 
 

@@ -23,6 +23,9 @@ AROUND_MAX_OFFSET = 0.15
 GRID_GAP = 0.01
 #: Fractions of the goal tolerance used for the goal-variant poses.
 GOAL_VARIANT_FRACTIONS = (0.4, 0.8)
+#: Rows of :func:`goal_variants` that form the planners' goal-pose move set (A* and the
+#: targeted rollouts): the exact goal and the four axis shifts by 0.8 of the tolerance.
+AXIS_GOAL_VARIANT_ROWS = (0, 9, 10, 11, 12)
 
 
 @dataclass(frozen=True)

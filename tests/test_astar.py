@@ -1,6 +1,7 @@
 """A*: same action count as exhaustive BFS over the same move set, certificates, determinism."""
 from __future__ import annotations
 
+import time
 from collections import deque
 
 import numpy as np
@@ -128,3 +129,19 @@ def test_incremental_heuristic_equals_the_rebuilt_one():
         state = state.copy()
         state[obj] = pose
     assert checked >= 20
+
+
+def test_rollout_incumbent_is_valid_and_beats_the_given_length():
+    """The targeted rollouts give an exactly validated plan shorter than the incumbent
+    they are asked to beat, and nothing when asked to beat the lower bound."""
+    case = resolve_case("gen_6_a")
+    search = AStarSearch(case, AStarParams(seed=0))
+    deadline = time.monotonic() + 60.0
+    plan = search.rollout_incumbent(deadline, incumbent=case.n * 3)
+    assert plan is not None and len(plan) < case.n * 3
+    report = validate_actions(case, plan)
+    assert report.valid and report.solved
+    # its goal poses are the move set's, so the move-set bound holds for it too
+    assert len(plan) >= search.heuristic(case.start)
+    impossible = search.rollout_incumbent(deadline, incumbent=1)
+    assert impossible is None

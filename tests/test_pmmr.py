@@ -153,7 +153,7 @@ def test_an_incumbent_that_no_longer_solves_is_ignored(small_case):
 def test_rollout_scene_without_margin_rejects_containment(small_case):
     """A pose whose footprint contains (or lies inside) another object's is not free, even
     with margin 0 (shapely's ``overlaps`` predicate is False for containment)."""
-    from planning.pmmr_rollout import RolloutScene
+    from planning.rollout_scene import RolloutScene
 
     scene = RolloutScene(small_case, small_case.start, margin=0.0)
     inside = small_case.start[0].copy()          # the slab (12 x 8 cm) over box a (6 x 6 cm)
@@ -164,9 +164,10 @@ def test_rollout_scene_without_margin_rejects_containment(small_case):
 
 def test_targeted_rollouts_reach_the_goal_and_respect_the_bound(small_case):
     from planning.lower_bound import action_lower_bound
-    from planning.pmmr_rollout import rollouts, targeted_rollout_checker
+    from planning.pmmr_rollout import rollouts
+    from planning.targeted_rollout import targeted_checker
 
-    checker = targeted_rollout_checker(small_case, 0.004, seed=0)
+    checker = targeted_checker(small_case, 0.004, seed=0)
     rewards = RewardModel.for_root(small_case, small_case.at_goal(small_case.start))
     rng = np.random.default_rng(0)
     values, best = rollouts(small_case, checker, rewards, small_case.start, 0, 0.0,
