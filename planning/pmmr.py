@@ -17,13 +17,21 @@ shut down, with its processes, on return, error and Ctrl-C.
 
 Beyond the paper: the executed child's subtree is reused (its nodes and their
 untried candidates; its statistics are reset, since they were measured against
-the old root's base reward); every goal node the
-tree reaches is a complete plan, the best one is kept (anytime), and the search
-ends as soon as a complete plan meets the lower bound from the current state
-(objects off goal + MFVS), which no plan can beat; push feasibility comes from
-the configuration-space grid. The release's bugs are not repeated: a child's
-goal flags are computed on the child's own state, every worker has its own
-seed, rewards use one formula everywhere.
+the old root's base reward); every goal node the tree reaches and every rollout
+that reaches the goal is a complete plan, and the shortest one that passes the
+validator is kept (anytime); the search ends as soon as a complete plan meets the
+lower bound from the current state (objects off goal + MFVS), which no plan can
+beat; push feasibility comes from the configuration-space grid. The default
+``action_set="targeted"`` expands nodes with the A* move set (goal moves, buffer
+moves of the objects in the way; children ordered by the lower bound of their
+state) and rolls out with the goal-directed policy of
+:mod:`planning.targeted_rollout`; ``"paper"`` keeps the release's sampling and
+random rollouts for the ablations. While a validated complete plan continues the
+executed history, the step executes its next move (``follow_incumbent``), so the
+result is never worse than a plan already found; while none is known, a step may
+search past its budget (``plan_wait``) rather than commit blind. The release's
+bugs are not repeated: a child's goal flags are computed on the child's own
+state, every worker has its own seed, rewards use one formula everywhere.
 """
 from __future__ import annotations
 
