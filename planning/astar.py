@@ -77,8 +77,11 @@ from planning.validator import validate_actions
 BUFFER_GRID_STEP = 0.03
 #: Quantisation (m and rad) of the closed-set state keys.
 STATE_KEY_STEP = 0.002
-#: OMPL's time limit (s) in the lazy push checks (a failed check costs all of it).
-OMPL_TIMEOUT_S = 0.5
+#: OMPL's budget in the lazy push checks, in state-validity checks (about 0.5 s on an idle
+#: core; a failed check costs all of it), so that the search does not depend on the
+#: machine's load; and the wall-clock cap (s) that backs it.
+OMPL_MAX_CHECKS = 12000
+OMPL_TIMEOUT_S = 3.0
 #: Share of the budget kept for shortening the plan found (merging repeated moves).
 SHORTEN_SHARE = 0.1
 #: Runs of the targeted rollout policy tried for an incumbent, and the largest share of
@@ -176,7 +179,7 @@ class AStarSearch:
         self.case = case
         self.params = params
         push = PushMotion(case, margin=params.margin, seed=params.seed + 1,
-                          ompl_timeout_s=OMPL_TIMEOUT_S,
+                          ompl_timeout_s=OMPL_TIMEOUT_S, ompl_max_checks=OMPL_MAX_CHECKS,
                           grid_resolution=params.grid_resolution, yaw_bins=params.yaw_bins)
         self.checker = MoveChecker(case, margin=params.margin, push_motion=push)
         #: a coarser push C-space, only to filter buffer poses by reachability (cheap)
@@ -189,6 +192,7 @@ class AStarSearch:
         self._variant_cache: dict[tuple, np.ndarray] = {}
         self._succ_cache: dict[tuple, list] = {}
         self._grid_cache: dict[int, np.ndarray] = {}
+        self._candidate_cache: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._rollout_checker: MoveChecker | None = None
         self.expanded = 0
 
@@ -302,16 +306,17 @@ class AStarSearch:
 
     def buffer_moves(self, state: np.ndarray, j: int, pool: int, off: np.ndarray) -> list:
         """The ``pool`` best free buffer poses of ``j`` (module docstring's ranking)."""
-        grid = self._buffer_grid(j)
-        yaws = {round(float(state[j, 2]), 6), round(float(self.case.goal[j, 2]), 6)}
-        poses = np.concatenate([np.column_stack([grid, np.full(len(grid), y)]) for y in yaws])
-        ok = self.checker.free_mask(state, j, poses, by_distance=True)
-        poses = poses[ok]
+        yaws = sorted({round(float(state[j, 2]), 6), round(float(self.case.goal[j, 2]), 6)})
+        parts = [self._buffer_candidates(j, y) for y in yaws]
+        poses = np.concatenate([p for p, _ in parts])
+        polys = np.concatenate([f for _, f in parts])
+        ok = self.checker.free_mask(state, j, poses, by_distance=True, polys=polys)
+        poses, moved = poses[ok], polys[ok]
         if len(poses) and self.checker.uses_push(j):
-            poses = self._push_reachable(state, j, poses)
+            reach = self.filter_push.reachable(state, j, poses, conservative=False)
+            poses, moved = poses[reach], moved[reach]
         if len(poses) == 0:
             return []
-        moved = self.case.objects[j].footprints(poses)
         blocked = np.zeros(len(poses))
         corridor = np.zeros(len(poses))
         for i in np.flatnonzero(off):
@@ -326,12 +331,21 @@ class AStarSearch:
         order = np.lexsort((travel, corridor, blocked))
         return [(j, poses[k]) for k in order[:pool]]
 
-    def _push_reachable(self, state: np.ndarray, j: int, poses: np.ndarray) -> np.ndarray:
-        """The buffer poses a push may reach, by the coarse optimistic C-space grid
-        (:attr:`filter_push`). This keeps most unreachable buffers from failing one by one
-        in lazy checks; the conservative grid is not used here because its false
+    def _buffer_candidates(self, j: int, yaw: float) -> tuple[np.ndarray, np.ndarray]:
+        """The buffer grid's poses ``(m, 3)`` of object ``j`` at ``yaw`` and their
+        footprints ``(m,)``, cached: they do not depend on the state. Buffer poses of
+        push-only objects are then filtered by the coarse optimistic C-space grid
+        (:attr:`filter_push`), which keeps most unreachable buffers from failing one by
+        one in lazy checks; the conservative grid is not used there because its false
         negatives removed buffers that optimal plans need."""
-        return poses[self.filter_push.reachable(state, j, poses, conservative=False)]
+        key = (j, yaw)
+        hit = self._candidate_cache.get(key)
+        if hit is None:
+            grid = self._buffer_grid(j)
+            poses = np.column_stack([grid, np.full(len(grid), yaw)])
+            hit = (poses, np.asarray(self.case.objects[j].footprints(poses), dtype=object))
+            self._candidate_cache[key] = hit
+        return hit
 
     def _corridor_blockers(self, state: np.ndarray, i: int, pose: np.ndarray) -> list[int]:
         """Objects in push-only object ``i``'s way to ``pose``: those that overlap the convex

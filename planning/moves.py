@@ -49,15 +49,17 @@ class MoveChecker:
         return not self.case.objects[obj].can_pick
 
     def free_mask(self, state: np.ndarray, obj: int, poses: np.ndarray,
-                  margin: float | None = None, by_distance: bool = False) -> np.ndarray:
+                  margin: float | None = None, by_distance: bool = False,
+                  polys: np.ndarray | None = None) -> np.ndarray:
         """``(k,)`` bool: target poses where ``obj`` fits (inflated by ``margin``, default the
         checker's, vs the others' true footprints; true footprint inside the workspace).
 
         ``by_distance`` tests the margin as "no other footprint within ``margin``"
-        (``dwithin``: a round inflation, much cheaper than buffering many poses)."""
+        (``dwithin``: a round inflation, much cheaper than buffering many poses); it may
+        take the footprints of ``poses`` precomputed as ``polys``."""
         margin = self.margin if margin is None else margin
         if by_distance and margin > 0:
-            return self._free_by_distance(state, obj, poses, margin)
+            return self._free_by_distance(state, obj, poses, margin, polys)
         poses = np.asarray(poses, dtype=float).reshape(-1, 3)
         if len(poses) == 0:
             return np.zeros(0, dtype=bool)
@@ -69,9 +71,10 @@ class MoveChecker:
         hit = any_collision(grown, others, area_tol=0.0 if margin > 0 else OVERLAP_AREA_TOL)
         return ok & ~hit
 
-    def _free_by_distance(self, state, obj, poses, margin) -> np.ndarray:
+    def _free_by_distance(self, state, obj, poses, margin, polys=None) -> np.ndarray:
         poses = np.asarray(poses, dtype=float).reshape(-1, 3)
-        polys = self.case.objects[obj].footprints(poses)
+        if polys is None:
+            polys = self.case.objects[obj].footprints(poses)
         ok = inside_workspace(polys, self.case.workspace.bounds)
         others = [self.case.objects[j].footprint(state[j]) for j in range(self.case.n) if j != obj]
         if others and ok.any():

@@ -41,3 +41,26 @@ def test_rrt_connect_is_deterministic_per_seed():
     a = plan_rrt_connect(wall_checker, [0.2, 0.2, 0.0], [0.8, 0.2, 0.0], BOUNDS, 0.05, seed=5)
     b = plan_rrt_connect(wall_checker, [0.2, 0.2, 0.0], [0.8, 0.2, 0.0], BOUNDS, 0.05, seed=5)
     np.testing.assert_array_equal(a.path, b.path)
+
+
+#: Validity checks RRT-Connect may make past ``max_checks`` before its termination
+#: condition is polled again (one extension's motion check).
+CHECK_OVERSHOOT = 200
+
+
+def test_a_check_budget_ends_the_search_independently_of_the_clock():
+    def walled(x, y, yaw):  # a full-height wall: no solution
+        return not (0.45 <= x <= 0.55)
+
+    runs = [plan_rrt_connect(walled, [0.2, 0.2, 0.0], [0.8, 0.2, 0.0], BOUNDS, 0.05,
+                             timeout_s=30.0, seed=3, max_checks=3000) for _ in range(2)]
+    for r in runs:
+        assert r.status == "timeout" and r.path is None
+        assert 3000 <= r.checks <= 3000 + CHECK_OVERSHOOT
+    assert runs[0].checks == runs[1].checks  # the same work for the same seed
+
+
+def test_a_check_budget_still_finds_the_way_around_the_wall():
+    r = plan_rrt_connect(wall_checker, [0.2, 0.2, 0.0], [0.8, 0.2, np.pi], BOUNDS, radius=0.05,
+                         timeout_s=30.0, seed=1, max_checks=50000)
+    assert r.status == "exact" and (r.path[:, 1] > 0.8).any()

@@ -80,7 +80,8 @@ def seed_ompl(seed: int) -> None:
 def plan_rrt_connect(is_valid: Callable[[float, float, float], bool], start: Sequence[float],
                      goal: Sequence[float], bounds: Sequence[float], radius: float,
                      timeout_s: float = 0.5, seed: int = 0, check_step: float = CHECK_STEP,
-                     simplify: bool = True, planner_range: float | None = None) -> OmplResult:
+                     simplify: bool = True, planner_range: float | None = None,
+                     max_checks: int | None = None) -> OmplResult:
     """Plan an SE(2) path from ``start`` to ``goal`` with RRT-Connect.
 
     Args:
@@ -89,7 +90,9 @@ def plan_rrt_connect(is_valid: Callable[[float, float, float], bool], start: Seq
         bounds: ``(x_min, x_max, y_min, y_max)`` of the reference point (m).
         radius: moved polygon's largest vertex distance from its origin (m), the
             weight of the yaw sub-space.
-        timeout_s: planning time limit (s).
+        timeout_s: planning time limit (s); with ``max_checks``, only a safety cap.
+        max_checks: stop after this many state-validity checks instead of on the clock,
+            so the answer depends on the seed only, not on the machine's load.
         seed: OMPL RNG seed for this call.
         check_step: motion-validity resolution (m of weighted state distance).
         simplify: run ``PathSimplifier.simplifyMax`` on the solution.
@@ -136,7 +139,12 @@ def plan_rrt_connect(is_valid: Callable[[float, float, float], bool], start: Seq
     ss.setPlanner(planner)
     with _ompl_log_level(ou.LogLevel.LOG_WARN):
         t0 = time.perf_counter()
-        ss.solve(float(timeout_s))
+        if max_checks is None:
+            ss.solve(float(timeout_s))
+        else:
+            cap = t0 + float(timeout_s)
+            ss.solve(ob.PlannerTerminationCondition(
+                lambda: count[0] >= max_checks or time.perf_counter() > cap))
         solve_s = time.perf_counter() - t0
         if not ss.haveExactSolutionPath():
             return OmplResult(None, "timeout", solve_s, 0.0, count[0])

@@ -204,7 +204,10 @@ class PushMotion:
         grid_resolution: C-space cell size (m).
         yaw_bins: C-space yaw slices over a full turn.
         seed: OMPL seed (each OMPL call is seeded with it).
-        ompl_timeout_s: RRT-Connect time limit per :meth:`plan_path` call (s).
+        ompl_timeout_s: RRT-Connect time limit per :meth:`plan_path` call (s); with
+            ``ompl_max_checks`` only a safety cap.
+        ompl_max_checks: end RRT-Connect after this many validity checks instead of on
+            the clock (load-independent, deterministic for a seed); ``None``: the clock.
         use_ompl: whether OMPL is the last resort of :meth:`plan_path`.
         cache_size: entries of the path-result LRU cache; the grid LRU holds
             ``max(8, cache_size // 8)`` C-spaces (about 1.2 MB each).
@@ -216,13 +219,14 @@ class PushMotion:
 
     def __init__(self, case, margin=0.004, grid_resolution=0.005, yaw_bins=36, seed=0,
                  ompl_timeout_s=0.5, use_ompl=True, cache_size=256, use_grid=True,
-                 ompl_when_disconnected=False):
+                 ompl_when_disconnected=False, ompl_max_checks=None):
         self.case = case
         self.margin = float(margin)
         self.grid_resolution = float(grid_resolution)
         self.yaw_bins = int(yaw_bins)
         self.seed = int(seed)
         self.ompl_timeout_s = float(ompl_timeout_s)
+        self.ompl_max_checks = None if ompl_max_checks is None else int(ompl_max_checks)
         self.use_ompl = bool(use_ompl)
         self.use_grid = bool(use_grid)
         self.ompl_when_disconnected = bool(ompl_when_disconnected)
@@ -486,7 +490,8 @@ class PushMotion:
             return PushResult(None, "disconnected", "", 0.0)
         if self.use_ompl:
             res = plan_rrt_connect(policy.valid_pose, start, target, self.bounds, static.radius,
-                                   timeout_s=self.ompl_timeout_s, seed=self.seed)
+                                   timeout_s=self.ompl_timeout_s, seed=self.seed,
+                                   max_checks=self.ompl_max_checks)
             if res.path is not None:
                 r = accept(res.path, "ompl")
                 if r is not None:
