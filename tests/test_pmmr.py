@@ -212,3 +212,18 @@ def test_targeted_pmmr_meets_the_bound_on_the_small_case(small_case):
     plan = plan_pmmr(small_case, PMMRParams(seed=0, iterations=100, budget_s=30))
     assert plan.solved and validate_actions(small_case, plan.actions).valid
     assert len(plan.actions) == action_lower_bound(small_case).actions
+
+
+def test_following_the_incumbent_never_returns_a_longer_plan(small_case):
+    """With a detour incumbent (one needless buffer move first) and almost no search,
+    the plan is never longer than the incumbent, whatever the seed."""
+    from planning.astar import AStarParams, plan_astar
+
+    reference = plan_astar(small_case, AStarParams(weights=(3.0,), pools=(2,)))
+    detour = ((1, (0.5, 0.1, 0.0)),)  # b out of the way first: one action too many
+    moves = detour + tuple((a.obj, tuple(a.path[-1])) for a in reference.actions)
+    for seed in range(3):
+        plan = plan_pmmr(small_case, PMMRParams(seed=seed, iterations=1, incumbent=moves))
+        assert plan.extra.get("incumbent_adopted") == 1
+        assert plan.solved and validate_actions(small_case, plan.actions).valid
+        assert len(plan.actions) <= len(moves)
