@@ -457,21 +457,10 @@ class AStarSearch:
                                   limit, defer=bool(k % 2))
             if moves is None:
                 continue
-            actions = self._materialise(moves)
+            actions = self.checker.actions_for(self.case.start, moves)
             if actions is not None and validate_actions(self.case, actions).solved:
                 best = actions
         return best
-
-    def _materialise(self, moves) -> list[Action] | None:
-        """Executable actions for ``moves`` from the start (push paths planned), or None."""
-        state, out = self.case.start.copy(), []
-        for obj, pose in moves:
-            action = self.checker.make_action(state, obj, pose)
-            if action is None:
-                return None
-            out.append(action)
-            state = action.apply(state)
-        return out
 
     def plan(self, weights, pools, deadline: float) -> tuple[list[Action], Certificate]:
         """Run the rounds until ``deadline`` (``time.monotonic()`` s) less the share kept for

@@ -131,3 +131,17 @@ class MoveChecker:
         if result.path is None:
             return None
         return Action.push(obj, result.path)
+
+    def actions_for(self, state: np.ndarray, moves) -> list[Action] | None:
+        """Executable actions for ``moves`` ``[(obj, pose), ...]`` applied in turn from
+        ``state`` (push paths planned by :meth:`make_action`), or ``None`` if a push has
+        no path. Targets are not re-checked for collisions: validate the result."""
+        s = np.array(state, dtype=float)
+        out = []
+        for obj, pose in moves:
+            action = self.make_action(s, obj, pose)
+            if action is None:
+                return None
+            out.append(action)
+            s = action.apply(s)
+        return out

@@ -547,13 +547,12 @@ class PMMRSearch:
                    for a, b in zip(moves, self.history_moves))
 
     def _materialise(self, moves, state) -> list[Action] | None:
-        out = []
-        s = state.copy()
-        for obj, pose in moves:
-            a = self.checker.make_action(s, obj, pose)
-            if a is None:
-                return None
-            out.append(a)
+        """Executable actions for ``moves`` from ``state`` if they solve the case, else None."""
+        out = self.checker.actions_for(state, moves)
+        if out is None:
+            return None
+        s = np.array(state, dtype=float)
+        for a in out:
             s = a.apply(s)
         return out if self.case.is_solved(s) else None
 
