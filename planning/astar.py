@@ -37,8 +37,8 @@ certificate: its actions, the bound, whether it is proven optimal (actions ==
 bound) and whether a weight-1 round finished, which makes it optimal for that
 round's move set. On hard cases, runs of the targeted rollout policy
 (:mod:`planning.targeted_rollout`, validated exactly) may supply a shorter
-incumbent between rounds (:meth:`AStarSearch.rollout_incumbent`); the rounds that
-follow prune with it, and the certificate's claims still hold for the plan
+incumbent (:meth:`AStarSearch.rollout_incumbent`); the search that follows prunes
+with it, and the certificate's claims still hold for the plan
 returned. With ``workers = 2`` two schedules run in parallel processes
 (a portfolio: the guided schedule of the params and ``PORTFOLIO_SCHEDULE``
 unguided) and the better plan wins; a proven-optimal plan stops the other.
@@ -77,10 +77,10 @@ from planning.validator import validate_actions
 BUFFER_GRID_STEP = 0.03
 #: Quantisation (m and rad) of the closed-set state keys.
 STATE_KEY_STEP = 0.002
-#: OMPL's budget in the lazy push checks, in state-validity checks (about 0.5 s on an idle
+#: OMPL's budget in the lazy push checks, in state-validity checks (0.5-1 s on an idle
 #: core; a failed check costs all of it), so that the search does not depend on the
 #: machine's load; and the wall-clock cap (s) that backs it.
-OMPL_MAX_CHECKS = 12000
+OMPL_MAX_CHECKS = 30000
 OMPL_TIMEOUT_S = 3.0
 #: Share of the budget kept for shortening the plan found (merging repeated moves).
 SHORTEN_SHARE = 0.1
@@ -194,6 +194,8 @@ class AStarSearch:
         self._grid_cache: dict[int, np.ndarray] = {}
         self._candidate_cache: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._rollout_checker: MoveChecker | None = None
+        #: the rollout phase, set by :meth:`plan` and run once by :meth:`round`
+        self._rollout_hook = None
         self.expanded = 0
 
     # -- keys and goal poses ---------------------------------------------------
@@ -407,6 +409,9 @@ class AStarSearch:
         while open_list:
             if time.monotonic() > deadline:
                 return None, False
+            if self._rollout_hook is not None and self.expanded >= INCUMBENT_AFTER_EXPANSIONS:
+                hook, self._rollout_hook = self._rollout_hook, None
+                incumbent = min(incumbent, hook(incumbent, deadline))
             node = heapq.heappop(open_list)[-1]
             if node.move is not None and node.action is None:
                 obj, pose = node.move
@@ -466,34 +471,36 @@ class AStarSearch:
         """Run the rounds until ``deadline`` (``time.monotonic()`` s) less the share kept for
         shortening the plan found (:mod:`planning.plan_shortening`), then shorten it.
 
-        On hard cases (at a round boundary after ``INCUMBENT_AFTER_EXPANSIONS``
-        expansions without meeting the bound; easy cases never pay for it) the targeted
-        rollout policy gets up to ``INCUMBENT_SHARE`` of the remaining budget for a
-        shorter incumbent (:meth:`rollout_incumbent`), which prunes the later rounds."""
+        On hard cases (once ``INCUMBENT_AFTER_EXPANSIONS`` expansions are spent without
+        a plan at the bound, inside whichever round; easy cases never pay for it) the
+        targeted rollout policy gets up to ``INCUMBENT_SHARE`` of the remaining budget
+        for a shorter incumbent (:meth:`rollout_incumbent`), which prunes the rest."""
         final_deadline = deadline
         deadline -= SHORTEN_SHARE * max(0.0, deadline - time.monotonic())
         bound = action_lower_bound(self.case).actions
         moveset_bound = self.heuristic(self.case.start)
         best: _Node | None = None
         rollout_plan: list[Action] | None = None
-        rolled = False
         optimal_for_moves = False
         rounds = []
+        found_by_rollouts: list = []
+
+        def rollout_hook(incumbent: int, round_deadline: float) -> int:
+            """Called once by :meth:`round` on a hard case: the rollout phase."""
+            t0 = time.monotonic()
+            share = INCUMBENT_SHARE * max(0.0, round_deadline - t0)
+            plan = self.rollout_incumbent(t0 + share, incumbent)
+            rounds.append({"rollouts": True, "found": None if plan is None else len(plan),
+                           "seconds": round(time.monotonic() - t0, 3)})
+            if plan is None:
+                return incumbent
+            found_by_rollouts.append(plan)
+            return len(plan)
+
+        self._rollout_hook = rollout_hook if self.params.rollout_incumbent else None
         for index, (weight, pool) in enumerate(zip(weights, pools)):
             if time.monotonic() > deadline:
                 break
-            if (self.params.rollout_incumbent and rollout_plan is None and not rolled
-                    and index >= 1 and self.expanded >= INCUMBENT_AFTER_EXPANSIONS):
-                rolled = True
-                t0 = time.monotonic()
-                share = INCUMBENT_SHARE * max(0.0, deadline - t0)
-                rollout_plan = self.rollout_incumbent(
-                    t0 + share, best.g if best is not None else self.params.max_actions + 1)
-                rounds.append({"rollouts": True,
-                               "found": None if rollout_plan is None else len(rollout_plan),
-                               "seconds": round(time.monotonic() - t0, 3)})
-                if rollout_plan is not None and len(rollout_plan) <= min(bound, moveset_bound):
-                    break
             incumbent = best.g if best is not None else self.params.max_actions + 1
             if rollout_plan is not None:
                 incumbent = min(incumbent, len(rollout_plan))
@@ -506,9 +513,13 @@ class AStarSearch:
                            "seconds": round(time.monotonic() - t0, 3)})
             if found is not None and (best is None or found.g < best.g):
                 best = found
+            if found_by_rollouts:
+                rollout_plan = found_by_rollouts[-1]
             if complete and weight <= 1.0:
                 optimal_for_moves = True
             if best is not None and best.g <= min(bound, moveset_bound):
+                break
+            if rollout_plan is not None and len(rollout_plan) <= min(bound, moveset_bound):
                 break
         actions = []
         n = best
