@@ -119,6 +119,20 @@ def test_planner_specific_flags(small_yaml, tmp_path, capsys):
     assert main(["validate", str(small_yaml), str(plan_path)]) == 0
 
 
+def test_pmmr_ablation_switches_reach_the_planner(small_yaml, tmp_path, capsys):
+    plan_path = tmp_path / "paper.json"
+    assert main(["plan", str(small_yaml), "--planner", "pmmr", "--iterations", "120",
+                 "--budget", "30", "--action-set", "paper", "--no-follow-incumbent",
+                 "--json", str(plan_path)]) == 0
+    params = json.loads(plan_path.read_text())["params"]
+    assert params["action_set"] == "paper" and params["follow_incumbent"] is False
+    assert main(["plan", str(small_yaml), "--no-follow-incumbent"]) == 2  # not for A*
+    assert "--follow-incumbent" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as usage:
+        main(["plan", str(small_yaml), "--planner", "pmmr", "--action-set", "nope"])
+    assert usage.value.code == 2
+
+
 def test_bench_budget_sweep(tmp_path, small_yaml):
     out = tmp_path / "sweep"
     assert main(["bench", str(small_yaml), "--planner", "hbfs,pmmr", "--budget", "5,10",
