@@ -460,7 +460,7 @@ class PMMRSearch:
     def _adopt_incumbent(self) -> None:
         """Take ``params.incumbent`` as the best complete plan if it still solves the case."""
         moves = [(int(obj), np.asarray(pose, dtype=float)) for obj, pose in self.params.incumbent]
-        if not moves or self._materialise(moves, self.case.start.copy()) is None:
+        if not moves or not self._executable(moves):
             return
         s, cost = self.case.start.copy(), 0.0
         for obj, pose in moves:
