@@ -192,6 +192,9 @@ class Episode:
                 return plan
         self.on_step(f"step {self.step}: planning with {self.settings.planner}")
         options = replace(self.settings.options, max_actions=1 if online else left)
+        if online:
+            # one step per call, but complete plans up to the actions left are kept
+            options = replace(options, extra={**options.extra, "plan_limit": left})
         if online and self.rest:
             # warm start: the rest of the previous plan, if it still solves from here
             moves = tuple((int(a.obj), tuple(float(v) for v in a.path[-1])) for a in self.rest)

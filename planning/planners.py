@@ -45,7 +45,7 @@ PLANNER_OPTIONS: dict[str, set[str]] = {
     "astar": set(),
     "pmmr": {"iterations", "depth", "base_reward", "c", "top_k", "rollouts_per_task",
              "reuse_subtree", "widen_k", "widen_alpha", "incumbent", "action_set",
-             "follow_incumbent"},
+             "follow_incumbent", "plan_limit"},
 }
 
 

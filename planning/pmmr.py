@@ -91,6 +91,9 @@ class PMMRParams:
         plan_wait: while no complete plan through the executed history is known, a step
             searches on past ``budget_s``, up to ``plan_wait * budget_s`` (1 = the paper's
             fixed step; not used when ``iterations`` ends the steps).
+        plan_limit: the longest complete plan kept as the anytime plan (``None``:
+            ``max_actions``). The percept-plan-act loop searches one step per call
+            (``max_actions`` 1) and passes the actions it has left here.
         action_set: ``"targeted"`` (default; beyond the paper): tree expansions use the A*
             move set (goal moves, and buffer moves of the objects in the way, ranked;
             :meth:`planning.astar.AStarSearch.successors`), children ordered by the
@@ -122,6 +125,7 @@ class PMMRParams:
     reuse_subtree: bool = True
     incumbent: tuple = ()
     plan_wait: float = 3.0
+    plan_limit: int | None = None
     action_set: str = "targeted"
     buffer_pool: int = 4
     follow_incumbent: bool = True
@@ -284,7 +288,8 @@ class PMMRSearch:
                                                                  self.best_complete_cost):
             # only plans whose pushes have exact paths are kept: rollouts and expansions
             # decide pushes on C-space grids, which can be optimistic
-            if len(moves) > self.params.max_actions or not self._executable(moves):
+            limit = self.params.plan_limit or self.params.max_actions
+            if len(moves) > limit or not self._executable(moves):
                 self.stats["plans_rejected"] += 1
                 return
             self.best_complete = moves

@@ -227,3 +227,14 @@ def test_following_the_incumbent_never_returns_a_longer_plan(small_case):
         assert plan.extra.get("incumbent_adopted") == 1
         assert plan.solved and validate_actions(small_case, plan.actions).valid
         assert len(plan.actions) <= len(moves)
+
+
+def test_one_step_search_still_returns_the_complete_plan_it_found(small_case):
+    """The run loop's online mode: one executed step (``max_actions`` 1), complete plans
+    up to ``plan_limit`` kept, so the loop gets a whole plan to warm-start the next call."""
+    one = plan_pmmr(small_case, PMMRParams(seed=0, iterations=100, budget_s=30, max_actions=1))
+    assert len(one.actions) == 1 and not one.solved
+    whole = plan_pmmr(small_case, PMMRParams(seed=0, iterations=100, budget_s=30, max_actions=1,
+                                             plan_limit=10))
+    assert whole.solved and len(whole.actions) > 1
+    assert validate_actions(small_case, whole.actions).valid
