@@ -17,8 +17,9 @@ of the A* move set, and :func:`targeted_move` takes the first of:
    the best ``TARGETED_BUFFER_CHOICES`` at random;
 3. the deferred goal moves.
 
-Free tests use :class:`~planning.rollout_scene.RolloutScene` (goal poses need
-only not overlap; buffers keep the margin by distance). Costs are the
+Free tests use :class:`~planning.rollout_scene.RolloutScene` (goal poses keep the
+margin when one of them can, else need only not overlap; buffers keep the margin by
+distance). Costs are the
 straight-line estimates of :meth:`~planning.moves.MoveChecker.cost_estimate`.
 """
 from __future__ import annotations
@@ -90,7 +91,9 @@ def targeted_plan(case: Case, checker: MoveChecker, state: np.ndarray, rng: np.r
 
 
 def _goal_move(case, checker, scene, order):
-    """A move of the first object of ``order`` that has a free, reachable goal pose."""
+    """A move of the first object of ``order`` that has a free, reachable goal pose: one
+    that keeps the margin to its neighbours if there is one (as A*'s goal moves), else
+    one that only does not overlap them."""
     s = scene.state
     for i in order:
         poses = goal_variants(case.goal[i], case.tolerance.position, case.objects[i].symmetry,
@@ -100,7 +103,8 @@ def _goal_move(case, checker, scene, order):
             free &= _push_reachable(checker, scene, i, poses, free)
         hits = np.flatnonzero(free)
         if len(hits):
-            pose = poses[hits[0]]
+            roomy = hits[scene.free(i, poses[hits])]
+            pose = poses[roomy[0] if len(roomy) else hits[0]]
             return i, pose, float(checker.cost_estimate(s, i, pose[None])[0])
     return None
 
