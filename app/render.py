@@ -33,17 +33,12 @@ VIEW_MARGIN = 0.02
 DPI = 100
 #: Multiplier of the fill colour of push-only objects.
 PUSH_SHADE = 0.62
-#: The tab10 palette, for objects without a colour.
-PALETTE = ((0.122, 0.467, 0.706), (1.0, 0.498, 0.055), (0.173, 0.627, 0.173),
-           (0.839, 0.153, 0.157), (0.580, 0.404, 0.741), (0.549, 0.337, 0.294),
-           (0.890, 0.467, 0.761), (0.498, 0.498, 0.498), (0.737, 0.741, 0.133),
-           (0.090, 0.745, 0.812))
 
 
 def object_color(case: Case, i: int) -> tuple[float, float, float]:
     """Fill RGB (0..1) of object ``i``: its colour or a palette entry, darker when push-only."""
     obj = case.objects[i]
-    rgb = np.asarray(obj.color if obj.color is not None else PALETTE[i % len(PALETTE)], float)
+    rgb = np.asarray(obj.display_color(i), float)
     if obj.push_only:
         rgb = rgb * PUSH_SHADE
     return tuple(float(c) for c in rgb)

@@ -58,6 +58,12 @@ class Workspace:
         return self.y_max - self.y_min
 
 
+#: Colours (RGB 0..1) of objects whose case gives none, cycled by object index: the
+#: simulator paints them and the pictures draw them the same.
+DEFAULT_COLORS = ((0.85, 0.33, 0.31), (0.30, 0.60, 0.85), (0.40, 0.75, 0.40),
+                  (0.95, 0.75, 0.25), (0.65, 0.45, 0.80), (0.95, 0.55, 0.20))
+
+
 @dataclass(frozen=True, eq=False)
 class ObjectSpec:
     """One object: its footprint polygon, primitives and appearance.
@@ -77,6 +83,12 @@ class ObjectSpec:
     height: float = 0.05
     symmetry: int = 1
     color: tuple[float, float, float] | None = None
+
+    def display_color(self, index: int) -> tuple[float, float, float]:
+        """The object's colour, or the default one for object number ``index``."""
+        if self.color is not None:
+            return tuple(self.color)
+        return DEFAULT_COLORS[index % len(DEFAULT_COLORS)]
 
     @property
     def can_pick(self) -> bool:

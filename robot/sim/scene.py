@@ -43,9 +43,6 @@ OBJECT_COLLISION_MARGIN = 0.0002
 #: Object density (kg/m^3): light objects (pick-n-place allowed) and push-only ones.
 LIGHT_DENSITY = 500.0
 HEAVY_DENSITY = 1200.0
-#: Colours for objects whose case gives none (RGB 0..1), cycled by object index.
-DEFAULT_COLORS = ((0.85, 0.33, 0.31), (0.30, 0.60, 0.85), (0.40, 0.75, 0.40),
-                  (0.95, 0.75, 0.25), (0.65, 0.45, 0.80), (0.95, 0.55, 0.20))
 
 
 def _prism_mesh(polygon: np.ndarray, height: float, offset: np.ndarray):
@@ -173,7 +170,7 @@ class Scene:
             _write_prism_obj(path, piece, h, com)
             files.append(str(path))
         col = p.createCollisionShapeArray([p.GEOM_MESH] * len(files), fileNames=files)
-        rgb = spec.color if spec.color is not None else DEFAULT_COLORS[index % len(DEFAULT_COLORS)]
+        rgb = spec.display_color(index)
         verts, idx, norms = _prism_mesh(polygon, h, com)
         vis = p.createVisualShape(p.GEOM_MESH, vertices=verts, indices=idx, normals=norms,
                                   rgbaColor=[*rgb, 1.0])
