@@ -38,9 +38,9 @@ class RolloutScene:
         ok = inside_workspace(polys, self.case.workspace.bounds)
         others = [p for j, p in enumerate(self.polys) if j != obj]
         if others and ok.any():
-            tree = shapely.STRtree(others)
             if margin > 0:
-                hit, _ = tree.query(polys, predicate="dwithin", distance=margin)
+                hit, _ = shapely.STRtree(others).query(polys, predicate="dwithin",
+                                                       distance=margin)
                 ok[np.unique(hit)] = False
             else:
                 ok &= ~any_collision(polys, others)
