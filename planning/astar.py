@@ -120,8 +120,9 @@ class AStarParams:
             (``None``: the fine grids); the fine grids still decide every executed push.
         guided: rounds of weight > 1 are steered by
             :meth:`AStarSearch.corridor_penalty` as well (weight-1 rounds never are).
-        rollout_incumbent: after the first round, runs of the targeted rollout policy
-            may give a shorter incumbent (:meth:`AStarSearch.rollout_incumbent`).
+        rollout_incumbent: on hard cases (``INCUMBENT_AFTER_EXPANSIONS``), runs of the
+            targeted rollout policy may give a shorter incumbent
+            (:meth:`AStarSearch.rollout_incumbent`).
     """
 
     seed: int = 0
@@ -307,7 +308,12 @@ class AStarSearch:
         return g
 
     def buffer_moves(self, state: np.ndarray, j: int, pool: int, off: np.ndarray) -> list:
-        """The ``pool`` best free buffer poses of ``j`` (module docstring's ranking)."""
+        """The ``pool`` best free buffer poses of ``j`` (module docstring's ranking).
+
+        Buffer poses of push-only objects are filtered by the coarse optimistic C-space
+        grid (:attr:`filter_push`), which keeps most unreachable buffers from failing one
+        by one in lazy checks; the conservative grid is not used because its false
+        negatives removed buffers that optimal plans need."""
         yaws = sorted({round(float(state[j, 2]), 6), round(float(self.case.goal[j, 2]), 6)})
         parts = [self._buffer_candidates(j, y) for y in yaws]
         poses = np.concatenate([p for p, _ in parts])
@@ -335,11 +341,7 @@ class AStarSearch:
 
     def _buffer_candidates(self, j: int, yaw: float) -> tuple[np.ndarray, np.ndarray]:
         """The buffer grid's poses ``(m, 3)`` of object ``j`` at ``yaw`` and their
-        footprints ``(m,)``, cached: they do not depend on the state. Buffer poses of
-        push-only objects are then filtered by the coarse optimistic C-space grid
-        (:attr:`filter_push`), which keeps most unreachable buffers from failing one by
-        one in lazy checks; the conservative grid is not used there because its false
-        negatives removed buffers that optimal plans need."""
+        footprints ``(m,)``, cached: they do not depend on the state."""
         key = (j, yaw)
         hit = self._candidate_cache.get(key)
         if hit is None:
@@ -463,8 +465,10 @@ class AStarSearch:
             if moves is None:
                 continue
             actions = self.checker.actions_for(self.case.start, moves)
-            if actions is not None and validate_actions(self.case, actions).solved:
-                best = actions
+            if actions is not None:
+                report = validate_actions(self.case, actions)
+                if report.valid and report.solved:
+                    best = actions
         return best
 
     def plan(self, weights, pools, deadline: float) -> tuple[list[Action], Certificate]:
@@ -483,10 +487,10 @@ class AStarSearch:
         rollout_plan: list[Action] | None = None
         optimal_for_moves = False
         rounds = []
-        found_by_rollouts: list = []
 
         def rollout_hook(incumbent: int, round_deadline: float) -> int:
             """Called once by :meth:`round` on a hard case: the rollout phase."""
+            nonlocal rollout_plan
             t0 = time.monotonic()
             share = INCUMBENT_SHARE * max(0.0, round_deadline - t0)
             plan = self.rollout_incumbent(t0 + share, incumbent)
@@ -494,11 +498,11 @@ class AStarSearch:
                            "seconds": round(time.monotonic() - t0, 3)})
             if plan is None:
                 return incumbent
-            found_by_rollouts.append(plan)
+            rollout_plan = plan
             return len(plan)
 
         self._rollout_hook = rollout_hook if self.params.rollout_incumbent else None
-        for index, (weight, pool) in enumerate(zip(weights, pools)):
+        for weight, pool in zip(weights, pools):
             if time.monotonic() > deadline:
                 break
             incumbent = best.g if best is not None else self.params.max_actions + 1
@@ -513,8 +517,6 @@ class AStarSearch:
                            "seconds": round(time.monotonic() - t0, 3)})
             if found is not None and (best is None or found.g < best.g):
                 best = found
-            if found_by_rollouts:
-                rollout_plan = found_by_rollouts[-1]
             if complete and weight <= 1.0:
                 optimal_for_moves = True
             if best is not None and best.g <= min(bound, moveset_bound):

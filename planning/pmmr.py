@@ -51,17 +51,17 @@ from planning.mcts_tree import (Node, add_virtual, backpropagate, best_child_by_
 from planning.moves import DEFAULT_MARGIN, MoveChecker
 from planning.plan_io import Plan
 from planning.process_context import worker_context
-from planning.pmmr_rollout import RewardModel, rollouts
+from planning.pmmr_rollout import ROLLOUT_POLICIES, RewardModel, rollouts
+from planning.sampling import EXPANSION_COUNTS, buffer_candidates, goal_variants
 from planning.targeted_rollout import targeted_checker
 from planning.validator import validate_actions
-from planning.sampling import EXPANSION_COUNTS, buffer_candidates, goal_variants
 
 #: Expansion candidates per push-only object drawn from its free configuration space.
 CSPACE_SAMPLES = 16
 #: Pending rollout tasks per worker (keeps workers busy while the master selects).
 TASKS_PER_WORKER = 2
-#: ``PMMRParams.action_set`` values.
-ACTION_SETS = ("targeted", "paper")
+#: ``PMMRParams.action_set`` values: each names the rollout policy it uses too.
+ACTION_SETS = ROLLOUT_POLICIES
 
 
 @dataclass(frozen=True)
@@ -98,7 +98,7 @@ class PMMRParams:
             move set (goal moves, and buffer moves of the objects in the way, ranked;
             :meth:`planning.astar.AStarSearch.successors`), children ordered by the
             action lower bound of their state, and rollouts use the targeted policy
-            (:mod:`planning.pmmr_rollout`); ``"paper"``: the release's sampled action
+            (:mod:`planning.targeted_rollout`); ``"paper"``: the release's sampled action
             set and theta_sim-biased random rollouts.
         buffer_pool: buffer poses per object in the way (``action_set="targeted"``).
         follow_incumbent: when the best complete plan seen continues the executed
@@ -197,12 +197,11 @@ class PMMRSearch:
         self.best_complete: list[tuple[int, np.ndarray]] | None = None
         self.best_complete_cost = np.inf
         self.worker_pids: set[int] = set()
-        self.policy = "targeted" if params.action_set == "targeted" else "paper"
         self.rollout_checker = (self.checker if pool is not None or self.moves is None else
                                 _rollout_checker(case, params.margin, params.seed + 101,
                                                  params.action_set))
         self.stats = {"simulations": 0, "expansions": 0, "steps": 0, "reused_nodes": 0,
-                      "anytime_plan_used": 0, "plans_rejected": 0}
+                      "anytime_plan_used": 0, "plans_rejected": 0, "incumbent_steps": 0}
 
     # -- tree construction --------------------------------------------------
     def make_node(self, state, depth, cost, parent=None, action=None) -> Node:
@@ -339,7 +338,8 @@ class PMMRSearch:
         seed = int(np.random.SeedSequence([self.params.seed, 7, self.task_counter])
                    .generate_state(1)[0])
         return (leaf.state, leaf.depth - root.depth, leaf.cost - root.cost,
-                self.max_rel_depth, rewards, self.params.rollouts_per_task, seed, self.policy)
+                self.max_rel_depth, rewards, self.params.rollouts_per_task, seed,
+                self.params.action_set)
 
     # -- one step -----------------------------------------------------------
     def search(self, root: Node, lower_bound_here: int) -> None:
@@ -374,7 +374,7 @@ class PMMRSearch:
                 if self.pool is None:
                     rng = np.random.default_rng(args[-2])
                     vals, solution = rollouts(self.case, self.rollout_checker, rewards, *args[:4],
-                                              p.rollouts_per_task, rng, self.policy)
+                                              p.rollouts_per_task, rng, p.action_set)
                     self._record_rollout_solution(leaf, solution)
                     backpropagate(path, vals, p.top_k, virtual=False)
                     done += len(vals)
@@ -500,7 +500,7 @@ class PMMRSearch:
             obj, pose = followed.action
             action = self.checker.make_action(root.state, obj, pose)
             if action is not None:
-                self.stats["incumbent_steps"] = self.stats.get("incumbent_steps", 0) + 1
+                self.stats["incumbent_steps"] += 1
                 return followed, action
             root.children.remove(followed)
             self.best_complete = None
