@@ -62,7 +62,7 @@ import shapely
 from planning.actions import Action
 from planning.case import Case
 from planning.cost import action_cost
-from planning.geometry import overlaps_elementwise
+from planning.geometry import inside_workspace, overlaps_elementwise
 from planning.lower_bound import action_lower_bound, minimum_feedback_vertex_set_size
 from planning.motion.push_planner import PushMotion
 from planning.moves import DEFAULT_MARGIN, MoveChecker
@@ -75,6 +75,9 @@ from planning.validator import validate_actions
 
 #: Spacing (m) of the buffer grid over the workspace.
 BUFFER_GRID_STEP = 0.03
+#: Cached candidate relations (:meth:`AStarSearch._candidate_relation`, about 1 kB each)
+#: before the cache is cleared.
+RELATION_CACHE_SIZE = 100_000
 #: Quantisation (m and rad) of the closed-set state keys.
 STATE_KEY_STEP = 0.002
 #: OMPL's budget in the lazy push checks, in state-validity checks (0.5-1 s on an idle
@@ -194,6 +197,7 @@ class AStarSearch:
         self._succ_cache: dict[tuple, list] = {}
         self._grid_cache: dict[int, np.ndarray] = {}
         self._candidate_cache: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+        self._relation_cache: dict[tuple, np.ndarray] = {}
         self._rollout_checker: MoveChecker | None = None
         #: the rollout phase, set by :meth:`plan` and run once by :meth:`round`
         self._rollout_hook = None
@@ -315,29 +319,57 @@ class AStarSearch:
         by one in lazy checks; the conservative grid is not used because its false
         negatives removed buffers that optimal plans need."""
         yaws = sorted({round(float(state[j, 2]), 6), round(float(self.case.goal[j, 2]), 6)})
-        parts = [self._buffer_candidates(j, y) for y in yaws]
-        poses = np.concatenate([p for p, _ in parts])
-        polys = np.concatenate([f for _, f in parts])
-        ok = self.checker.free_mask(state, j, poses, by_distance=True, polys=polys)
-        poses, moved = poses[ok], polys[ok]
+        parts = []
+        for yaw in yaws:
+            cand, polys = self._buffer_candidates(j, yaw)
+            ok = self._candidate_relation(("inside", j, yaw), lambda: inside_workspace(
+                polys, self.case.workspace.bounds)).copy()
+            for k in range(self.case.n):
+                if k != j:
+                    ok &= ~self._candidate_relation(
+                        ("near", j, yaw, k, state[k].tobytes()), lambda k=k: shapely.dwithin(
+                            polys, self.case.objects[k].footprint(state[k]),
+                            self.params.margin))
+            blocked = np.zeros(len(cand))
+            corridor = np.zeros(len(cand))
+            for i in np.flatnonzero(off):
+                if i == j:
+                    continue
+                blocked += self._candidate_relation(
+                    ("goal", j, yaw, int(i)),
+                    lambda i=i: shapely.intersects(polys, self.goal_polys[i]))
+                if self.case.objects[i].push_only:
+                    blocked_hull = self._candidate_relation(
+                        ("corridor", j, yaw, int(i), state[i].tobytes()),
+                        lambda i=i: shapely.intersects(polys, shapely.convex_hull(
+                            shapely.union(self.case.objects[i].footprint(state[i]),
+                                          self.goal_polys[i]))))
+                    corridor += blocked_hull
+            parts.append((cand[ok], blocked[ok], corridor[ok]))
+        poses = np.concatenate([p for p, _, _ in parts])
+        blocked = np.concatenate([b for _, b, _ in parts])
+        corridor = np.concatenate([c for _, _, c in parts])
         if len(poses) and self.checker.uses_push(j):
             reach = self.filter_push.reachable(state, j, poses, conservative=False)
-            poses, moved = poses[reach], moved[reach]
+            poses, blocked, corridor = poses[reach], blocked[reach], corridor[reach]
         if len(poses) == 0:
             return []
-        blocked = np.zeros(len(poses))
-        corridor = np.zeros(len(poses))
-        for i in np.flatnonzero(off):
-            if i == j:
-                continue
-            blocked += shapely.intersects(moved, self.goal_polys[i])
-            if self.case.objects[i].push_only:
-                hull = shapely.convex_hull(shapely.union(
-                    self.case.objects[i].footprint(state[i]), self.goal_polys[i]))
-                corridor += shapely.intersects(moved, hull)
         travel = np.linalg.norm(poses[:, :2] - state[j, :2], axis=1)
         order = np.lexsort((travel, corridor, blocked))
         return [(j, poses[k]) for k in order[:pool]]
+
+    def _candidate_relation(self, key: tuple, compute) -> np.ndarray:
+        """A cached ``(m,)`` bool relation of a buffer candidate set with one static or
+        posed shape (inside the workspace, within the margin of object ``k`` at its
+        pose, overlapping a goal or a push corridor): ``key`` names it, ``compute()``
+        evaluates it on a miss. States share most of their object poses, so most
+        relations are hits."""
+        hit = self._relation_cache.get(key)
+        if hit is None:
+            if len(self._relation_cache) >= RELATION_CACHE_SIZE:
+                self._relation_cache.clear()
+            hit = self._relation_cache[key] = np.asarray(compute(), dtype=bool)
+        return hit
 
     def _buffer_candidates(self, j: int, yaw: float) -> tuple[np.ndarray, np.ndarray]:
         """The buffer grid's poses ``(m, 3)`` of object ``j`` at ``yaw`` and their

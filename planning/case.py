@@ -58,6 +58,10 @@ class Workspace:
         return self.y_max - self.y_min
 
 
+#: Footprints memoised per object by :meth:`ObjectSpec.footprint` before the memo is
+#: cleared.
+FOOTPRINT_CACHE_SIZE = 8192
+
 #: Colours (RGB 0..1) of objects whose case gives none, cycled by object index: the
 #: simulator paints them and the pictures draw them the same.
 DEFAULT_COLORS = ((0.85, 0.33, 0.31), (0.30, 0.60, 0.85), (0.40, 0.75, 0.40),
@@ -109,8 +113,28 @@ class ObjectSpec:
         return float(np.max(np.linalg.norm(self.polygon, axis=1)))
 
     def footprint(self, pose):
-        """The shapely footprint at ``pose`` ``[x, y, yaw]``."""
-        return footprint(self.polygon, pose)
+        """The shapely footprint at ``pose`` ``[x, y, yaw]`` (m, m, rad; case frame).
+
+        Memoised per object on the exact pose (the searches ask for the same few poses
+        many times; shapely geometries are immutable, so sharing them is safe)."""
+        key = np.asarray(pose, dtype=float)[:3].tobytes()
+        cache = self._footprint_cache
+        poly = cache.get(key)
+        if poly is None:
+            if len(cache) >= FOOTPRINT_CACHE_SIZE:
+                cache.clear()
+            poly = cache[key] = footprint(self.polygon, pose)
+        return poly
+
+    @cached_property
+    def _footprint_cache(self) -> dict:
+        return {}
+
+    def __getstate__(self) -> dict:
+        """Pickled without the footprint memo (workers rebuild their own)."""
+        state = dict(self.__dict__)
+        state.pop("_footprint_cache", None)
+        return state
 
     def footprints(self, poses):
         """Footprints at many poses ``(k, 3)``."""

@@ -128,3 +128,19 @@ def test_first_collision_detects_thin_wall():
     out = first_collision(sq, np.array([[0, 0, 0], [0, 0.49, 0]]), [wall], bounds)
     assert out is not None and out[1] == "workspace"
     assert footprint(sq, [0, 0, 0]).area == pytest.approx(0.0016)
+
+
+def test_object_footprint_memo_is_exact_and_not_pickled():
+    import pickle
+
+    from planning.case import ObjectSpec
+
+    spec = ObjectSpec("box", ("pick_place",), np.array([[-0.02, -0.01], [0.02, -0.01],
+                                                         [0.02, 0.01], [-0.02, 0.01]]))
+    a = spec.footprint(np.array([0.1, 0.2, 0.3]))
+    assert spec.footprint([0.1, 0.2, 0.3]) is a  # same pose: the memoised polygon
+    b = spec.footprint([0.1, 0.2, 0.3 + 1e-12])  # any other pose: a new one
+    assert b is not a and b.equals_exact(a, 1e-9)
+    clone = pickle.loads(pickle.dumps(spec))
+    assert "_footprint_cache" not in clone.__dict__
+    assert clone.footprint([0.1, 0.2, 0.3]).equals_exact(a, 0.0)

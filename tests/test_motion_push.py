@@ -7,7 +7,8 @@ import pytest
 from planning.case import Case, ObjectSpec, Workspace
 from planning.geometry import any_collision, footprints_batch, inside_workspace
 from planning.motion.cspace_grid import (FootprintKernels, GridSpec, _merge_yaw_wrap, bfs_cells,
-                                         build_cspace)
+                                         border_occupancy, build_cspace, compose_cspace,
+                                         obstacle_layer)
 from planning.motion.push_planner import MarginPolicy, PushMotion, PushResult
 from planning.motion.sweep import first_collision
 
@@ -83,6 +84,37 @@ def test_grid_matches_exact_check_on_random_cell_poses():
     exact = inside_workspace(polys, BOUNDS) & ~any_collision(polys, grown, area_tol=0.0)
     grid = g.labels[cells[:, 0], cells[:, 1], cells[:, 2]] > 0
     assert np.mean(grid == exact) >= GRID_EXACT_AGREEMENT
+
+
+@pytest.mark.parametrize("yaw_sweep, margin, inset", [(False, MARGIN, 0.0),
+                                                      (True, MARGIN + 0.0025, 0.0025)])
+def test_composed_layers_equal_the_full_build(yaw_sweep, margin, inset):
+    """Per-obstacle layers (cached by the push planner) OR-ed with the border give the
+    same labelled grid as one full FFT build, including obstacles at the wall."""
+    case = scene([rect(0.1, 0.03), rect(0.02, 0.3), rect(0.05, 0.12), rect(0.04, 0.04)],
+                 [[0.1, 0.1, 0.3], [0.25, 0.15, 0.0], [0.4, 0.08, 0.7], [0.48, 0.28, 0.2]])
+    spec = GridSpec.for_workspace(BOUNDS, 0.005, 36, case.objects[0].radius)
+    kernels = FootprintKernels(case.objects[0].polygon, spec, yaw_sweep=yaw_sweep)
+    obstacles = case.footprints(case.start)[1:]
+    full = build_cspace(kernels, obstacles, margin, wall_inset=inset)
+    composed = compose_cspace(spec, border_occupancy(kernels, wall_inset=inset),
+                              [obstacle_layer(kernels, o, margin) for o in obstacles])
+    assert full.n_components > 1
+    assert composed.n_components == full.n_components
+    assert np.array_equal(composed.labels, full.labels)
+
+
+def test_push_motion_reuses_obstacle_layers():
+    case = scene([rect(0.06, 0.06), rect(0.05, 0.05), rect(0.04, 0.08)],
+                 [[0.1, 0.15, 0.0], [0.44, 0.25, 0.0], [0.3, 0.1, 0.0]])
+    push = PushMotion(case, margin=MARGIN)
+    state = case.start.copy()
+    assert push.reachable(state, 0, np.array([[0.2, 0.2, 0.0]]))[0]
+    moved = state.copy()
+    moved[2] = (0.3, 0.2, 0.0)  # one obstacle moves: one new layer, one reused
+    push.reachable(moved, 0, np.array([[0.2, 0.2, 0.0]]))
+    assert push.stats["grid_builds"] == 2
+    assert push.stats["layer_builds"] == 3 and push.stats["layer_hits"] == 1
 
 
 def test_yaw_wrap_merge_joins_labels():

@@ -151,6 +151,9 @@ class FootprintKernels:
         ri = np.mod(-offs, rows)
         ci = np.mod(-offs, cols)
         subs = (-0.5, -0.25, 0.0, 0.25, 0.5) if self.yaw_sweep else (0.0,)
+        #: ``(yaw_bins, 2 pad + 1, 2 pad + 1)`` bool, unflipped: ``inside[k, pad + dy,
+        #: pad + dx]`` when offset ``(dx, dy)`` cells lies in the footprint at slice ``k``
+        self.inside = np.zeros((spec.yaw_bins, 2 * pad + 1, 2 * pad + 1), dtype=bool)
         for k in range(spec.yaw_bins):
             shapes = []
             for f in subs:
@@ -160,6 +163,7 @@ class FootprintKernels:
             shape = shapes[0] if len(shapes) == 1 else shapely.union_all(shapes)
             inside = shapely.contains_xy(shape, dx, dy)
             kernels[k][np.ix_(ri, ci)] = inside.astype(np.float32)
+            self.inside[k] = inside
         self.cells = kernels.reshape(spec.yaw_bins, -1).sum(axis=1)
         self.fft = sfft.rfft2(kernels, axes=(1, 2))
 
@@ -192,6 +196,29 @@ class CSpaceGrid:
         return self.labels[c[:, 0], c[:, 1], c[:, 2]].astype(np.int64)
 
 
+def _raster_patch(spec: GridSpec, polygon, xs: np.ndarray,
+                  ys: np.ndarray) -> tuple[int, int, np.ndarray] | None:
+    """Cells of the padded map whose centres lie in ``polygon``: ``(r0, c0, patch)``, the
+    patch ``(h, w)`` bool covering the polygon's bounding box from map cell ``(r0, c0)``;
+    ``None`` when the box misses the map."""
+    rows, cols = spec.map_shape
+    res = spec.resolution
+    bx0, by0, bx1, by1 = polygon.bounds
+    c0 = max(int(math.floor((bx0 - xs[0]) / res)), 0)
+    c1 = min(int(math.ceil((bx1 - xs[0]) / res)) + 1, cols)
+    r0 = max(int(math.floor((by0 - ys[0]) / res)), 0)
+    r1 = min(int(math.ceil((by1 - ys[0]) / res)) + 1, rows)
+    if c0 >= c1 or r0 >= r1:
+        return None
+    gx, gy = np.meshgrid(xs[c0:c1], ys[r0:r1])
+    return r0, c0, shapely.contains_xy(polygon, gx, gy)
+
+
+def _grown(obstacles: Sequence, margin: float) -> np.ndarray:
+    arr = np.asarray(obstacles, dtype=object)
+    return shapely.buffer(arr, margin, quad_segs=BUFFER_QUAD_SEGS) if margin > 0 else arr
+
+
 def rasterise_obstacles(spec: GridSpec, obstacles: Sequence, margin: float,
                         wall_inset: float = 0.0) -> np.ndarray:
     """The padded obstacle map ``spec.map_shape`` as float32 (1 = occupied).
@@ -213,21 +240,22 @@ def rasterise_obstacles(spec: GridSpec, obstacles: Sequence, margin: float,
     occ[:, (xs < x0 + w) | (xs > x1 - w)] = True
     occ[(ys < y0 + w) | (ys > y1 - w), :] = True
     if len(obstacles):
-        grown = shapely.buffer(np.asarray(obstacles, dtype=object), margin,
-                               quad_segs=BUFFER_QUAD_SEGS) if margin > 0 else np.asarray(
-                                   obstacles, dtype=object)
-        res = spec.resolution
-        for g in grown:
-            bx0, by0, bx1, by1 = g.bounds
-            c0 = max(int(math.floor((bx0 - xs[0]) / res)), 0)
-            c1 = min(int(math.ceil((bx1 - xs[0]) / res)) + 1, cols)
-            r0 = max(int(math.floor((by0 - ys[0]) / res)), 0)
-            r1 = min(int(math.ceil((by1 - ys[0]) / res)) + 1, rows)
-            if c0 >= c1 or r0 >= r1:
-                continue
-            gx, gy = np.meshgrid(xs[c0:c1], ys[r0:r1])
-            occ[r0:r1, c0:c1] |= shapely.contains_xy(g, gx, gy)
+        for g in _grown(obstacles, margin):
+            patch = _raster_patch(spec, g, xs, ys)
+            if patch is not None:
+                r0, c0, inside = patch
+                occ[r0:r0 + inside.shape[0], c0:c0 + inside.shape[1]] |= inside
     return occ.astype(np.float32)
+
+
+def _correlate_map(kernels: FootprintKernels, occ_map: np.ndarray) -> np.ndarray:
+    """``(yaw_bins, ny, nx)`` bool C-obstacle of the moved object over a padded map."""
+    spec = kernels.spec
+    map_fft = sfft.rfft2(occ_map)
+    prod = kernels.fft * map_fft[None]
+    corr = sfft.irfft2(prod, s=spec.map_shape, axes=(1, 2), overwrite_x=True)
+    p = spec.pad
+    return corr[:, p:p + spec.ny, p:p + spec.nx] > OCCUPIED_THRESHOLD
 
 
 def build_cspace(kernels: FootprintKernels, obstacles: Sequence, margin: float,
@@ -241,28 +269,109 @@ def build_cspace(kernels: FootprintKernels, obstacles: Sequence, margin: float,
         wall_inset: see :func:`rasterise_obstacles`.
 
     Returns:
-        A :class:`CSpaceGrid`; about 20-40 ms for the paper's workspace at 5 mm, 36 yaws.
+        A :class:`CSpaceGrid`; about 10-20 ms for the paper's workspace at 5 mm, 36 yaws.
+        :func:`compose_cspace` builds the same grid from cached per-obstacle layers.
     """
     import time
 
-    spec = kernels.spec
     t0 = time.perf_counter()
-    occ_map = rasterise_obstacles(spec, obstacles, margin, wall_inset)
+    occ_map = rasterise_obstacles(kernels.spec, obstacles, margin, wall_inset)
     t1 = time.perf_counter()
-    map_fft = sfft.rfft2(occ_map)
-    prod = kernels.fft * map_fft[None]
-    corr = sfft.irfft2(prod, s=spec.map_shape, axes=(1, 2), overwrite_x=True)
-    p = spec.pad
-    free = corr[:, p:p + spec.ny, p:p + spec.nx] <= OCCUPIED_THRESHOLD
+    occupied = _correlate_map(kernels, occ_map)
     t2 = time.perf_counter()
+    grid = label_free(kernels.spec, ~occupied)
+    grid.timings.update({"raster": t1 - t0, "fft": t2 - t1,
+                         "total": time.perf_counter() - t0})
+    return grid
+
+
+@dataclass(frozen=True, eq=False)
+class ObstacleLayer:
+    """The C-obstacle that one fixed obstacle makes for one moved object.
+
+    Attributes:
+        iy0, ix0: C-space cell (row, column) of the mask's first cell (the mask lies
+            inside the grid).
+        mask: ``(yaw_bins, h, w)`` bool, True where the moved footprint (reference pose at
+            the cell centre, slice yaw) covers a cell centre of the grown obstacle.
+    """
+
+    iy0: int
+    ix0: int
+    mask: np.ndarray
+
+    @property
+    def nbytes(self) -> int:
+        return int(self.mask.nbytes)
+
+
+def obstacle_layer(kernels: FootprintKernels, obstacle, margin: float) -> ObstacleLayer | None:
+    """The :class:`ObstacleLayer` of ``obstacle`` (true footprint, case frame) grown by
+    ``margin`` (m) for the object of ``kernels``: a local FFT correlation over the
+    obstacle's bounding box (``None`` when it misses the map). OR-ing the layers of all
+    obstacles with :func:`border_occupancy` gives exactly the C-obstacles of
+    :func:`build_cspace` (overlap counts are non-negative, so "any count > 0.5" is "some
+    obstacle's count > 0.5")."""
+    from scipy import signal
+
+    spec = kernels.spec
+    xs, ys = spec.map_centres()
+    patch = _raster_patch(spec, _grown([obstacle], margin)[0], xs, ys)
+    if patch is None:
+        return None
+    r0, c0, inside = patch
+    pad = spec.pad
+    flipped = kernels.inside[:, ::-1, ::-1].astype(np.float32)
+    corr = signal.fftconvolve(inside.astype(np.float32)[None], flipped, mode="full",
+                              axes=(1, 2))
+    # Output row u is map row r0 - pad + u, i.e. C-space row r0 - 2 pad + u; keep the
+    # part inside the grid.
+    iy0, ix0 = r0 - 2 * pad, c0 - 2 * pad
+    y0, x0 = max(-iy0, 0), max(-ix0, 0)
+    y1 = min(corr.shape[1], spec.ny - iy0)
+    x1 = min(corr.shape[2], spec.nx - ix0)
+    if y0 >= y1 or x0 >= x1:
+        return None
+    return ObstacleLayer(iy0 + y0, ix0 + x0, corr[:, y0:y1, x0:x1] > OCCUPIED_THRESHOLD)
+
+
+def border_occupancy(kernels: FootprintKernels, wall_inset: float = 0.0) -> np.ndarray:
+    """``(yaw_bins, ny, nx)`` bool: cells where the moved footprint leaves the workspace
+    (shrunk by ``wall_inset`` m), the C-obstacle of an empty table."""
+    return _correlate_map(kernels, rasterise_obstacles(kernels.spec, [], 0.0, wall_inset))
+
+
+def compose_cspace(spec: GridSpec, border: np.ndarray,
+                   layers: Sequence[ObstacleLayer | None]) -> CSpaceGrid:
+    """Label the C-space whose C-obstacles are ``border`` (:func:`border_occupancy`) and
+    the union of ``layers`` (:func:`obstacle_layer`, one per fixed obstacle)."""
+    import time
+
+    t0 = time.perf_counter()
+    occupied = border.copy()
+    for layer in layers:
+        if layer is None:
+            continue
+        h, w = layer.mask.shape[1:]
+        occupied[:, layer.iy0:layer.iy0 + h, layer.ix0:layer.ix0 + w] |= layer.mask
+    t1 = time.perf_counter()
+    grid = label_free(spec, ~occupied)
+    grid.timings.update({"compose": t1 - t0, "total": time.perf_counter() - t0})
+    return grid
+
+
+def label_free(spec: GridSpec, free: np.ndarray) -> CSpaceGrid:
+    """Label the free cells ``(yaw_bins, ny, nx)`` bool: 6-connected components in
+    (yaw, y, x), merged across the yaw wrap-around."""
+    import time
+
+    t0 = time.perf_counter()
     labels, n = ndimage.label(free, structure=_STRUCTURE_6)
     if n > 0:
         labels, n = _merge_yaw_wrap(labels, n)
     dtype = np.uint16 if n < np.iinfo(np.uint16).max else np.int32
-    labels = labels.astype(dtype)
-    t3 = time.perf_counter()
-    return CSpaceGrid(spec, labels, int(n),
-                      {"raster": t1 - t0, "fft": t2 - t1, "label": t3 - t2, "total": t3 - t0})
+    labels = labels.astype(dtype, copy=False)
+    return CSpaceGrid(spec, labels, int(n), {"label": time.perf_counter() - t0})
 
 
 def _merge_yaw_wrap(labels: np.ndarray, n: int) -> tuple[np.ndarray, int]:
@@ -271,15 +380,18 @@ def _merge_yaw_wrap(labels: np.ndarray, n: int) -> tuple[np.ndarray, int]:
     both = (a > 0) & (b > 0)
     if not both.any():
         return labels, n
-    pairs = np.unique(np.stack([a[both], b[both]], axis=1), axis=0)
-    graph = coo_matrix((np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])),
-                       shape=(n + 1, n + 1))
+    codes = np.unique(a[both].astype(np.int64) * (n + 1) + b[both])
+    pa, pb = codes // (n + 1), codes % (n + 1)
+    if np.all(pa == pb):
+        return labels, n
+    graph = coo_matrix((np.ones(len(codes), dtype=np.int8), (pa, pb)), shape=(n + 1, n + 1))
     n_cc, cc = connected_components(graph, directed=False)
     # Node 0 (the obstacle label) has no edges and is visited first, so it keeps
     # component 0 and the free components are 1..n_cc-1.
     lut = cc.astype(np.int64)
     if lut[0] != 0:
         lut = np.where(lut == lut[0], 0, np.where(lut < lut[0], lut + 1, lut))
+    lut = lut.astype(np.uint16 if n_cc < np.iinfo(np.uint16).max else np.int32)
     return lut[labels], int(n_cc - 1)
 
 

@@ -54,8 +54,9 @@ import shapely
 from planning.actions import translation_length
 from planning.geometry import (OVERLAP_AREA_TOL, any_collision, footprints_batch,
                                inside_workspace, wrap_angle)
-from planning.motion.cspace_grid import (CSpaceGrid, FootprintKernels, GridSpec, bfs_cells,
-                                         build_cspace, erode_wrapped, segment_in_mask)
+from planning.motion.cspace_grid import (CSpaceGrid, FootprintKernels, GridSpec, ObstacleLayer,
+                                         bfs_cells, border_occupancy, compose_cspace,
+                                         erode_wrapped, obstacle_layer, segment_in_mask)
 from planning.motion.ompl_path import plan_rrt_connect
 from planning.motion.sweep import SWEEP_STEP, first_collision, interpolate_path
 
@@ -70,6 +71,11 @@ ATTACH_CELLS_PER_COMPONENT = 3
 
 #: Rounding (m, rad) of obstacle poses in the grid cache key.
 GRID_KEY_DECIMALS = 6
+
+#: Bytes of per-obstacle C-obstacle layers (:func:`~planning.motion.cspace_grid.obstacle_layer`)
+#: kept per instance, least recently used first out. A search revisits few poses per
+#: object, so most grids are composed from cached layers.
+LAYER_CACHE_BYTES = 192 * 2 ** 20
 
 #: Extra obstacle growth (cells) of the conservative path grid.
 PATH_GRID_EXTRA = 0.5
@@ -244,7 +250,11 @@ class PushMotion:
         self._path_grids: OrderedDict = OrderedDict()
         self._attach_cache: OrderedDict = OrderedDict()
         self._results: OrderedDict = OrderedDict()
-        self.stats = {"grid_builds": 0, "grid_hits": 0, "path_hits": 0}
+        self._layers: OrderedDict = OrderedDict()
+        self._layer_bytes = 0
+        self._borders: dict[tuple[int, bool], np.ndarray] = {}
+        self.stats = {"grid_builds": 0, "grid_hits": 0, "path_hits": 0, "layer_builds": 0,
+                      "layer_hits": 0}
 
     # ----------------------------------------------------------------- helpers
     def _obstacles(self, state: np.ndarray, obj: int) -> list:
@@ -281,14 +291,39 @@ class PushMotion:
                                        yaw_sweep=conservative)
             self._kernels[(obj, conservative)] = kernels
         extra = PATH_GRID_EXTRA * self.grid_resolution if conservative else 0.0
-        g = build_cspace(kernels, self._obstacles(state, obj), self.margin + extra,
-                         wall_inset=extra)
+        border = self._borders.get((obj, conservative))
+        if border is None:
+            border = border_occupancy(kernels, wall_inset=extra)
+            self._borders[(obj, conservative)] = border
+        layers = [self._layer(state, obj, j, kernels, conservative, self.margin + extra)
+                  for j in range(len(state)) if j != obj]
+        g = compose_cspace(kernels.spec, border, layers)
         self.stats["grid_builds"] += 1
         cache[key] = g
         limit = self.grid_cache_size if not conservative else max(4, self.grid_cache_size // 4)
         if len(cache) > limit:
             cache.popitem(last=False)
         return g
+
+    def _layer(self, state: np.ndarray, obj: int, j: int, kernels: FootprintKernels,
+               conservative: bool, growth: float) -> ObstacleLayer | None:
+        """The (cached) C-obstacle that object ``j`` at ``state[j]``, grown by ``growth``
+        (m), makes for object ``obj`` (``kernels``: the feasibility or the path grid's)."""
+        pose = state[j].copy()
+        pose[2] = wrap_angle(pose[2])
+        key = (obj, j, conservative, tuple(np.round(pose, GRID_KEY_DECIMALS).tolist()))
+        if key in self._layers:
+            self._layers.move_to_end(key)
+            self.stats["layer_hits"] += 1
+            return self._layers[key]
+        layer = obstacle_layer(kernels, self.case.objects[j].footprint(state[j]), growth)
+        self.stats["layer_builds"] += 1
+        self._layers[key] = layer
+        self._layer_bytes += 0 if layer is None else layer.nbytes
+        while self._layer_bytes > LAYER_CACHE_BYTES and len(self._layers) > 1:
+            _, old = self._layers.popitem(last=False)
+            self._layer_bytes -= 0 if old is None else old.nbytes
+        return layer
 
     def _policy(self, state, obj, start=None, target=None) -> MarginPolicy:
         return MarginPolicy(self._static[obj].vertices, self._obstacles(state, obj), self.bounds,
