@@ -50,6 +50,12 @@ _STRUCTURE_6 = ndimage.generate_binary_structure(3, 1)
 #: round-off in float32 is far below 0.5).
 OCCUPIED_THRESHOLD = 0.5
 
+#: Local FFT lengths of :func:`obstacle_layer` are rounded up to a multiple of this (cells).
+LOCAL_FFT_STEP = 16
+
+#: Kernel transforms kept per object and padded shape (about 1-2 MB each).
+FLIPPED_FFT_CACHE_SIZE = 24
+
 #: Quadrant segments of the round buffer that grows obstacles by the margin.
 BUFFER_QUAD_SEGS = 4
 
@@ -166,6 +172,18 @@ class FootprintKernels:
             self.inside[k] = inside
         self.cells = kernels.reshape(spec.yaw_bins, -1).sum(axis=1)
         self.fft = sfft.rfft2(kernels, axes=(1, 2))
+        self._flipped_ffts: dict[tuple[int, int], np.ndarray] = {}
+
+    def flipped_fft(self, shape: tuple[int, int]) -> np.ndarray:
+        """``rfft2`` of the kernels flipped in (y, x) (so that a linear convolution is the
+        correlation), zero-padded to ``shape``; cached per shape (see :func:`obstacle_layer`)."""
+        hit = self._flipped_ffts.get(shape)
+        if hit is None:
+            if len(self._flipped_ffts) >= FLIPPED_FFT_CACHE_SIZE:
+                self._flipped_ffts.clear()
+            flipped = self.inside[:, ::-1, ::-1].astype(np.float32)
+            hit = self._flipped_ffts[shape] = sfft.rfft2(flipped, s=shape, axes=(1, 2))
+        return hit
 
 
 @dataclass(frozen=True, eq=False)
@@ -312,8 +330,6 @@ def obstacle_layer(kernels: FootprintKernels, obstacle, margin: float) -> Obstac
     obstacles with :func:`border_occupancy` gives exactly the C-obstacles of
     :func:`build_cspace` (overlap counts are non-negative, so "any count > 0.5" is "some
     obstacle's count > 0.5")."""
-    from scipy import signal
-
     spec = kernels.spec
     xs, ys = spec.map_centres()
     patch = _raster_patch(spec, _grown([obstacle], margin)[0], xs, ys)
@@ -321,9 +337,15 @@ def obstacle_layer(kernels: FootprintKernels, obstacle, margin: float) -> Obstac
         return None
     r0, c0, inside = patch
     pad = spec.pad
-    flipped = kernels.inside[:, ::-1, ::-1].astype(np.float32)
-    corr = signal.fftconvolve(inside.astype(np.float32)[None], flipped, mode="full",
-                              axes=(1, 2))
+    size = kernels.inside.shape[1]
+    full = (inside.shape[0] + size - 1, inside.shape[1] + size - 1)
+    # FFT lengths rounded up to a multiple of LOCAL_FFT_STEP, so that few kernel
+    # transforms serve every patch (the "full" linear convolution fits without wrap).
+    fshape = tuple(sfft.next_fast_len(-(-f // LOCAL_FFT_STEP) * LOCAL_FFT_STEP, real=True)
+                   for f in full)
+    patch_fft = sfft.rfft2(inside.astype(np.float32), s=fshape)
+    corr = sfft.irfft2(kernels.flipped_fft(fshape) * patch_fft[None], s=fshape,
+                       axes=(1, 2))[:, :full[0], :full[1]]
     # Output row u is map row r0 - pad + u, i.e. C-space row r0 - 2 pad + u; keep the
     # part inside the grid.
     iy0, ix0 = r0 - 2 * pad, c0 - 2 * pad
