@@ -100,7 +100,7 @@ PORTFOLIO_SEED_OFFSET = 1
 #: runs the params' own schedule, guided. The corridor guidance finds first plans where
 #: the plain heuristic's plateaus stall (large push-only objects), and misleads on some
 #: small cases, so the two members are diverse where it matters.
-PORTFOLIO_SCHEDULE = ((3.0, 1.5, 1.0), (2, 3, 5))
+PORTFOLIO_SCHEDULE = ((3.0, 1.5, 1.0, 1.0), (2, 3, 4, 5))
 
 
 @dataclass(frozen=True)
@@ -133,8 +133,8 @@ class AStarParams:
     budget_s: float = 30.0
     max_actions: int = 20
     margin: float = DEFAULT_MARGIN
-    weights: tuple[float, ...] = (3.0, 2.0, 1.5, 1.0)
-    pools: tuple[int, ...] = (2, 3, 3, 5)
+    weights: tuple[float, ...] = (3.0, 2.0, 1.5, 1.0, 1.0)
+    pools: tuple[int, ...] = (2, 3, 3, 4, 5)
     grid_resolution: float = 0.005
     yaw_bins: int = 36
     guided: bool = True
