@@ -445,7 +445,10 @@ class AStarSearch:
                 return None, False
             if self._rollout_hook is not None and self.expanded >= INCUMBENT_AFTER_EXPANSIONS:
                 hook, self._rollout_hook = self._rollout_hook, None
-                incumbent = min(incumbent, hook(incumbent, deadline))
+                supplied = hook(incumbent, deadline)
+                if supplied < incumbent and weight > 1.0:
+                    return None, False  # weighted rounds are for a first plan: hand over
+                incumbent = min(incumbent, supplied)
             node = heapq.heappop(open_list)[-1]
             if node.move is not None and node.action is None:
                 obj, pose = node.move
@@ -537,6 +540,8 @@ class AStarSearch:
         for weight, pool in zip(weights, pools):
             if time.monotonic() > deadline:
                 break
+            if weight > 1.0 and rollout_plan is not None:
+                continue  # the rollout phase supplied the first plan
             incumbent = best.g if best is not None else self.params.max_actions + 1
             if rollout_plan is not None:
                 incumbent = min(incumbent, len(rollout_plan))
