@@ -38,8 +38,10 @@ bound) and whether a weight-1 round finished, which makes it optimal for that
 round's move set. On hard cases, runs of the targeted rollout policy
 (:mod:`planning.targeted_rollout`, validated exactly) may supply a shorter
 incumbent (:meth:`AStarSearch.rollout_incumbent`); the search that follows prunes
-with it, and the certificate's claims still hold for the plan
-returned. With ``workers = 2`` two schedules run in parallel processes
+with it, and the certificate's claims still hold for the plan returned. Weighted
+rounds only serve to find a first plan, so once the rollout phase has supplied one the
+weighted round in progress ends and the schedule goes on with its weight-1 rounds,
+which grow the pool (4, 5, then 8 buffer poses per object by default). With ``workers = 2`` two schedules run in parallel processes
 (a portfolio: the guided schedule of the params and ``PORTFOLIO_SCHEDULE``
 unguided) and the better plan wins; a proven-optimal plan stops the other.
 
@@ -100,7 +102,7 @@ PORTFOLIO_SEED_OFFSET = 1
 #: runs the params' own schedule, guided. The corridor guidance finds first plans where
 #: the plain heuristic's plateaus stall (large push-only objects), and misleads on some
 #: small cases, so the two members are diverse where it matters.
-PORTFOLIO_SCHEDULE = ((3.0, 1.5, 1.0, 1.0), (2, 3, 4, 5))
+PORTFOLIO_SCHEDULE = ((3.0, 1.5, 1.0, 1.0, 1.0), (2, 3, 4, 5, 8))
 
 
 @dataclass(frozen=True)
@@ -133,8 +135,8 @@ class AStarParams:
     budget_s: float = 30.0
     max_actions: int = 20
     margin: float = DEFAULT_MARGIN
-    weights: tuple[float, ...] = (3.0, 2.0, 1.5, 1.0, 1.0)
-    pools: tuple[int, ...] = (2, 3, 3, 4, 5)
+    weights: tuple[float, ...] = (3.0, 2.0, 1.5, 1.0, 1.0, 1.0)
+    pools: tuple[int, ...] = (2, 3, 3, 4, 5, 8)
     grid_resolution: float = 0.005
     yaw_bins: int = 36
     guided: bool = True

@@ -22,6 +22,12 @@ Construction (Kavraki 1995 style, ``reference/planning-anchors.md`` section 3b):
    (yaw, y, x)) and labels touching across the yaw wrap-around (slice
    ``yaw_bins - 1`` next to slice 0) are merged with a union-find pass.
 
+Composition from layers. The overlap count is a sum over obstacles, so the C-obstacles
+are the union of one layer per obstacle (:func:`obstacle_layer`: a local FFT over the
+obstacle's bounding box) and the border's (:func:`border_occupancy`);
+:func:`compose_cspace` ORs cached layers and labels the result, the same grid as
+:func:`build_cspace` bit for bit, in about 3 ms instead of 10-20 ms.
+
 Caveat: centre sampling is *not* conservative (a footprint may overlap an obstacle
 by up to about half a cell between samples, and a rotation between two 10-degree
 slices sweeps ``radius * 10 deg`` at the corners). Answers are therefore

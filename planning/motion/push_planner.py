@@ -26,7 +26,10 @@ arrangements need them); a start that fails that test is ``start_invalid``.
 
 Feasibility (:meth:`PushMotion.reachable`) comes from the C-space grid of
 ``(state, obj)`` (:mod:`planning.motion.cspace_grid`), built with obstacles grown by
-``margin``, cached by the obstacle poses. The start and the targets attach to grid
+``margin``, cached by the obstacle poses; a grid is composed from per-obstacle
+C-obstacle layers (:func:`~planning.motion.cspace_grid.obstacle_layer`), cached by
+(moved object, obstacle, obstacle pose), so a state that moves one object costs one
+new layer per grid and a labelling. The start and the targets attach to grid
 components: the pose's own cell when it is free, otherwise (tight ends, or cells
 blocked by discretisation) the nearest free cells within ``END_ZONE`` whose
 straight connection to the pose passes the exact swept check under the policy
