@@ -145,3 +145,67 @@ def test_rollout_incumbent_is_valid_and_beats_the_given_length():
     assert len(plan) >= search.heuristic(case.start)
     impossible = search.rollout_incumbent(deadline, incumbent=1)
     assert impossible is None
+
+
+def test_buffer_moves_match_the_uncached_free_test():
+    """The cached candidate relations give the same buffer moves as testing every
+    candidate with :meth:`MoveChecker.free_mask` (round margin) and ranking afresh."""
+    import shapely
+
+    case = resolve_case("gen_8_a")
+    search = AStarSearch(case, AStarParams())
+    rng = np.random.default_rng(1)
+    state = case.start.copy()
+    compared = 0
+    for _ in range(6):
+        off = ~case.at_goal(state)
+        for j in range(case.n):
+            got = search.buffer_moves(state, j, 4, off)
+            yaws = sorted({round(float(state[j, 2]), 6), round(float(case.goal[j, 2]), 6)})
+            poses = np.concatenate([search._buffer_candidates(j, y)[0] for y in yaws])
+            ok = search.checker.free_mask(state, j, poses, by_distance=True)
+            poses = poses[ok]
+            if search.checker.uses_push(j) and len(poses):
+                poses = poses[search.filter_push.reachable(state, j, poses)]
+            moved = case.objects[j].footprints(poses)
+            blocked = np.zeros(len(poses))
+            corridor = np.zeros(len(poses))
+            for i in np.flatnonzero(off):
+                if i != j:
+                    blocked += shapely.intersects(moved, search.goal_polys[i])
+                    if case.objects[i].push_only:
+                        hull = shapely.convex_hull(shapely.union(
+                            case.objects[i].footprint(state[i]), search.goal_polys[i]))
+                        corridor += shapely.intersects(moved, hull)
+            travel = np.linalg.norm(poses[:, :2] - state[j, :2], axis=1)
+            want = poses[np.lexsort((travel, corridor, blocked))[:4]]
+            assert len(got) == len(want)
+            assert all(np.array_equal(p, w) for (_, p), w in zip(got, want))
+            compared += len(want)
+        moves = search.successors(state, 3)
+        obj, pose = moves[int(rng.integers(len(moves)))]
+        state = state.copy()
+        state[obj] = pose
+    assert compared >= 40
+
+
+def test_weighted_round_hands_over_when_rollouts_supply_a_plan(monkeypatch):
+    """A weighted round stops as soon as the rollout phase supplies a plan (weighted
+    rounds only look for a first one); a weight-1 round goes on, pruning with it."""
+    import planning.astar as astar_module
+
+    monkeypatch.setattr(astar_module, "INCUMBENT_AFTER_EXPANSIONS", 0)  # hook on first pop
+    case = resolve_case("gen_8_a")
+    supplied = case.n + 4
+    for weight, expect_complete in ((3.0, False), (1.0, True)):
+        search = AStarSearch(case, AStarParams())
+        calls = []
+        search._rollout_hook = lambda incumbent, deadline, calls=calls: (
+            calls.append(incumbent) or supplied)
+        found, complete = search.round(weight, 2, time.monotonic() + 120.0, incumbent=30)
+        assert calls == [30]
+        assert complete is expect_complete
+        if expect_complete:
+            assert found is not None and found.g < supplied
+        else:
+            assert found is None and search.expanded == 0
