@@ -164,7 +164,9 @@ class Certificate:
         lower_bound: the case's action lower bound (objects off goal + MFVS).
         moveset_bound: the heuristic at the start: a bound for this move set.
         proven_optimal: ``actions <= moveset_bound``.
-        optimal_for_move_set: a weight-1 round finished (no shorter plan in its move set).
+        optimal_for_move_set: a weight-1 round finished (no shorter plan in its move set,
+            given the lazy push checks' answers: a push that OMPL does not find within
+            its check budget counts as infeasible).
         rounds: per round: weight, pool, guided, complete, found, seconds.
         shortened_by: actions removed after the search by :func:`planning.plan_shortening.shorten`.
     """
