@@ -51,6 +51,9 @@ def _add_planner_options(p: argparse.ArgumentParser, multi: bool = False) -> Non
     p.add_argument("--no-follow-incumbent", action="store_true",
                    help="PMMR ablation: execute the highest-Q child even when a complete plan "
                    "seen says otherwise (the paper's rule)")
+    p.add_argument("--secondary", choices=("cost", "robot_time"), default=None,
+                   help="A* tie-break after the action count: cost (the paper's action "
+                   "cost; default) or robot_time (seconds of the configured robot-time model)")
     p.add_argument("--config", default=None, help="YAML configuration file")
 
 

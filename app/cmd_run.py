@@ -31,6 +31,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--budget", type=float, default=None,
                    help="planning budget in seconds (HBFS/A*: per plan; PMMR: per step)")
     p.add_argument("--workers", type=int, default=1, help="planner worker processes (default 1)")
+    p.add_argument("--secondary", choices=("cost", "robot_time"), default=None,
+                   help="A* tie-break after the action count: cost (default) or robot_time")
     p.add_argument("--seed", type=int, default=0, help="seed of planner and simulator (default 0)")
     p.add_argument("--perception", default="rgbd", choices=PERCEPTION_MODES,
                    help="rgbd: the RGB-D pipeline on the wrist camera's frames (default); "

@@ -27,6 +27,8 @@ def planner_options(args: argparse.Namespace, config: AppConfig) -> PlannerOptio
     budget = args.budget
     if isinstance(budget, list):
         budget = budget[0]
+    if extra.get("secondary") == "robot_time":
+        extra["time_model"] = config.robot_time  # the configured model, not the default
     return PlannerOptions(
         seed=args.seed, workers=args.workers, budget_s=budget,
         max_actions=args.max_actions if args.max_actions is not None else config.planning.max_actions,
@@ -51,6 +53,8 @@ def planner_extra(args: argparse.Namespace) -> dict:
         extra["action_set"] = args.action_set
     if getattr(args, "no_follow_incumbent", False):
         extra["follow_incumbent"] = False
+    if getattr(args, "secondary", None) is not None:
+        extra["secondary"] = args.secondary
     planners = [p.strip() for p in args.planner.split(",") if p.strip()]
     check_options(planners, extra)
     return extra

@@ -19,7 +19,8 @@ this move set: objects off goal + MFVS of the dependency graph whose edge
 ``j`` must move first) + 2 for each object at its goal that some goal needs
 cleared (it must leave and come back). ``h`` never overestimates the actions
 left in this move set, so A* with weight 1 is optimal for the move set. Ties
-go to the lower ``h`` (the deeper node), then to the lower paper cost.
+go to the lower ``h`` (the deeper node), then to the lower secondary objective
+(``secondary``: the paper's action cost by default, or robot time).
 
 Laziness. Push feasibility is decided when a node is expanded (popped), not
 when it is generated: straight sweep, rotate-translate, the C-space grid path,
@@ -63,7 +64,8 @@ import shapely
 
 from planning.actions import Action
 from planning.case import Case
-from planning.cost import action_cost
+from planning.cost import RobotTimeModel, action_cost
+from planning.errors import BadInputError
 from planning.geometry import inside_workspace, overlaps_elementwise
 from planning.lower_bound import action_lower_bound, minimum_feedback_vertex_set_size
 from planning.motion.push_planner import PushMotion
@@ -128,6 +130,13 @@ class AStarParams:
         rollout_incumbent: on hard cases (``INCUMBENT_AFTER_EXPANSIONS``), runs of the
             targeted rollout policy may give a shorter incumbent
             (:meth:`AStarSearch.rollout_incumbent`).
+        secondary: one of :data:`SECONDARY_OBJECTIVES`: what breaks ties after the action
+            count ("cost": the paper's action cost; "robot_time": seconds of
+            ``time_model``, pushes estimated by their straight line until their path is
+            planned). A tie-break, not a second optimisation: the plan is optimal in
+            actions as certified, and usually but not provably the cheapest of that length.
+        time_model: the robot-time model of ``secondary="robot_time"`` (the
+            configuration's ``robot_time``).
     """
 
     seed: int = 0
@@ -143,6 +152,14 @@ class AStarParams:
     filter_resolution: float | None = 0.01
     filter_yaw_bins: int = 24
     rollout_incumbent: bool = True
+    secondary: str = "cost"
+    time_model: RobotTimeModel = field(default_factory=RobotTimeModel)
+
+
+#: Secondary objectives (tie-breaks among nodes of equal priority and ``h``, and the
+#: choice between portfolio plans of equal length): the paper's action cost, or robot
+#: seconds of :class:`~planning.cost.RobotTimeModel`.
+SECONDARY_OBJECTIVES = ("cost", "robot_time")
 
 
 @dataclass(eq=False)
@@ -184,6 +201,9 @@ class AStarSearch:
     """One case's A* machinery: move generation, heuristic, lazy push checks."""
 
     def __init__(self, case: Case, params: AStarParams):
+        if params.secondary not in SECONDARY_OBJECTIVES:
+            raise BadInputError(f"unknown secondary objective {params.secondary!r} (known: "
+                                f"{', '.join(SECONDARY_OBJECTIVES)})", field="--secondary")
         self.case = case
         self.params = params
         push = PushMotion(case, margin=params.margin, seed=params.seed + 1,
@@ -206,6 +226,20 @@ class AStarSearch:
         #: the rollout phase, set by :meth:`plan` and run once by :meth:`round`
         self._rollout_hook = None
         self.expanded = 0
+
+    # -- secondary objective ---------------------------------------------------
+    def step_cost(self, action: Action) -> float:
+        """The secondary objective of one action (paper cost, or robot seconds)."""
+        return plan_secondary([action], self.case, self.params)
+
+    def estimated_step_cost(self, state: np.ndarray, obj: int, pose: np.ndarray) -> float:
+        """The secondary objective of moving ``obj`` to ``pose`` before its push path is
+        planned (a push is estimated by its straight line)."""
+        if self.params.secondary == "cost":
+            return float(self.checker.cost_estimate(state, obj, pose[None])[0])
+        if self.checker.uses_push(obj):
+            return self.step_cost(Action.push(obj, np.stack([state[obj], pose])))
+        return self.step_cost(Action.pick_place(obj, state[obj], pose))
 
     # -- keys and goal poses ---------------------------------------------------
     @staticmethod
@@ -459,7 +493,7 @@ class AStarSearch:
                 node.action = self.checker.make_action(node.parent.state, obj, pose)
                 if node.action is None:
                     continue  # lazy push check failed
-                node.cost = node.parent.cost + action_cost(node.action)
+                node.cost = node.parent.cost + self.step_cost(node.action)
             if case.is_solved(node.state):
                 return node, True
             self.expanded += 1
@@ -476,7 +510,7 @@ class AStarSearch:
                 if g + h >= incumbent:
                     continue
                 best_g[ck] = g
-                est = float(self.checker.cost_estimate(node.state, obj, pose[None])[0])
+                est = self.estimated_step_cost(node.state, obj, pose)
                 child = _Node(child_state, g, node.cost + est, node, (obj, pose))
                 if not self.checker.uses_push(obj):
                     child.action = Action.pick_place(obj, node.state[obj], pose)
@@ -604,18 +638,32 @@ def plan_astar(case: Case, params: AStarParams = AStarParams(), progress=None) -
         results = _portfolio(case, params)
     actions, cert, expanded = min(results, key=lambda r: (len(r[0]) == 0 and not
                                                           case.is_solved(case.start),
-                                                          len(r[0]), sum(map(action_cost, r[0]))))
+                                                          len(r[0]),
+                                                          plan_secondary(r[0], case, params)))
     state = case.start.copy()
     for a in actions:
         state = a.apply(state)
     solved = case.is_solved(state)
     if not solved:
         cert["proven_optimal"] = cert["optimal_for_move_set"] = False
-    return Plan(case=case.name, planner="astar", params=asdict(params), actions=actions,
+    recorded = asdict(params)
+    if params.secondary != "robot_time":
+        recorded.pop("time_model")  # unused: keep the record short
+    return Plan(case=case.name, planner="astar", params=recorded, actions=actions,
                 solved=solved, plan_time_s=time.monotonic() - t0,
                 max_step_time_s=time.monotonic() - t0,
                 extra={"lower_bound": cert["lower_bound"], "certificate": cert,
-                       "expanded": expanded})
+                       "expanded": expanded,
+                       "secondary": {"objective": params.secondary,
+                                     "value": plan_secondary(actions, case, params)}})
+
+
+def plan_secondary(actions: list[Action], case: Case, params: AStarParams) -> float:
+    """The secondary objective (``params.secondary``) of ``actions``: the sum of the
+    paper's action costs, or the robot seconds of ``params.time_model``."""
+    if params.secondary == "robot_time":
+        return float(sum(params.time_model.action_time(a, case) for a in actions))
+    return float(sum(action_cost(a) for a in actions))
 
 
 def _portfolio(case: Case, params: AStarParams) -> list:

@@ -42,7 +42,7 @@ class PlannerOptions:
 #: Planner-specific options (keys of ``PlannerOptions.extra``) each planner accepts.
 PLANNER_OPTIONS: dict[str, set[str]] = {
     "hbfs": {"restarts", "step_budget_s"},
-    "astar": set(),
+    "astar": {"secondary", "time_model"},
     "pmmr": {"iterations", "depth", "base_reward", "c", "top_k", "rollouts_per_task",
              "reuse_subtree", "widen_k", "widen_alpha", "incumbent", "action_set",
              "follow_incumbent", "plan_limit"},

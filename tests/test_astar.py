@@ -209,3 +209,27 @@ def test_weighted_round_hands_over_when_rollouts_supply_a_plan(monkeypatch):
             assert found is not None and found.g < supplied
         else:
             assert found is None and search.expanded == 0
+
+
+@pytest.mark.parametrize("secondary", ["cost", "robot_time"])
+def test_secondary_objective_is_recorded_and_keeps_the_action_count(small_case, secondary):
+    """The tie-break changes no certified action count; the plan records the value of
+    its secondary objective, computed as the plan writer computes it."""
+    from planning.cost import RobotTimeModel, summarise
+
+    model = RobotTimeModel(tool_speed=0.3)
+    params = AStarParams(weights=(1.0,), pools=(2,), budget_s=120, secondary=secondary,
+                         time_model=model)
+    plan = plan_astar(small_case, params)
+    reference = plan_astar(small_case, AStarParams(weights=(1.0,), pools=(2,), budget_s=120))
+    assert plan.solved and len(plan.actions) == len(reference.actions)
+    totals = summarise(plan.actions, small_case, model)
+    want = totals.robot_time_s if secondary == "robot_time" else totals.cost
+    assert plan.extra["secondary"] == {"objective": secondary, "value": pytest.approx(want)}
+
+
+def test_unknown_secondary_objective_is_bad_input(small_case):
+    from planning.errors import BadInputError
+
+    with pytest.raises(BadInputError, match="secondary"):
+        AStarSearch(small_case, AStarParams(secondary="travel"))

@@ -149,3 +149,23 @@ def test_the_default_planner_is_astar(small_yaml, tmp_path):
     assert main(["plan", str(small_yaml), "--json", str(plan_path)]) == 0
     doc = json.loads(plan_path.read_text())
     assert doc["planner"] == "astar" and doc["solved"] is True
+
+
+def test_astar_secondary_objective_from_the_command_line(small_yaml, tmp_path, capsys):
+    """``--secondary robot_time`` reaches A* with the configuration's robot-time model;
+    another planner refuses the flag with a one-line error naming it."""
+    config = tmp_path / "config.yaml"
+    config.write_text(yaml.safe_dump({"robot_time": {"tool_speed": 0.25}}))
+    plan_path = tmp_path / "plan.json"
+    assert main(["plan", str(small_yaml), "--secondary", "robot_time", "--config", str(config),
+                 "--json", str(plan_path)]) == 0
+    doc = json.loads(plan_path.read_text())
+    assert doc["params"]["secondary"] == "robot_time"
+    assert doc["params"]["time_model"]["tool_speed"] == 0.25
+    # the plan's recorded objective is the robot time the writer computed with that model
+    assert doc["extra"]["secondary"]["value"] == pytest.approx(doc["totals"]["robot_time_s"],
+                                                                rel=1e-9)
+    capsys.readouterr()
+    assert main(["plan", str(small_yaml), "--planner", "hbfs", "--secondary", "cost"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "--secondary" in err and "astar" in err
