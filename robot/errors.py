@@ -57,3 +57,7 @@ class ConnectionLostError(RobotFault):
 
 class ProtectiveStopError(RobotFault):
     """The controller entered a protective stop."""
+
+
+class ProtocolError(RobotFault):
+    """The controller sent bytes that do not frame or parse (names the message and field)."""
