@@ -1,0 +1,596 @@
+"""A simulated UR5e controller on the loopback interface: real sockets, the real wire
+formats, a small URScript interpreter and fault injection.
+
+:class:`LoopbackController` listens on ``127.0.0.1`` (ephemeral ports by default) with
+
+- a **primary** port (like 30001): on connect it sends the version message, then
+  ROBOT_STATE messages at ``state_hz`` (robot mode, joint, cartesian, masterboard data);
+  it accepts URScript and the plain state commands (``power on``, ``power off``,
+  ``set robotmode run``, ``set unlock protective stop``, ``stop program``);
+- a **real-time** port (like 30003): real-time messages of the 5.10 layout at
+  ``realtime_hz``;
+- a **dashboard** port (like 29999): one line in, one line out, with the answers of
+  ``../shared/reference/ur-protocol.md`` section 1.
+
+Programs: a ``def NAME():`` ... ``end`` block (column 1) runs as one program; a new one
+aborts the running one. The controller reports ``PROGRAM_XXX_STARTED NAME`` and
+``PROGRAM_XXX_STOPPED NAME`` key messages, and sends a fresh robot state just before the
+STOPPED message, so a client that saw STOPPED holds the final state. A statement this
+interpreter does not know is a compile error: a runtime-exception message naming the line,
+and the program does not start (what a real controller does with an undefined name).
+
+Interpreted statements: ``movel(pose, a=, v=, t=)`` (straight in joint space here, not in
+tool space: the loopback checks reachability, not the path), ``movej(q or pose, a=, v=,
+t=)``, ``set_tcp(pose)``, ``set_tool_digital_out(n, b)``, ``set_standard_digital_out(n,
+b)``, ``sleep(s)``, ``textmsg(s)``, ``protective_stop()``; ``#`` comments. Motions and
+sleeps take ``time_scale`` wall seconds per controller second (0: instantly), and the
+controller clock (:attr:`LoopbackController.clock_s`) advances by their full duration.
+
+Fault injection (:meth:`LoopbackController.inject`): after the k-th statement of the
+next program, a protective stop (program aborted, safety-mode message, a WARNING error
+code, robot state protective-stopped) or a dropped connection (every client socket
+closed). Everything is per instance; several controllers can run side by side.
+"""
+from __future__ import annotations
+
+import ast
+import re
+import socket
+import threading
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from planning.cost import trapezoid_time
+from robot.errors import NoIKSolutionError
+from robot.sim.kinematics import fk, ik, matrix_to_rotvec, rotvec_to_matrix
+from robot.ur import primary, realtime
+
+#: A UR5e configuration with the tool pointing down over the table (rad).
+DEFAULT_Q = np.array([-1.60, -1.73, -2.20, -0.81, 1.60, 0.0])
+
+#: Key-message titles of program start and stop.
+PROGRAM_STARTED = "PROGRAM_XXX_STARTED"
+PROGRAM_STOPPED = "PROGRAM_XXX_STOPPED"
+
+#: Message sources in the key, exception and safety messages (as real controllers send).
+SOURCE_CONTROLLER = -3
+
+#: Default joint speed/acceleration of movej and tool speed/acceleration of movel.
+MOVEJ_DEFAULTS = (1.4, 1.05)
+MOVEL_DEFAULTS = (1.2, 0.25)
+
+#: Wall seconds between checks for an abort while a motion or sleep waits.
+ABORT_POLL_S = 0.01
+
+_POSE_LITERAL = re.compile(r"\bp\[([^\]]*)\]")
+_STATEMENT = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\((.*)\)$")
+_DEF = re.compile(r"^(def|sec)\s+([A-Za-z_][A-Za-z0-9_]*)\(\)\s*:\s*$")
+_PLAIN_COMMANDS = ("power on", "power off", "set robotmode run", "set unlock protective stop",
+                   "stop program")
+
+
+@dataclass
+class ControllerState:
+    """What the simulated controller holds (radians, metres, base frame)."""
+
+    q: np.ndarray = field(default_factory=lambda: DEFAULT_Q.copy())
+    T_flange_tcp: np.ndarray = field(default_factory=lambda: np.eye(4))
+    tool_outputs: int = 0
+    standard_outputs: int = 0
+    power_on: bool = True
+    brakes_released: bool = True
+    protective_stopped: bool = False
+    program_running: bool = False
+    program_name: str | None = None
+
+    @property
+    def robot_mode(self) -> int:
+        if not self.power_on:
+            return 3  # POWER_OFF
+        return primary.ROBOT_MODE_RUNNING if self.brakes_released else 5  # IDLE
+
+    @property
+    def safety_mode(self) -> int:
+        return primary.SAFETY_PROTECTIVE_STOP if self.protective_stopped else primary.SAFETY_NORMAL
+
+    def tcp_pose(self) -> np.ndarray:
+        """``(6,)`` TCP pose: position (m) and rotation vector (rad)."""
+        T = fk(self.q) @ self.T_flange_tcp
+        return np.concatenate([T[:3, 3], matrix_to_rotvec(T[:3, :3])])
+
+
+@dataclass
+class _Fault:
+    kind: str
+    after_statements: int
+
+
+class ScriptError(Exception):
+    """A statement the interpreter cannot run; carries the line for the exception message."""
+
+    def __init__(self, line: int, column: int, text: str):
+        super().__init__(text)
+        self.line, self.column, self.text = line, column, text
+
+
+class LoopbackController:
+    """A simulated controller; see the module docstring.
+
+    Args:
+        q_start: ``(6,)`` initial joint angles (rad).
+        time_scale: wall seconds per controller second of motion and sleep (0: instant).
+        state_hz: ROBOT_STATE messages per second on the primary port.
+        realtime_hz: messages per second on the real-time port.
+        version: ``(major, minor, bugfix, build)`` of the version message.
+        host: the address to bind (loopback by default).
+        ports: ``(primary, realtime, dashboard)``; 0 picks free ports.
+    """
+
+    def __init__(self, q_start=DEFAULT_Q, time_scale: float = 0.0, state_hz: float = 10.0,
+                 realtime_hz: float = 125.0, version=(5, 12, 6, 1102099),
+                 host: str = "127.0.0.1", ports=(0, 0, 0)):
+        self.state = ControllerState(q=np.asarray(q_start, dtype=float).copy())
+        self.time_scale = float(time_scale)
+        self.state_hz = float(state_hz)
+        self.realtime_hz = float(realtime_hz)
+        self.version = tuple(version)
+        self.host = host
+        self._requested_ports = tuple(ports)
+        self.clock_s = 0.0
+        #: every script received on the primary port, in order
+        self.scripts: list[str] = []
+        #: every executed statement: ``(program name, function name, args)``
+        self.executed: list[tuple[str | None, str, tuple]] = []
+        self._lock = threading.RLock()
+        self._stop = threading.Event()
+        self._abort = threading.Event()
+        self._servers: list[socket.socket] = []
+        self._clients: list[socket.socket] = []
+        self._primary_clients: list[socket.socket] = []
+        self._realtime_clients: list[socket.socket] = []
+        self._threads: list[threading.Thread] = []
+        self._program_thread: threading.Thread | None = None
+        self._fault: _Fault | None = None
+        self.ports: dict[str, int] = {}
+
+    # ----------------------------------------------------------------- life cycle
+    def start(self) -> "LoopbackController":
+        """Bind and listen; returns self (``ports`` holds the bound port numbers)."""
+        for name, port, handler in zip(("primary", "realtime", "dashboard"),
+                                       self._requested_ports,
+                                       (self._serve_primary, self._serve_realtime,
+                                        self._serve_dashboard)):
+            srv = socket.create_server((self.host, port))
+            srv.settimeout(0.1)
+            self._servers.append(srv)
+            self.ports[name] = srv.getsockname()[1]
+            self._spawn(self._accept_loop, srv, handler)
+        self._spawn(self._broadcast_loop, self._primary_clients, self.state_hz,
+                    self._state_message)
+        self._spawn(self._broadcast_loop, self._realtime_clients, self.realtime_hz,
+                    self._realtime_message)
+        return self
+
+    def close(self) -> None:
+        """Stop every thread and close every socket (idempotent)."""
+        self._stop.set()
+        self._abort.set()
+        self.drop_connections()
+        for srv in self._servers:
+            srv.close()
+        for t in self._threads:
+            t.join(timeout=2.0)
+        if self._program_thread is not None:
+            self._program_thread.join(timeout=2.0)
+
+    def __enter__(self) -> "LoopbackController":
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _spawn(self, target, *args) -> None:
+        t = threading.Thread(target=target, args=args, daemon=True)
+        t.start()
+        self._threads.append(t)
+
+    # ----------------------------------------------------------------- faults
+    def inject(self, kind: str, after_statements: int = 0) -> None:
+        """Arm a fault for the next program: ``"protective_stop"`` or ``"drop"`` (close
+        every client connection), after ``after_statements`` executed statements."""
+        if kind not in ("protective_stop", "drop"):
+            raise ValueError(f"unknown fault {kind!r}")
+        self._fault = _Fault(kind, int(after_statements))
+
+    def drop_connections(self) -> None:
+        """Close every client socket now (the server keeps listening)."""
+        with self._lock:
+            clients, self._clients = self._clients, []
+            self._primary_clients.clear()
+            self._realtime_clients.clear()
+        for c in clients:
+            try:
+                c.shutdown(socket.SHUT_RDWR)
+            except OSError:
+                pass
+            c.close()
+
+    def protective_stop(self) -> None:
+        """Enter a protective stop: abort the program, report it on the primary port."""
+        with self._lock:
+            self.state.protective_stopped = True
+        self._abort.set()
+        self._send_primary(primary.encode_robot_message(primary.SafetyModeMessage(
+            self._stamp(), SOURCE_CONTROLLER, 153, 0, primary.SAFETY_PROTECTIVE_STOP, 0, 0)))
+        self._send_primary(primary.encode_robot_message(primary.ErrorCodeMessage(
+            self._stamp(), SOURCE_CONTROLLER, 153, 0, 2, 0, 0,
+            "C153A0: Protective stop: collision detected")))
+        self._send_primary(self._state_message())
+
+    # ----------------------------------------------------------------- sockets
+    def _accept_loop(self, srv: socket.socket, handler) -> None:
+        while not self._stop.is_set():
+            try:
+                conn, _ = srv.accept()
+            except socket.timeout:
+                continue
+            except OSError:
+                return
+            conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            with self._lock:
+                self._clients.append(conn)
+            self._spawn(handler, conn)
+
+    def _send(self, conn: socket.socket, data: bytes) -> bool:
+        try:
+            conn.sendall(data)
+            return True
+        except OSError:
+            return False
+
+    def _send_primary(self, data: bytes) -> None:
+        with self._lock:
+            targets = list(self._primary_clients)
+        for c in targets:
+            self._send(c, data)
+
+    def _broadcast_loop(self, clients: list, hz: float, make) -> None:
+        period = 1.0 / hz if hz > 0 else None
+        while not self._stop.wait(period if period else 0.5):
+            if period is None:
+                continue
+            with self._lock:
+                targets = list(clients)
+            if targets:
+                data = make()
+                for c in targets:
+                    self._send(c, data)
+
+    def _serve_primary(self, conn: socket.socket) -> None:
+        major, minor, bugfix, build = self.version
+        hello = primary.encode_robot_message(primary.VersionMessage(
+            self._stamp(), -2, "URControl", major, minor, bugfix, build, "loopback"))
+        if not (self._send(conn, hello) and self._send(conn, self._state_message())):
+            return
+        with self._lock:
+            self._primary_clients.append(conn)
+        buffer = b""
+        while not self._stop.is_set():
+            try:
+                chunk = conn.recv(65536)
+            except OSError:
+                return
+            if not chunk:
+                return
+            buffer += chunk
+            # a script is complete at an "end" line (programs) or a newline (statements)
+            while b"\n" in buffer:
+                text, buffer = self._take_script(buffer)
+                if text is None:
+                    break
+                self._receive_script(text)
+
+    @staticmethod
+    def _take_script(buffer: bytes) -> tuple[str | None, bytes]:
+        lines = buffer.split(b"\n")
+        first = lines[0].decode(errors="replace")
+        if not _DEF.match(first.rstrip()):
+            return first, b"\n".join(lines[1:])
+        for k, line in enumerate(lines[1:-1], start=1):
+            if line.rstrip() == b"end":
+                return "\n".join(x.decode(errors="replace") for x in lines[:k + 1]), \
+                    b"\n".join(lines[k + 1:])
+        return None, buffer
+
+    def _serve_realtime(self, conn: socket.socket) -> None:
+        with self._lock:
+            self._realtime_clients.append(conn)
+        while not self._stop.is_set():
+            try:
+                if not conn.recv(4096):
+                    return
+            except OSError:
+                return
+
+    def _serve_dashboard(self, conn: socket.socket) -> None:
+        if not self._send(conn, b"Connected: Universal Robots Dashboard Server\n"):
+            return
+        buffer = b""
+        while not self._stop.is_set():
+            try:
+                chunk = conn.recv(4096)
+            except OSError:
+                return
+            if not chunk:
+                return
+            buffer += chunk
+            while b"\n" in buffer:
+                line, buffer = buffer.split(b"\n", 1)
+                reply = self.dashboard_reply(line.decode(errors="replace").strip())
+                if not self._send(conn, (reply + "\n").encode()):
+                    return
+
+    # ----------------------------------------------------------------- messages
+    def _stamp(self) -> int:
+        return int(self.clock_s * 1e6)
+
+    def _state_message(self) -> bytes:
+        with self._lock:
+            s = self.state
+            q = s.q.copy()
+            mode = primary.RobotModeData(
+                self._stamp(), True, True, s.power_on, False, s.protective_stopped,
+                s.program_running, False, s.robot_mode, 0, 1.0, 1.0, 1.0)
+            joints = primary.JointData(q_actual=q, q_target=q, qd_actual=np.zeros(6),
+                                       current=np.zeros(6), voltage=np.full(6, 48.0),
+                                       motor_temperature=np.full(6, 30.0),
+                                       joint_mode=np.full(6, 253))
+            cart = primary.CartesianInfo(s.tcp_pose(), np.concatenate(
+                [s.T_flange_tcp[:3, 3], matrix_to_rotvec(s.T_flange_tcp[:3, :3])]))
+            board = primary.MasterboardData(0, s.standard_outputs, s.safety_mode)
+        return primary.encode_robot_state(primary.RobotState(
+            robot_mode=mode, joints=joints, cartesian=cart, masterboard=board))
+
+    def _realtime_message(self) -> bytes:
+        with self._lock:
+            s = self.state
+            tcp = s.tcp_pose()
+            zeros = np.zeros(6)
+            rt = realtime.RealtimeState(
+                size=0, time=self.clock_s, q_target=s.q.copy(), qd_target=zeros,
+                q_actual=s.q.copy(), qd_actual=zeros, current_actual=zeros,
+                tool_vector_actual=tcp, tcp_speed_actual=zeros, tcp_force=zeros,
+                tool_vector_target=tcp, digital_inputs=0, robot_mode=s.robot_mode,
+                joint_modes=np.full(6, 253), safety_mode=s.safety_mode, speed_scaling=1.0,
+                digital_outputs=s.standard_outputs, program_state=2 if s.program_running else 1,
+                safety_status=s.safety_mode)
+        return realtime.encode(rt)
+
+    def _key(self, title: str, text: str) -> None:
+        self._send_primary(primary.encode_robot_message(
+            primary.KeyMessage(self._stamp(), SOURCE_CONTROLLER, 0, 0, title, text)))
+
+    # ----------------------------------------------------------------- dashboard
+    def dashboard_reply(self, command: str) -> str:
+        """The dashboard's one-line answer to ``command`` (and its effect)."""
+        s = self.state
+        with self._lock:
+            if command == "power on":
+                s.power_on = True
+                return "Powering on"
+            if command == "power off":
+                s.power_on = s.brakes_released = False
+                return "Powering off"
+            if command == "brake release":
+                s.brakes_released = s.power_on
+                return "Brake releasing"
+            if command == "unlock protective stop":
+                s.protective_stopped = False
+                return "Protective stop releasing"
+            if command == "robotmode":
+                return f"Robotmode: {primary.ROBOT_MODE_NAMES[s.robot_mode]}"
+            if command in ("safetymode", "safetystatus"):
+                name = "PROTECTIVE_STOP" if s.protective_stopped else "NORMAL"
+                return f"{command.capitalize()}: {name}"
+            if command == "running":
+                return f"Program running: {'true' if s.program_running else 'false'}"
+            if command == "stop":
+                self._abort.set()
+                return "Stopped"
+            if command == "is in remote control":
+                return "true"
+            if command == "PolyscopeVersion":
+                return "URSoftware {}.{}.{}.{} (loopback)".format(*self.version)
+            if command == "quit":
+                return "Disconnected"
+        return f"could not understand: '{command}'"
+
+    # ----------------------------------------------------------------- programs
+    def _receive_script(self, text: str) -> None:
+        self.scripts.append(text)
+        stripped = text.strip()
+        if stripped in _PLAIN_COMMANDS:
+            self._plain_command(stripped)
+            return
+        if not stripped:
+            return
+        lines = text.split("\n")
+        m = _DEF.match(lines[0].rstrip())
+        name = m.group(2) if m else None
+        body = list(enumerate(lines[1:-1], start=2)) if m else [(1, text)]
+        try:
+            statements = [self._parse_statement(number, line) for number, line in body]
+        except ScriptError as exc:
+            self._send_primary(primary.encode_robot_message(primary.RuntimeExceptionMessage(
+                self._stamp(), SOURCE_CONTROLLER, exc.line, exc.column, exc.text)))
+            return
+        statements = [s for s in statements if s is not None]
+        self._abort.set()  # a new program aborts the running one
+        if self._program_thread is not None:
+            self._program_thread.join(timeout=5.0)
+        self._abort.clear()
+        self._program_thread = threading.Thread(target=self._run_program,
+                                                args=(name, statements), daemon=True)
+        self._program_thread.start()
+
+    def _plain_command(self, command: str) -> None:
+        with self._lock:
+            if command == "power on":
+                self.state.power_on = True
+            elif command == "power off":
+                self.state.power_on = self.state.brakes_released = False
+            elif command == "set robotmode run":
+                self.state.brakes_released = self.state.power_on
+            elif command == "set unlock protective stop":
+                self.state.protective_stopped = False
+        if command == "stop program":
+            self._abort.set()
+
+    def _parse_statement(self, number: int, line: str):
+        code = line.split("#", 1)[0].strip()
+        if not code:
+            return None
+        m = _STATEMENT.match(code)
+        if not m or m.group(1) not in _HANDLERS:
+            name = m.group(1) if m else code.split("(")[0].strip()
+            raise ScriptError(number, 1, f"compile_error_name_not_found:{name}:")
+        try:
+            # poses p[...] become tuples, joint vectors [...] stay lists
+            source = _POSE_LITERAL.sub(lambda g: f"({g.group(1)},)", m.group(2))
+            call = ast.parse(f"f({source})", mode="eval").body
+            args = tuple(ast.literal_eval(a) for a in call.args)
+            kwargs = {k.arg: ast.literal_eval(k.value) for k in call.keywords}
+        except (SyntaxError, ValueError) as exc:
+            raise ScriptError(number, 1, f"syntax_error_on_line:{number}:{exc}") from None
+        return number, m.group(1), args, kwargs
+
+    def _run_program(self, name: str | None, statements: list) -> None:
+        fault, self._fault = self._fault, None
+        with self._lock:
+            if self.state.protective_stopped or not self.state.power_on:
+                refused = True
+            else:
+                refused = False
+                self.state.program_running = True
+                self.state.program_name = name
+        if refused:
+            self._send_primary(primary.encode_robot_message(primary.ErrorCodeMessage(
+                self._stamp(), SOURCE_CONTROLLER, 210, 0, 3, 0, 0,
+                "C210A0: the robot cannot run a program in its current mode")))
+            return
+        if name:
+            self._key(PROGRAM_STARTED, name)
+        done = 0
+        try:
+            for number, fn, args, kwargs in statements:
+                if self._abort.is_set():
+                    break
+                if fault is not None and done >= fault.after_statements:
+                    self._trigger(fault)
+                    break
+                try:
+                    _HANDLERS[fn](self, *args, **kwargs)
+                except (TypeError, ValueError, NoIKSolutionError) as exc:
+                    self._send_primary(primary.encode_robot_message(
+                        primary.RuntimeExceptionMessage(self._stamp(), SOURCE_CONTROLLER,
+                                                        number, 1, f"{fn}: {exc}")))
+                    break
+                self.executed.append((name, fn, args))
+                done += 1
+            else:
+                if fault is not None:
+                    self._trigger(fault)
+        finally:
+            with self._lock:
+                self.state.program_running = False
+                self.state.program_name = None
+            self._send_primary(self._state_message())
+            if name:
+                self._key(PROGRAM_STOPPED, name)
+
+    def _trigger(self, fault: _Fault) -> None:
+        if fault.kind == "protective_stop":
+            self.protective_stop()
+        else:
+            self.drop_connections()
+
+    def _wait(self, seconds: float) -> bool:
+        """Let ``seconds`` of controller time pass; False if the program was aborted."""
+        wall = seconds * self.time_scale
+        end = time.monotonic() + wall
+        while wall > 0 and time.monotonic() < end:
+            if self._abort.wait(min(ABORT_POLL_S, max(end - time.monotonic(), 0.0))):
+                return False
+        self.clock_s += seconds
+        return not self._abort.is_set()
+
+    def _move_joints(self, q_target: np.ndarray, seconds: float) -> None:
+        if self._wait(seconds):
+            with self._lock:
+                self.state.q = np.asarray(q_target, dtype=float).copy()
+
+    # URScript functions -------------------------------------------------------
+    def _movel(self, pose, a=MOVEL_DEFAULTS[0], v=MOVEL_DEFAULTS[1], t=0.0, r=0.0):
+        T = _pose_matrix(pose)
+        with self._lock:
+            q0, tcp = self.state.q.copy(), self.state.T_flange_tcp.copy()
+        q = ik(T, q0, T_flange_tool=tcp)
+        start = fk(q0) @ tcp
+        distance = float(np.linalg.norm(T[:3, 3] - start[:3, 3]))
+        self._move_joints(q, float(t) if t > 0 else trapezoid_time(distance, v, a))
+
+    def _movej(self, target, a=MOVEJ_DEFAULTS[0], v=MOVEJ_DEFAULTS[1], t=0.0, r=0.0):
+        with self._lock:
+            q0, tcp = self.state.q.copy(), self.state.T_flange_tcp.copy()
+        q = ik(_pose_matrix(target), q0, T_flange_tool=tcp) if isinstance(target, tuple) \
+            else np.asarray(target, dtype=float).reshape(6)
+        spread = float(np.max(np.abs(q - q0)))
+        self._move_joints(q, float(t) if t > 0 else trapezoid_time(spread, v, a))
+
+    def _set_tcp(self, pose):
+        with self._lock:
+            self.state.T_flange_tcp = _pose_matrix(pose)
+
+    def _set_tool_out(self, n, value):
+        with self._lock:
+            bit = 1 << int(n)
+            self.state.tool_outputs = (self.state.tool_outputs | bit) if value else \
+                (self.state.tool_outputs & ~bit)
+
+    def _set_standard_out(self, n, value):
+        with self._lock:
+            bit = 1 << int(n)
+            self.state.standard_outputs = (self.state.standard_outputs | bit) if value else \
+                (self.state.standard_outputs & ~bit)
+
+    def _sleep(self, seconds):
+        self._wait(float(seconds))
+
+    def _textmsg(self, *parts):
+        self._send_primary(primary.encode_robot_message(primary.TextMessage(
+            self._stamp(), SOURCE_CONTROLLER, "".join(str(p) for p in parts))))
+
+    def _protective_stop_statement(self):
+        self.protective_stop()
+
+
+def _pose_matrix(pose) -> np.ndarray:
+    v = np.asarray(pose, dtype=float).reshape(6)
+    T = np.eye(4)
+    T[:3, :3] = rotvec_to_matrix(v[3:])
+    T[:3, 3] = v[:3]
+    return T
+
+
+_HANDLERS = {
+    "movel": LoopbackController._movel,
+    "movej": LoopbackController._movej,
+    "set_tcp": LoopbackController._set_tcp,
+    "set_tool_digital_out": LoopbackController._set_tool_out,
+    "set_standard_digital_out": LoopbackController._set_standard_out,
+    "sleep": LoopbackController._sleep,
+    "textmsg": LoopbackController._textmsg,
+    "protective_stop": LoopbackController._protective_stop_statement,
+}

@@ -1,0 +1,238 @@
+"""Client of the primary interface (port 30001): the robot state, and URScript programs
+run to completion with their failures reported.
+
+:class:`PrimaryClient` owns one socket and one reader thread. The reader decodes every
+message (:mod:`robot.ur.primary`): robot states update :attr:`PrimaryClient.state`,
+robot messages are appended to an event log that :meth:`PrimaryClient.run_program`
+watches. A program run succeeds when the controller reports ``PROGRAM_XXX_STARTED NAME``
+and then ``PROGRAM_XXX_STOPPED NAME``; it fails, with a typed
+:class:`~robot.errors.RobotFault`, on
+
+- a runtime exception (a compile or run error; the message names the line),
+- an error code at VIOLATION or above, or any safety-mode message reporting a
+  protective stop (:class:`~robot.errors.ProtectiveStopError`),
+- the connection closing (:class:`~robot.errors.ConnectionLostError`),
+- no STARTED within ``start_timeout_s`` or no STOPPED within ``finish_timeout_s``
+  (wall seconds), or a STOPPED that leaves the robot protective-stopped.
+
+A client never reconnects by itself: after a fault the caller decides (the run loop
+appends the fault to the run directory first).
+"""
+from __future__ import annotations
+
+import socket
+import threading
+import time
+from dataclasses import dataclass, field
+
+from robot.errors import ConnectionLostError, ProtectiveStopError, ProtocolError, RobotFault
+from robot.ur import primary
+
+#: Key-message titles of program start and stop.
+PROGRAM_STARTED = "PROGRAM_XXX_STARTED"
+PROGRAM_STOPPED = "PROGRAM_XXX_STOPPED"
+
+#: Index of VIOLATION in :data:`robot.ur.primary.REPORT_LEVELS`.
+VIOLATION_LEVEL = primary.REPORT_LEVELS.index("VIOLATION")
+
+
+@dataclass
+class ProgramReport:
+    """A program that ran to completion.
+
+    Attributes:
+        name: the program's name.
+        wall_s: wall seconds from sending it to its STOPPED message.
+        texts: ``textmsg`` lines the program printed, in order.
+    """
+
+    name: str
+    wall_s: float
+    texts: list[str] = field(default_factory=list)
+
+
+class PrimaryClient:
+    """One connection to a controller's primary port (see the module docstring).
+
+    Args:
+        host, port: the controller's address.
+        connect_timeout_s: wall seconds allowed for connecting and for the version
+            message that every controller sends first.
+    """
+
+    def __init__(self, host: str, port: int, connect_timeout_s: float = 5.0):
+        self.host, self.port = host, int(port)
+        self.connect_timeout_s = float(connect_timeout_s)
+        self.version: primary.VersionMessage | None = None
+        #: the latest decoded robot state (sub-packages merged: a periodic state without
+        #: kinematics keeps the last kinematics seen)
+        self.state = primary.RobotState()
+        self.events: list = []
+        self._sock: socket.socket | None = None
+        self._reader: threading.Thread | None = None
+        self._cond = threading.Condition()
+        self._closed_reason: str | None = None
+
+    # ----------------------------------------------------------------- life cycle
+    def connect(self) -> "PrimaryClient":
+        """Open the socket and wait for the version message and the first robot state
+        (a controller sends both right after accepting)."""
+        try:
+            self._sock = socket.create_connection((self.host, self.port),
+                                                  timeout=self.connect_timeout_s)
+        except OSError as exc:
+            raise ConnectionLostError(f"cannot connect to the controller at "
+                                      f"{self.host}:{self.port}: {exc}") from None
+        self._sock.settimeout(None)
+        self._reader = threading.Thread(target=self._read_loop, daemon=True)
+        self._reader.start()
+        with self._cond:
+            if not self._cond.wait_for(lambda: (self.version is not None and
+                                                self.state.robot_mode is not None) or
+                                       self._closed_reason is not None,
+                                       timeout=self.connect_timeout_s):
+                self.close()
+                raise ConnectionLostError(f"no version message and robot state from "
+                                          f"{self.host}:{self.port} within "
+                                          f"{self.connect_timeout_s} s")
+        if self.version is None or self.state.robot_mode is None:
+            raise ConnectionLostError(f"controller at {self.host}:{self.port} closed the "
+                                      f"connection: {self._closed_reason}")
+        return self
+
+    def close(self) -> None:
+        """Close the socket and join the reader (idempotent)."""
+        sock, self._sock = self._sock, None
+        if sock is not None:
+            try:
+                sock.shutdown(socket.SHUT_RDWR)
+            except OSError:
+                pass
+            sock.close()
+        if self._reader is not None and self._reader is not threading.current_thread():
+            self._reader.join(timeout=2.0)
+
+    def __enter__(self) -> "PrimaryClient":
+        return self.connect()
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    @property
+    def connected(self) -> bool:
+        return self._sock is not None and self._closed_reason is None
+
+    # ----------------------------------------------------------------- reading
+    def _read_loop(self) -> None:
+        buffer = b""
+        reason = "closed by the controller"
+        try:
+            while True:
+                sock = self._sock
+                if sock is None:
+                    reason = "closed by the client"
+                    break
+                chunk = sock.recv(65536)
+                if not chunk:
+                    break
+                messages, buffer = primary.split_messages(buffer + chunk)
+                for kind, payload in messages:
+                    self._dispatch(primary.decode(kind, payload))
+        except ProtocolError as exc:
+            reason = f"protocol error: {exc}"
+        except OSError as exc:
+            reason = f"socket error: {exc}"
+        with self._cond:
+            self._closed_reason = reason
+            self._cond.notify_all()
+
+    def _dispatch(self, message) -> None:
+        with self._cond:
+            if isinstance(message, primary.RobotState):
+                s = self.state
+                self.state = primary.RobotState(
+                    robot_mode=message.robot_mode or s.robot_mode,
+                    joints=message.joints or s.joints,
+                    cartesian=message.cartesian or s.cartesian,
+                    kinematics=message.kinematics or s.kinematics,
+                    masterboard=message.masterboard or s.masterboard,
+                    unparsed={**s.unparsed, **message.unparsed}, sizes=message.sizes)
+            elif isinstance(message, primary.VersionMessage):
+                self.version = message
+            elif not isinstance(message, primary.RawMessage):
+                self.events.append(message)
+            self._cond.notify_all()
+
+    # ----------------------------------------------------------------- writing
+    def send_script(self, text: str) -> None:
+        """Send URScript text as is (a program, a statement or a plain state command)."""
+        sock = self._sock
+        if sock is None or self._closed_reason is not None:
+            raise ConnectionLostError(f"not connected to {self.host}:{self.port}"
+                                      + (f" ({self._closed_reason})" if self._closed_reason else ""))
+        if not text.endswith("\n"):
+            text += "\n"
+        try:
+            sock.sendall(text.encode())
+        except OSError as exc:
+            raise ConnectionLostError(f"sending to {self.host}:{self.port} failed: {exc}") from None
+
+    def run_program(self, name: str, text: str, start_timeout_s: float = 5.0,
+                    finish_timeout_s: float = 120.0) -> ProgramReport:
+        """Send the program ``text`` (a ``def name():`` block) and wait until it stops.
+
+        Raises:
+            RobotFault (or its subclasses, see the module docstring): the program did
+            not run to completion.
+        """
+        with self._cond:
+            first = len(self.events)
+        t0 = time.monotonic()
+        self.send_script(text)
+        started = False
+        texts: list[str] = []
+        seen = first
+        deadline = t0 + start_timeout_s
+        while True:
+            with self._cond:
+                self._cond.wait_for(lambda: len(self.events) > seen or
+                                    self._closed_reason is not None,
+                                    timeout=max(0.0, deadline - time.monotonic()))
+                new, seen = self.events[seen:], len(self.events)
+                closed = self._closed_reason
+            for event in new:
+                if isinstance(event, primary.KeyMessage) and event.text.strip() == name:
+                    if event.title == PROGRAM_STARTED:
+                        started = True
+                        deadline = time.monotonic() + finish_timeout_s
+                    elif event.title == PROGRAM_STOPPED:
+                        if started:
+                            return self._finished(name, t0, texts)
+                elif isinstance(event, primary.TextMessage):
+                    texts.append(event.text)
+                else:
+                    self._raise_for(event, name)
+            if closed is not None:
+                raise ConnectionLostError(f"program {name}: connection lost ({closed})")
+            if time.monotonic() >= deadline:
+                what = "stop" if started else "start"
+                limit = finish_timeout_s if started else start_timeout_s
+                raise RobotFault(f"program {name} did not {what} within {limit} s")
+
+    def _finished(self, name: str, t0: float, texts: list[str]) -> ProgramReport:
+        mode = self.state.robot_mode
+        if mode is not None and mode.protective_stopped:
+            raise ProtectiveStopError(f"program {name} stopped in a protective stop")
+        return ProgramReport(name, time.monotonic() - t0, texts)
+
+    @staticmethod
+    def _raise_for(event, name: str) -> None:
+        if isinstance(event, primary.RuntimeExceptionMessage):
+            raise RobotFault(f"program {name}: script error at line {event.line}, column "
+                             f"{event.column}: {event.text}")
+        if isinstance(event, primary.SafetyModeMessage) and \
+                event.mode == primary.SAFETY_PROTECTIVE_STOP:
+            raise ProtectiveStopError(f"program {name}: protective stop (code {event.code})")
+        if isinstance(event, primary.ErrorCodeMessage) and event.report_level >= VIOLATION_LEVEL:
+            raise RobotFault(f"program {name}: controller {event.level_name} C{event.code}: "
+                             f"{event.text}")
