@@ -14,6 +14,9 @@ perception:            # perception.config.PerceptionConfig; see its docstring f
   pixel_size: 0.002    # m per heightmap pixel
   sam_checkpoint: /path/to/sam_vit_b_01ec64.pth   # for --segmenter sam
   sam_model_type: vit_b
+ur5e:                  # robot.ur.settings.UR5eSettings: the real cell's controller
+  host: 192.168.56.101
+  suction_pin: 0
 ```
 
 Command-line flags override the file. Unknown sections or fields are errors that
@@ -31,6 +34,7 @@ import yaml
 from perception.config import PerceptionConfig
 from planning.cost import RobotTimeModel
 from planning.errors import BadInputError
+from robot.ur.settings import UR5eSettings
 
 
 @dataclass(frozen=True)
@@ -53,6 +57,7 @@ class AppConfig:
     planning: PlanningConfig = field(default_factory=PlanningConfig)
     robot_time: RobotTimeModel = field(default_factory=RobotTimeModel)
     perception: PerceptionConfig = field(default_factory=PerceptionConfig)
+    ur5e: UR5eSettings = field(default_factory=UR5eSettings)
 
 
 def _coerce(value: Any, default: Any, source: str, name: str) -> Any:
@@ -132,4 +137,5 @@ def load_config(path: str | Path | None) -> AppConfig:
                      robot_time=_section(config.robot_time, raw.get("robot_time"), source,
                                          "robot_time"),
                      perception=_section(config.perception, raw.get("perception"), source,
-                                         "perception"))
+                                         "perception"),
+                     ur5e=_section(config.ur5e, raw.get("ur5e"), source, "ur5e"))

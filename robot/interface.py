@@ -67,3 +67,14 @@ class GroundTruth(Protocol):
 
     def true_poses(self) -> np.ndarray:
         """``(n, 3)`` true poses of the case's objects, base frame."""
+
+
+@runtime_checkable
+class CameraSource(Protocol):
+    """A wrist RGB-D camera: one aligned frame, stamped with the camera pose the robot
+    reports (FK and the hand-eye calibration give ``T_base_camera``). The simulator's
+    :class:`robot.sim.camera.WristCamera` is one; a RealSense source is another."""
+
+    def capture(self, T_base_camera: np.ndarray, timestamp: float = 0.0,
+                name: str = "frame") -> Frame:
+        """Grab one frame; ``T_base_camera`` ``(4, 4)`` is the camera pose (base frame)."""

@@ -30,6 +30,15 @@ def test_perception_section(tmp_path):
     assert cfg.perception.sam_model_type == "vit_b"
 
 
+def test_ur5e_section(tmp_path):
+    p = tmp_path / "c.yaml"
+    p.write_text("ur5e: {host: 10.0.0.5, suction_pin: 3, suction_tool_output: false}\n")
+    cfg = load_config(p)
+    assert (cfg.ur5e.host, cfg.ur5e.suction_pin, cfg.ur5e.suction_tool_output) == (
+        "10.0.0.5", 3, False)
+    assert cfg.ur5e.primary_port == 30001 and cfg.ur5e.dashboard_port == 29999
+
+
 @pytest.mark.parametrize("text, field", [
     ("planing: {}\n", "planing"),
     ("planning: {margn: 1}\n", "planning.margn"),
@@ -39,6 +48,9 @@ def test_perception_section(tmp_path):
     ("perception: {pixel_size: -1}\n", "perception.pixel_size"),
     ("perception: {sam_model_type: 3}\n", "perception.sam_model_type"),
     ("perception: {sam_checkpoint: [a]}\n", "perception.sam_checkpoint"),
+    ("ur5e: {host: 10}\n", "ur5e.host"),
+    ("ur5e: {primary_port: 30001.5}\n", "ur5e.primary_port"),
+    ("ur5e: {suction_tool_output: 1}\n", "ur5e.suction_tool_output"),
 ])
 def test_errors_name_file_and_field(tmp_path, text, field):
     p = tmp_path / "bad.yaml"

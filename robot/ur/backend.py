@@ -1,0 +1,195 @@
+"""``UR5eRobot``: a real UR5e behind the :class:`robot.interface.Robot` API, over plain
+sockets (the primary interface for URScript and state, the dashboard for power and
+protective-stop recovery; no RTDE).
+
+Each action becomes one URScript program (:func:`robot.ur.script.action_program`) built
+from the same timed phase plan the simulator executes, so the real arm moves through the
+same tool waypoints with the same durations; the program's name carries the action's
+index (``remp_action_<k>``) and the call returns when the controller reports it stopped.
+Robot time is wall-clock here (the controller's speed slider stretches it).
+
+Faults: the client's typed faults (protective stop, dropped connection, script error,
+timeout) propagate with the action's index and object name filled in; :meth:`stop`
+sends ``stop program`` and switches the cup off, on any state.
+
+The frames come from a :class:`~robot.interface.CameraSource` (``camera``): the pose it is
+stamped with is the forward kinematics of the reported joints and the flange-camera
+transform (the hand-eye calibration). Without a source, :meth:`capture` raises a fault:
+``--robot ur5e`` is registered once a RealSense source exists.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from perception.frame import Frame
+from planning.actions import Action
+from planning.case import Case
+from planning.cost import RobotTimeModel, trapezoid_time
+from planning.errors import BadInputError
+from robot.errors import ConnectionLostError, RobotFault
+from robot.interface import CameraSource, ExecutionResult
+from robot.sim.camera import T_flange_camera
+from robot.sim.kinematics import fk, tool_down_pose
+from robot.sim.primitives import plan_action
+from robot.sim.ur5e_urdf import T_flange_tool
+from robot.ur.dashboard import DashboardClient
+from robot.ur.primary_client import PrimaryClient
+from robot.ur.script import SuctionIO, action_program, urscript_pose
+from robot.ur.settings import UR5eSettings
+
+#: Tool yaw (rad) at home and at the observe pose (the simulator's convention).
+HOME_TOOL_YAW = np.pi
+#: Height (m) of the camera's optical centre above the table at the observe pose.
+OBSERVE_CAMERA_HEIGHT = 0.58
+#: Largest difference (m, and rotation-matrix entries) of a pose counted as reached.
+AT_POSE_TOL = 1e-6
+
+
+class UR5eRobot:
+    """A UR5e cell reached over sockets.
+
+    Args:
+        case: the case (object names for faults, the workspace for the observe pose).
+        settings: controller address, ports, suction output, timeouts.
+        camera: the wrist camera source, or ``None`` (then :meth:`capture` raises).
+        time_model: home pose, table height and the speeds of the phase plans.
+        T_flange_tcp: ``(4, 4)`` suction-cup tip in the flange frame (m).
+        T_flange_cam: ``(4, 4)`` camera in the flange frame (the hand-eye calibration).
+    """
+
+    name = "ur5e"
+
+    def __init__(self, case: Case, *, settings: UR5eSettings = UR5eSettings(),
+                 camera: CameraSource | None = None, time_model: RobotTimeModel | None = None,
+                 T_flange_tcp: np.ndarray | None = None, T_flange_cam: np.ndarray | None = None):
+        self.case = case
+        self.settings = settings
+        self.camera = camera
+        self.time_model = time_model if time_model is not None else RobotTimeModel()
+        self.T_flange_tcp = T_flange_tool() if T_flange_tcp is None else np.asarray(T_flange_tcp)
+        self.T_flange_cam = T_flange_camera() if T_flange_cam is None else np.asarray(T_flange_cam)
+        self.suction = SuctionIO(settings.suction_pin, settings.suction_tool_output)
+        self.primary: PrimaryClient | None = None
+        self._actions = 0
+        self._programs = 0
+        self._frames = 0
+
+    # ----------------------------------------------------------------- life cycle
+    def connect(self) -> None:
+        """Connect to the primary port and make sure the arm is powered and running."""
+        if self.primary is not None:
+            return
+        s = self.settings
+        self.primary = PrimaryClient(s.host, s.primary_port, s.connect_timeout_s).connect()
+        mode = self.primary.state.robot_mode
+        if mode is not None and (not mode.power_on or mode.robot_mode != 7):
+            with DashboardClient(s.host, s.dashboard_port, s.connect_timeout_s) as dash:
+                dash.command("power on")
+                dash.command("brake release")
+
+    def close(self) -> None:
+        if self.primary is not None:
+            self.primary.close()
+            self.primary = None
+
+    def stop(self) -> None:
+        """Stop the running program and switch the cup off (safe on any state)."""
+        if self.primary is None or not self.primary.connected:
+            return
+        try:
+            self.primary.send_script("stop program")
+            self.primary.send_script(self.suction.command(False))
+        except ConnectionLostError:
+            pass
+
+    def recover_protective_stop(self) -> None:
+        """Unlock a protective stop through the dashboard (the controller refuses during
+        its first 5 s; the fault's cause must have been inspected)."""
+        s = self.settings
+        with DashboardClient(s.host, s.dashboard_port, s.connect_timeout_s) as dash:
+            dash.command("unlock protective stop")
+
+    # ----------------------------------------------------------------- poses
+    def joints(self) -> np.ndarray:
+        """``(6,)`` the reported joint angles (rad)."""
+        self.connect()
+        joints = self.primary.state.joints
+        if joints is None:
+            raise RobotFault("the controller has sent no joint state yet")
+        return joints.q_actual.copy()
+
+    def camera_pose(self) -> np.ndarray:
+        """``(4, 4)`` the camera pose from the reported joints (base frame)."""
+        return fk(self.joints()) @ self.T_flange_cam
+
+    def observe_pose(self) -> np.ndarray:
+        """``(4, 4)`` cup-tip pose that puts the camera ``OBSERVE_CAMERA_HEIGHT`` above the
+        workspace centre, looking down (the simulator's observe pose)."""
+        ws = self.case.workspace
+        T_tool_camera = np.linalg.inv(self.T_flange_tcp) @ self.T_flange_cam
+        T = tool_down_pose(0.0, 0.0, 0.0, HOME_TOOL_YAW)
+        target = np.array([(ws.x_min + ws.x_max) / 2, (ws.y_min + ws.y_max) / 2,
+                           self.time_model.table_z + OBSERVE_CAMERA_HEIGHT])
+        T[:3, 3] = target - T[:3, :3] @ T_tool_camera[:3, 3]
+        return T
+
+    # ----------------------------------------------------------------- motions
+    def _run(self, text_for, label: str) -> float:
+        """Run one program (``text_for(name)`` gives its text); wall seconds."""
+        self.connect()
+        name = f"remp_{label}_{self._programs}"
+        self._programs += 1
+        report = self.primary.run_program(name, text_for(name), self.settings.start_timeout_s,
+                                          self.settings.program_timeout_s)
+        return report.wall_s
+
+    def move_tool(self, T_goal: np.ndarray) -> float:
+        """A straight tool motion to ``T_goal`` ``(4, 4)`` (cup tip, base frame), timed
+        like the simulator's moves between home and the observe pose; wall seconds, 0 when
+        the tool is there already (within ``AT_POSE_TOL``)."""
+        T_now = fk(self.joints()) @ self.T_flange_tcp
+        if np.max(np.abs(T_now[:3, :] - T_goal[:3, :])) < AT_POSE_TOL:
+            return 0.0
+        m = self.time_model
+        d = float(np.linalg.norm(T_now[:3, 3] - T_goal[:3, 3]))
+        seconds = max(trapezoid_time(d, m.tool_speed, m.tool_accel), 0.01)
+        tcp = urscript_pose(self.T_flange_tcp)
+        return self._run(lambda name: f"def {name}():\n  set_tcp({tcp})\n"
+                         f"  movel({urscript_pose(T_goal)}, t={seconds:.4f})\nend\n", "move")
+
+    def home(self) -> float:
+        """Move to the time model's home pose; wall seconds."""
+        return self.move_tool(tool_down_pose(*self.time_model.home, HOME_TOOL_YAW))
+
+    def capture(self) -> Frame:
+        """Move to the observe pose and grab a frame from the camera source."""
+        if self.camera is None:
+            raise RobotFault("no camera source is configured for the UR5e (the RealSense "
+                             "source is not implemented yet)")
+        self.stop()
+        self.move_tool(self.observe_pose())
+        self._frames += 1
+        return self.camera.capture(self.camera_pose(), timestamp=time.time(),
+                                   name=f"frame_{self._frames:04d}")
+
+    def execute(self, action: Action) -> ExecutionResult:
+        """Carry out one pick-n-place or push as one URScript program."""
+        if not 0 <= action.obj < self.case.n:
+            raise BadInputError(f"action names object {action.obj}; the case has {self.case.n}",
+                                source=self.case.name, field="obj")
+        index = self._actions
+        self._actions += 1
+        phases = plan_action(action, self.case, self.time_model, HOME_TOOL_YAW)
+        try:
+            self.home()
+            seconds = self._run(lambda name: action_program(name, phases, self.T_flange_tcp,
+                                                            self.suction), "action")
+        except RobotFault as fault:
+            fault.action_index = index
+            fault.obj = self.case.objects[action.obj].name
+            fault.args = (fault.one_line(),)
+            raise
+        return ExecutionResult(action=action, robot_time_s=seconds, poses_after=None,
+                               phases=tuple((p.name, p.seconds) for p in phases))

@@ -1,0 +1,29 @@
+"""Connection and I/O settings of a real UR5e cell (the configuration's ``ur5e`` section)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class UR5eSettings:
+    """Where the controller is and how the cup is wired.
+
+    Attributes:
+        host: the controller's address.
+        primary_port: the primary interface (URScript in, states and messages out; 30001).
+        dashboard_port: the dashboard server (29999).
+        suction_pin: the digital output that switches the suction cup.
+        suction_tool_output: True for a tool output, False for a standard one.
+        connect_timeout_s: wall seconds allowed to connect and receive the first state.
+        start_timeout_s: wall seconds allowed for a program to report that it started.
+        program_timeout_s: wall seconds allowed for one action's program to finish.
+    """
+
+    host: str = "192.168.56.101"
+    primary_port: int = 30001
+    dashboard_port: int = 29999
+    suction_pin: int = 0
+    suction_tool_output: bool = True
+    connect_timeout_s: float = 5.0
+    start_timeout_s: float = 5.0
+    program_timeout_s: float = 120.0
