@@ -243,6 +243,17 @@ class LoopbackController:
                 self._clients.append(conn)
             self._spawn(handler, conn)
 
+    def _chunks(self, conn: socket.socket):
+        """Bytes received on ``conn`` until it closes or the controller stops."""
+        while not self._stop.is_set():
+            try:
+                chunk = conn.recv(65536)
+            except OSError:
+                return
+            if not chunk:
+                return
+            yield chunk
+
     def _send(self, conn: socket.socket, data: bytes) -> bool:
         try:
             conn.sendall(data)
@@ -277,13 +288,7 @@ class LoopbackController:
         with self._lock:
             self._primary_clients.append(conn)
         buffer = b""
-        while not self._stop.is_set():
-            try:
-                chunk = conn.recv(65536)
-            except OSError:
-                return
-            if not chunk:
-                return
+        for chunk in self._chunks(conn):
             buffer += chunk
             # a script is complete at an "end" line (programs) or a newline (statements)
             while b"\n" in buffer:
@@ -307,24 +312,14 @@ class LoopbackController:
     def _serve_realtime(self, conn: socket.socket) -> None:
         with self._lock:
             self._realtime_clients.append(conn)
-        while not self._stop.is_set():
-            try:
-                if not conn.recv(4096):
-                    return
-            except OSError:
-                return
+        for _ in self._chunks(conn):
+            pass  # clients send nothing the loopback acts on
 
     def _serve_dashboard(self, conn: socket.socket) -> None:
         if not self._send(conn, b"Connected: Universal Robots Dashboard Server\n"):
             return
         buffer = b""
-        while not self._stop.is_set():
-            try:
-                chunk = conn.recv(4096)
-            except OSError:
-                return
-            if not chunk:
-                return
+        for chunk in self._chunks(conn):
             buffer += chunk
             while b"\n" in buffer:
                 line, buffer = buffer.split(b"\n", 1)
