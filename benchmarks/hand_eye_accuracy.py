@@ -48,7 +48,7 @@ def main() -> None:
     ap.add_argument("--sigma-mm", type=float, default=1.0)
     ap.add_argument("--sigma-deg", type=float, default=0.3)
     args = ap.parse_args()
-    print(f"| views | source | error mm median / worst | error deg median / worst | spread mm median | failed |")
+    print("| views | source | error mm median / worst | error deg median / worst | spread mm median | failed |")
     print("|---|---|---|---|---|---|")
     for n in (int(v) for v in args.views.split(",")):
         rows, failed = [], 0
