@@ -93,6 +93,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_perceive_parser(sub)
     from app.cmd_record import add_parser as add_record_parser
     add_record_parser(sub)
+    from app.cmd_calibrate import add_parser as add_calibrate_parser
+    add_calibrate_parser(sub)
 
     cases = sub.add_parser("cases", help="import, validate, show and generate cases")
     csub = cases.add_subparsers(dest="cases_command", required=True, parser_class=_Parser)
@@ -138,6 +140,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "record":
             from app import cmd_record
             return cmd_record.run(args)
+        if args.command == "calibrate":
+            from app import cmd_calibrate
+            return cmd_calibrate.run(args)
         if args.command == "cases":
             from app import cmd_cases
             return cmd_cases.dispatch(args)

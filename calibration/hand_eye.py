@@ -24,6 +24,7 @@ import cv2
 import numpy as np
 
 from calibration.charuco import TargetView
+from planning.errors import RempError
 from robot.sim.kinematics import matrix_to_rotvec, rotvec_to_matrix
 
 #: Views with fewer corners or a larger reprojection RMS (pixels) are rejected.
@@ -37,8 +38,8 @@ _CV_METHODS = {"tsai": "CALIB_HAND_EYE_TSAI", "park": "CALIB_HAND_EYE_PARK",
                "daniilidis": "CALIB_HAND_EYE_DANIILIDIS"}
 
 
-class CalibrationError(ValueError):
-    """Too few usable views, or degenerate motions."""
+class CalibrationError(RempError, ValueError):
+    """Too few usable views, or degenerate motions (the CLI exits 1 on it)."""
 
 
 @dataclass(frozen=True)

@@ -78,3 +78,19 @@ class CameraSource(Protocol):
     def capture(self, T_base_camera: np.ndarray, timestamp: float = 0.0,
                 name: str = "frame") -> Frame:
         """Grab one frame; ``T_base_camera`` ``(4, 4)`` is the camera pose (base frame)."""
+
+
+@runtime_checkable
+class CalibrationMotions(Protocol):
+    """What a calibration run needs of a backend besides :class:`Robot`: moving the cup
+    tip to a pose, the flange pose the controller reports, and a frame from where the arm
+    is. ``sim`` and ``ur5e`` provide it."""
+
+    def reach(self, T_base_tool: np.ndarray) -> float:
+        """Move the cup tip to ``T_base_tool`` ``(4, 4)`` by a joint-space motion; seconds."""
+
+    def flange_pose(self) -> np.ndarray:
+        """``(4, 4)`` the flange pose (base frame) from the reported joints."""
+
+    def capture_here(self) -> Frame:
+        """A frame from the current arm pose."""

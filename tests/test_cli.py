@@ -169,3 +169,26 @@ def test_astar_secondary_objective_from_the_command_line(small_yaml, tmp_path, c
     assert main(["plan", str(small_yaml), "--planner", "hbfs", "--secondary", "cost"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "--secondary" in err and "astar" in err
+
+
+def test_calibrate_in_simulation_writes_the_mount(tmp_path, capsys):
+    import numpy as np
+
+    from calibration.hand_eye import pose_error
+    from robot.sim.camera import T_flange_camera
+
+    out = tmp_path / "calib.yaml"
+    assert main(["calibrate", "--views", "8", "--out", str(out)]) == 0
+    doc = yaml.safe_load(out.read_text())
+    assert doc["format"] == "remp-calibration/1"
+    T = np.array(doc["T_flange_camera"])
+    mm, deg = pose_error(T, T_flange_camera())
+    assert T.shape == (4, 4) and mm < 3.0 and deg < 0.5
+    assert doc["error_vs_true_mount"]["mm"] == pytest.approx(mm, abs=1e-3)
+    assert len(doc["views"]["used"]) + len(doc["views"]["rejected"]) == 8
+    capsys.readouterr()
+    assert main(["calibrate", "--robot", "ur5e"]) == 2
+    assert main(["calibrate", "--views", "4", "--board-centre", "2", "2",
+                 "--out", str(tmp_path / "far.yaml")]) == 1
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "reachable" in err and not (tmp_path / "far.yaml").exists()

@@ -35,7 +35,7 @@ from robot.interface import ExecutionResult
 from robot.sim.arm import Arm
 from robot.sim.camera import T_flange_camera, WristCamera
 from robot.sim.kinematics import fk, ik, tool_down_pose
-from robot.sim.motion import ToolWaypoint, segment_samples
+from robot.sim.motion import ToolWaypoint, segment_samples, trapezoid_progress
 from robot.sim.primitives import ATTACH, MOVE, RELEASE, PhasePlan, plan_action
 from robot.sim.scene import Scene
 from robot.sim.suction import Suction
@@ -70,6 +70,10 @@ HOME_SEED = np.array([-1.60, -1.73, -2.20, -0.81, 1.60, 0.0])
 MAX_JOINT_STEP = 0.25
 #: Height (m) of the camera's optical centre above the table at the observe pose.
 OBSERVE_CAMERA_HEIGHT = 0.58
+#: Joint speed (rad/s) and acceleration (rad/s^2) of :meth:`SimRobot.reach` (URScript
+#: movej's defaults).
+JOINT_SPEED = 1.05
+JOINT_ACCEL = 1.4
 
 
 class SimRobot:
@@ -119,6 +123,7 @@ class SimRobot:
         self._before: np.ndarray | None = None
         self._last_wp: ToolWaypoint | None = None
         self._observe_q: np.ndarray | None = None
+        self._boards: list = []
 
     # -- life cycle -----------------------------------------------------------------
     @property
@@ -211,6 +216,47 @@ class SimRobot:
                            self.time_model.table_z + OBSERVE_CAMERA_HEIGHT])
         T[:3, 3] = target - offset
         return T
+
+    # -- calibration capability (robot.interface.CalibrationMotions) ---------------
+    def flange_pose(self) -> np.ndarray:
+        """``(4, 4)`` flange pose from the current joints (base frame)."""
+        self.connect()
+        return fk(self.arm.q)
+
+    def reach(self, T_base_tool: np.ndarray) -> float:
+        """Joint-space move (like URScript ``movej``) of the cup tip to ``T_base_tool``
+        ``(4, 4)``, any orientation (the calibration views tilt the tool, which the
+        tool-down straight motions cannot); trapezoidal in the joints at ``JOINT_SPEED``
+        / ``JOINT_ACCEL``; seconds. Raises :class:`~robot.errors.NoIKSolutionError` when
+        it is out of reach."""
+        self.connect()
+        q0 = self.arm.q.copy()
+        q1 = self._ik(T_base_tool, q0)
+        spread = float(np.max(np.abs(q1 - q0)))
+        seconds = max(trapezoid_time(spread, JOINT_SPEED, JOINT_ACCEL), PHYSICS_DT)
+        steps = int(np.ceil(seconds / PHYSICS_DT))
+        progress = trapezoid_progress(np.arange(1, steps + 1) * PHYSICS_DT, seconds,
+                                      JOINT_SPEED / JOINT_ACCEL)
+        for s in progress:
+            self.arm.set_joints(q0 + s * (q1 - q0))
+            self._step()
+        self.overhead_time_s += seconds
+        return seconds
+
+    def capture_here(self) -> Frame:
+        """A frame from where the arm is now (no move to the observe pose)."""
+        self.connect()
+        self._frames += 1
+        return self.camera.capture(self.camera_pose(), timestamp=self.sim_time_s,
+                                   name=f"frame_{self._frames:04d}")
+
+    def add_calibration_board(self, target, T_base_target: np.ndarray) -> None:
+        """Lay a printed ChArUco ``target`` at ``T_base_target`` in the cell (render only:
+        it has no collision shape)."""
+        from robot.sim.calibration_board import add_board
+
+        self.connect()
+        self._boards.append(add_board(self.client, target, T_base_target))
 
     def home(self) -> float:
         """Move to the home pose (where every action starts and ends, the time model's

@@ -56,7 +56,7 @@ class Suction:
             raise SuctionLostError("no object under the suction cup", obj=name)
         T_tool = self.arm.tool_transform()
         T_tool_obj = np.linalg.inv(T_tool) @ self._body_T(body)
-        q = _quat_from_matrix(T_tool_obj[:3, :3])
+        q = quat_from_matrix(T_tool_obj[:3, :3])
         p = self.client
         self.constraint = p.createConstraint(
             self.arm.body, self.arm.tool_link, body, -1, p.JOINT_FIXED, [0, 0, 0],
@@ -90,7 +90,7 @@ class Suction:
         self._T_tool_obj = None
 
 
-def _quat_from_matrix(R: np.ndarray) -> list[float]:
+def quat_from_matrix(R: np.ndarray) -> list[float]:
     """PyBullet quaternion ``[x, y, z, w]`` of a ``(3, 3)`` rotation matrix."""
     R = np.asarray(R, dtype=float)
     tr = np.trace(R)

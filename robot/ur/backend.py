@@ -43,6 +43,9 @@ from robot.ur.settings import UR5eSettings
 HOME_TOOL_YAW = np.pi
 #: Height (m) of the camera's optical centre above the table at the observe pose.
 OBSERVE_CAMERA_HEIGHT = 0.58
+#: Joint speed (rad/s) and acceleration (rad/s^2) of :meth:`UR5eRobot.reach`.
+MOVEJ_SPEED = 1.05
+MOVEJ_ACCEL = 1.4
 #: Largest difference (m, and rotation-matrix entries) of a pose counted as reached.
 AT_POSE_TOL = 1e-6
 
@@ -120,6 +123,19 @@ class UR5eRobot:
             raise RobotFault("the controller has sent no joint state yet")
         return joints.q_actual.copy()
 
+    def flange_pose(self) -> np.ndarray:
+        """``(4, 4)`` the flange pose from the reported joints (base frame)."""
+        return fk(self.joints())
+
+    def capture_here(self) -> Frame:
+        """A frame from the camera source at the arm's current pose."""
+        if self.camera is None:
+            raise RobotFault("no camera source is configured for the UR5e (the RealSense "
+                             "source is not implemented yet)")
+        self._frames += 1
+        return self.camera.capture(self.camera_pose(), timestamp=time.time(),
+                                   name=f"frame_{self._frames:04d}")
+
     def camera_pose(self) -> np.ndarray:
         """``(4, 4)`` the camera pose from the reported joints (base frame)."""
         return fk(self.joints()) @ self.T_flange_cam
@@ -159,6 +175,14 @@ class UR5eRobot:
         return self._run(lambda name: f"def {name}():\n  set_tcp({tcp})\n"
                          f"  movel({urscript_pose(T_goal)}, t={seconds:.4f})\nend\n", "move")
 
+    def reach(self, T_goal: np.ndarray) -> float:
+        """A joint-space motion (``movej`` to the pose, the controller's IK) of the cup tip
+        to ``T_goal`` ``(4, 4)``, any orientation; wall seconds."""
+        tcp = urscript_pose(self.T_flange_tcp)
+        return self._run(lambda name: f"def {name}():\n  set_tcp({tcp})\n"
+                         f"  movej({urscript_pose(T_goal)}, a={MOVEJ_ACCEL}, v={MOVEJ_SPEED})\n"
+                         f"end\n", "reach")
+
     def home(self) -> float:
         """Move to the time model's home pose; wall seconds."""
         return self.move_tool(tool_down_pose(*self.time_model.home, HOME_TOOL_YAW))
@@ -170,9 +194,7 @@ class UR5eRobot:
                              "source is not implemented yet)")
         self.stop()
         self.move_tool(self.observe_pose())
-        self._frames += 1
-        return self.camera.capture(self.camera_pose(), timestamp=time.time(),
-                                   name=f"frame_{self._frames:04d}")
+        return self.capture_here()
 
     def execute(self, action: Action) -> ExecutionResult:
         """Carry out one pick-n-place or push as one URScript program."""
