@@ -30,6 +30,10 @@ Fault injection (:meth:`LoopbackController.inject`): after the k-th statement of
 next program, a protective stop (program aborted, safety-mode message, a WARNING error
 code, robot state protective-stopped) or a dropped connection (every client socket
 closed). Everything is per instance; several controllers can run side by side.
+
+Simplifications against a real controller: the dashboard unlocks a protective stop at
+once (a real one refuses for 5 s); ``#`` starts a comment even inside a string; moves
+check reachability and joint limits, not self-collision or singularities on the way.
 """
 from __future__ import annotations
 
@@ -464,7 +468,7 @@ class LoopbackController:
     def _run_program(self, name: str | None, statements: list) -> None:
         fault, self._fault = self._fault, None
         with self._lock:
-            if self.state.protective_stopped or not self.state.power_on:
+            if self.state.protective_stopped or self.state.robot_mode != primary.ROBOT_MODE_RUNNING:
                 refused = True
             else:
                 refused = False
