@@ -18,10 +18,6 @@ from pathlib import Path
 
 from app.exit_codes import EXIT_OK
 
-#: The format tag of the written file.
-CALIBRATION_FORMAT = "remp-calibration/1"
-
-
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Register ``calibrate`` on the CLI's subparsers."""
     p = subparsers.add_parser("calibrate", help="eye-in-hand calibration of the wrist camera")
@@ -43,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
     from calibration.charuco import CharucoTarget
     from calibration.hand_eye import pose_error
     from calibration.poses import board_on_table
-    from calibration.procedure import run_calibration
+    from calibration.procedure import CALIBRATION_FORMAT, run_calibration
     from planning.case import Case, Workspace
     from planning.errors import BadInputError
     from robot.sim.backend import SimRobot

@@ -18,6 +18,11 @@ from calibration.hand_eye import MIN_VIEWS, CalibrationError, HandEyeResult, sol
 from calibration.poses import camera_poses
 from robot.errors import NoIKSolutionError
 
+#: The format tag of the files ``remp-app calibrate`` writes.
+CALIBRATION_FORMAT = "remp-calibration/1"
+#: Tolerance of the orthonormality test of a loaded rotation (the file rounds to 1e-9).
+RIGID_TOL = 1e-6
+
 
 @dataclass
 class CalibrationRun:
@@ -67,3 +72,39 @@ def run_calibration(robot, target: CharucoTarget, board_centre: np.ndarray, view
                                f"at least {MIN_VIEWS} needed{first}")
     result = solve_hand_eye(flanges, seen)
     return CalibrationRun(result, reached, unreachable, planned)
+
+
+def load_mount(path) -> np.ndarray:
+    """``T_flange_camera`` ``(4, 4)`` from a ``remp-calibration/1`` file written by
+    ``remp-app calibrate``; raises :class:`~planning.errors.BadInputError` naming the file
+    and the field when it is not one, or its matrix is not a rigid transform."""
+    from pathlib import Path
+
+    import yaml
+
+    from planning.errors import BadInputError
+
+    source = str(path)
+    try:
+        doc = yaml.safe_load(Path(path).read_text())
+    except OSError as exc:
+        raise BadInputError(f"cannot read file ({exc.strerror})", source=source) from None
+    except yaml.YAMLError:
+        raise BadInputError("not valid YAML", source=source) from None
+    if not isinstance(doc, dict) or doc.get("format") != CALIBRATION_FORMAT:
+        raise BadInputError(f"not a {CALIBRATION_FORMAT} file", source=source, field="format")
+    try:
+        T = np.array(doc.get("T_flange_camera"), dtype=float)
+    except (TypeError, ValueError):
+        raise BadInputError("expected a 4 x 4 matrix of numbers", source=source,
+                            field="T_flange_camera") from None
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise BadInputError(f"expected a 4 x 4 matrix, got shape {T.shape}", source=source,
+                            field="T_flange_camera")
+    R = T[:3, :3]
+    if not (np.allclose(R.T @ R, np.eye(3), atol=RIGID_TOL) and np.isclose(np.linalg.det(R), 1.0,
+                                                                            atol=RIGID_TOL)
+            and np.allclose(T[3], [0, 0, 0, 1])):
+        raise BadInputError("not a rigid transform (rotation part not orthonormal, or last row "
+                            "not 0 0 0 1)", source=source, field="T_flange_camera")
+    return T

@@ -119,3 +119,25 @@ def test_calibration_from_images_end_to_end():
     assert result.spread_mm < IMAGE_TOL[0]
     mm_b, _ = pose_error(result.T_base_target, board_in_base())
     assert mm_b < IMAGE_TOL[0]
+
+
+@pytest.mark.parametrize("doc, field", [
+    ({"format": "remp-plan/1"}, "format"),
+    ({"format": "remp-calibration/1", "T_flange_camera": [[1, 0, 0], [0, 1, 0]]},
+     "T_flange_camera"),
+    ({"format": "remp-calibration/1",
+      "T_flange_camera": [[2, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]},
+     "T_flange_camera"),
+    ({"format": "remp-calibration/1", "T_flange_camera": "identity"}, "T_flange_camera"),
+])
+def test_bad_calibration_files_name_the_field(tmp_path, doc, field):
+    import yaml
+
+    from calibration.procedure import load_mount
+    from planning.errors import BadInputError
+
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    with pytest.raises(BadInputError) as info:
+        load_mount(path)
+    assert "bad.yaml" in info.value.one_line() and f"field '{field}'" in info.value.one_line()

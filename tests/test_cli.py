@@ -186,6 +186,13 @@ def test_calibrate_in_simulation_writes_the_mount(tmp_path, capsys):
     assert T.shape == (4, 4) and mm < 3.0 and deg < 0.5
     assert doc["error_vs_true_mount"]["mm"] == pytest.approx(mm, abs=1e-3)
     assert len(doc["views"]["used"]) + len(doc["views"]["rejected"]) == 8
+    # the UR5e backend takes the written mount through its settings
+    from planning.case_io import resolve_case
+    from robot.ur.backend import UR5eRobot
+    from robot.ur.settings import UR5eSettings
+
+    robot = UR5eRobot(resolve_case("demo"), settings=UR5eSettings(calibration=str(out)))
+    np.testing.assert_allclose(robot.T_flange_cam, T, atol=1e-9)
     capsys.readouterr()
     assert main(["calibrate", "--robot", "ur5e"]) == 2
     assert main(["calibrate", "--views", "4", "--board-centre", "2", "2",

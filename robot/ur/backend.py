@@ -59,7 +59,8 @@ class UR5eRobot:
         camera: the wrist camera source, or ``None`` (then :meth:`capture` raises).
         time_model: home pose, table height and the speeds of the phase plans.
         T_flange_tcp: ``(4, 4)`` suction-cup tip in the flange frame (m).
-        T_flange_cam: ``(4, 4)`` camera in the flange frame (the hand-eye calibration).
+        T_flange_cam: ``(4, 4)`` camera in the flange frame (the hand-eye calibration);
+            when ``None``, ``settings.calibration``'s mount, else the nominal one.
     """
 
     name = "ur5e"
@@ -72,6 +73,10 @@ class UR5eRobot:
         self.camera = camera
         self.time_model = time_model if time_model is not None else RobotTimeModel()
         self.T_flange_tcp = T_flange_tool() if T_flange_tcp is None else np.asarray(T_flange_tcp)
+        if T_flange_cam is None and settings.calibration is not None:
+            from calibration.procedure import load_mount
+
+            T_flange_cam = load_mount(settings.calibration)
         self.T_flange_cam = T_flange_camera() if T_flange_cam is None else np.asarray(T_flange_cam)
         self.suction = SuctionIO(settings.suction_pin, settings.suction_tool_output)
         self.primary: PrimaryClient | None = None

@@ -17,6 +17,8 @@ class UR5eSettings:
         connect_timeout_s: wall seconds allowed to connect and receive the first state.
         start_timeout_s: wall seconds allowed for a program to report that it started.
         program_timeout_s: wall seconds allowed for one action's program to finish.
+        calibration: a ``remp-calibration/1`` file (``remp-app calibrate``) whose mount
+            replaces the nominal one, or ``None``.
     """
 
     host: str = "192.168.56.101"
@@ -27,3 +29,4 @@ class UR5eSettings:
     connect_timeout_s: float = 5.0
     start_timeout_s: float = 5.0
     program_timeout_s: float = 120.0
+    calibration: str | None = None
