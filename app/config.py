@@ -17,6 +17,7 @@ perception:            # perception.config.PerceptionConfig; see its docstring f
 ur5e:                  # robot.ur.settings.UR5eSettings: the real cell's controller
   host: 192.168.56.101
   suction_pin: 0
+  calibration: calibration.yaml   # the camera mount from remp-app calibrate
 ```
 
 Command-line flags override the file. Unknown sections or fields are errors that
