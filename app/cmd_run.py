@@ -118,7 +118,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         recorder.event("goal_perceived", goal={n: case.goal[i] for i, n in enumerate(case.names)},
                        **details)
     robot = create_robot(args.robot, case, gui=args.gui, seed=args.seed,
-                         time_model=config.robot_time)
+                         time_model=config.robot_time, config=config)
     settings = RunSettings(planner=args.planner, options=options, replan=args.replan,
                            max_actions=max_actions)
     status = console.status(f"{case.name}: starting the {args.robot} robot")

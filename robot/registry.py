@@ -9,6 +9,7 @@ from planning.errors import BadInputError
 #: backend name -> "module:factory"; the factory takes ``(case, **options)``.
 BACKENDS: dict[str, str] = {
     "sim": "robot.sim.backend:SimRobot",
+    "ur5e": "robot.ur.backend:create",
 }
 
 
@@ -20,7 +21,8 @@ def available() -> list[str]:
 def create_robot(name: str, case: Any, **options: Any):
     """Build the backend ``name`` for ``case`` (a :class:`planning.case.Case`).
 
-    Options are backend-specific (``sim``: ``gui``, ``seed``, ``config``, ``start``).
+    Options are backend-specific (``sim``: ``gui``, ``seed``, ``config``, ``start``;
+    ``ur5e``: ``config`` for its ``ur5e`` settings).
     Raises :class:`BadInputError` naming ``--robot`` for an unknown backend.
     """
     if name not in BACKENDS:

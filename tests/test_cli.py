@@ -199,3 +199,20 @@ def test_calibrate_in_simulation_writes_the_mount(tmp_path, capsys):
                  "--out", str(tmp_path / "far.yaml")]) == 1
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert "reachable" in err and not (tmp_path / "far.yaml").exists()
+
+
+def test_run_on_an_unreachable_ur5e_is_a_recorded_robot_fault(tmp_path):
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))  # bound, never listening: connections are refused
+        port = s.getsockname()[1]
+        config = tmp_path / "cell.yaml"
+        config.write_text(yaml.safe_dump({"ur5e": {"host": "127.0.0.1", "primary_port": port,
+                                                   "connect_timeout_s": 1.0}}))
+        out = tmp_path / "run"
+        assert main(["run", "--robot", "ur5e", "--config", str(config), "--out", str(out),
+                     "--no-images"]) == 3
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["stop_reason"] == "robot_fault"
+    assert "cannot connect to the controller" in summary["error"]

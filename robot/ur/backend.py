@@ -14,8 +14,9 @@ sends ``stop program`` and switches the cup off, on any state.
 
 The frames come from a :class:`~robot.interface.CameraSource` (``camera``): the pose it is
 stamped with is the forward kinematics of the reported joints and the flange-camera
-transform (the hand-eye calibration). Without a source, :meth:`capture` raises a fault:
-``--robot ur5e`` is registered once a RealSense source exists.
+transform (the hand-eye calibration). Without a source, :meth:`capture` raises a fault.
+:func:`create` builds the backend of ``--robot ur5e``: the configuration's ``ur5e``
+settings and a :class:`~robot.realsense.RealSenseCamera`.
 """
 from __future__ import annotations
 
@@ -98,9 +99,13 @@ class UR5eRobot:
                 dash.command("brake release")
 
     def close(self) -> None:
+        """Close the controller connection and the camera (idempotent)."""
         if self.primary is not None:
             self.primary.close()
             self.primary = None
+        close_camera = getattr(self.camera, "close", None)
+        if close_camera is not None:
+            close_camera()
 
     def stop(self) -> None:
         """Stop the running program and switch the cup off (safe on any state)."""
@@ -220,3 +225,17 @@ class UR5eRobot:
             raise
         return ExecutionResult(action=action, robot_time_s=seconds, poses_after=None,
                                phases=tuple((p.name, p.seconds) for p in phases))
+
+
+def create(case: Case, *, gui: bool = False, seed: int = 0,
+           time_model: RobotTimeModel | None = None, config=None, start=None) -> UR5eRobot:
+    """The ``--robot ur5e`` backend (registry factory): ``config.ur5e`` settings (the
+    defaults without a configuration) and the first RealSense found. ``gui`` and
+    ``seed`` mean nothing on hardware; ``start`` (placing objects) is refused."""
+    from robot.realsense import RealSenseCamera
+
+    if start is not None:
+        raise BadInputError("the real cell cannot place objects; arrange them by hand",
+                            source="--robot ur5e")
+    settings = config.ur5e if config is not None else UR5eSettings()
+    return UR5eRobot(case, settings=settings, camera=RealSenseCamera(), time_model=time_model)
