@@ -31,6 +31,7 @@ from planning.cost import RobotTimeModel, trapezoid_time
 from planning.errors import BadInputError
 from robot.errors import (ObjectLeftWorkspaceError, RobotFault, SuctionLostError,
                           UnexpectedCollisionError)
+from robot.cell_poses import HOME_TOOL_YAW, home_pose, observe_pose
 from robot.interface import ExecutionResult
 from robot.sim.arm import Arm
 from robot.sim.camera import T_flange_camera, WristCamera
@@ -62,14 +63,10 @@ DISTURB_CHECK_STEPS = 8
 #: An object whose origin leaves the workspace by more than this (m), or sinks this far
 #: below the table top, raises :class:`ObjectLeftWorkspaceError`.
 WORKSPACE_TOL = 0.01
-#: Tool yaw (rad) at home; with it the camera's image x axis is the base x axis.
-HOME_TOOL_YAW = np.pi
 #: IK seed near home: elbow up, wrist down, shoulder towards -y (the workspace side).
 HOME_SEED = np.array([-1.60, -1.73, -2.20, -0.81, 1.60, 0.0])
 #: Largest joint change (rad) allowed between two physics steps (no IK branch flips).
 MAX_JOINT_STEP = 0.25
-#: Height (m) of the camera's optical centre above the table at the observe pose.
-OBSERVE_CAMERA_HEIGHT = 0.58
 #: Joint speed (rad/s) and acceleration (rad/s^2) of :meth:`SimRobot.reach` (URScript
 #: movej's defaults).
 JOINT_SPEED = 1.05
@@ -208,14 +205,8 @@ class SimRobot:
     def observe_pose(self) -> np.ndarray:
         """``(4, 4)`` tool pose at which the camera is centred ``OBSERVE_CAMERA_HEIGHT`` above
         the workspace centre, looking straight down (image x along base x)."""
-        ws = self.case.workspace
-        T_tool_camera = np.linalg.inv(self._T_tool) @ T_flange_camera()
-        T = tool_down_pose(0.0, 0.0, 0.0, HOME_TOOL_YAW)
-        offset = T[:3, :3] @ T_tool_camera[:3, 3]
-        target = np.array([(ws.x_min + ws.x_max) / 2, (ws.y_min + ws.y_max) / 2,
-                           self.time_model.table_z + OBSERVE_CAMERA_HEIGHT])
-        T[:3, 3] = target - offset
-        return T
+        return observe_pose(self.case.workspace, self.time_model.table_z, self._T_tool,
+                            T_flange_camera())
 
     # -- calibration capability (robot.interface.CalibrationMotions) ---------------
     def flange_pose(self) -> np.ndarray:
@@ -336,7 +327,7 @@ class SimRobot:
 
     # -- internals ------------------------------------------------------------------
     def _home_pose(self) -> np.ndarray:
-        return tool_down_pose(*self.time_model.home, HOME_TOOL_YAW)
+        return home_pose(self.time_model)
 
     def _ik(self, T_tool: np.ndarray, seed, max_step: float | None = None) -> np.ndarray:
         return ik(T_tool, seed, T_flange_tool=self._T_tool, max_joint_step=max_step)

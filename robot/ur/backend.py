@@ -30,9 +30,10 @@ from planning.case import Case
 from planning.cost import RobotTimeModel, trapezoid_time
 from planning.errors import BadInputError
 from robot.errors import ConnectionLostError, RobotFault
+from robot.cell_poses import HOME_TOOL_YAW, home_pose, observe_pose
 from robot.interface import CameraSource, ExecutionResult
 from robot.sim.camera import T_flange_camera
-from robot.sim.kinematics import fk, tool_down_pose
+from robot.sim.kinematics import fk
 from robot.sim.primitives import plan_action
 from robot.sim.ur5e_urdf import T_flange_tool
 from robot.ur.dashboard import DashboardClient
@@ -40,10 +41,6 @@ from robot.ur.primary_client import PrimaryClient
 from robot.ur.script import SuctionIO, action_program, urscript_pose
 from robot.ur.settings import UR5eSettings
 
-#: Tool yaw (rad) at home and at the observe pose (the simulator's convention).
-HOME_TOOL_YAW = np.pi
-#: Height (m) of the camera's optical centre above the table at the observe pose.
-OBSERVE_CAMERA_HEIGHT = 0.58
 #: Joint speed (rad/s) and acceleration (rad/s^2) of :meth:`UR5eRobot.reach`.
 MOVEJ_SPEED = 1.05
 MOVEJ_ACCEL = 1.4
@@ -152,14 +149,9 @@ class UR5eRobot:
 
     def observe_pose(self) -> np.ndarray:
         """``(4, 4)`` cup-tip pose that puts the camera ``OBSERVE_CAMERA_HEIGHT`` above the
-        workspace centre, looking down (the simulator's observe pose)."""
-        ws = self.case.workspace
-        T_tool_camera = np.linalg.inv(self.T_flange_tcp) @ self.T_flange_cam
-        T = tool_down_pose(0.0, 0.0, 0.0, HOME_TOOL_YAW)
-        target = np.array([(ws.x_min + ws.x_max) / 2, (ws.y_min + ws.y_max) / 2,
-                           self.time_model.table_z + OBSERVE_CAMERA_HEIGHT])
-        T[:3, 3] = target - T[:3, :3] @ T_tool_camera[:3, 3]
-        return T
+        workspace centre, looking down (as in the simulator, for this mount)."""
+        return observe_pose(self.case.workspace, self.time_model.table_z, self.T_flange_tcp,
+                            self.T_flange_cam)
 
     # ----------------------------------------------------------------- motions
     def _run(self, text_for, label: str) -> float:
@@ -195,7 +187,7 @@ class UR5eRobot:
 
     def home(self) -> float:
         """Move to the time model's home pose; wall seconds."""
-        return self.move_tool(tool_down_pose(*self.time_model.home, HOME_TOOL_YAW))
+        return self.move_tool(home_pose(self.time_model))
 
     def capture(self) -> Frame:
         """Move to the observe pose and grab a frame from the camera source."""

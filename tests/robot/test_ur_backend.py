@@ -11,7 +11,8 @@ from planning.cost import RobotTimeModel
 from robot.errors import ProtectiveStopError, RobotFault
 from robot.interface import CameraSource, Robot
 from robot.sim.kinematics import fk
-from robot.ur.backend import OBSERVE_CAMERA_HEIGHT, UR5eRobot
+from robot.cell_poses import OBSERVE_CAMERA_HEIGHT
+from robot.ur.backend import UR5eRobot
 from robot.ur.loopback import LoopbackController
 from robot.ur.settings import UR5eSettings
 
