@@ -37,6 +37,7 @@ from robot.sim.kinematics import fk
 from robot.sim.primitives import plan_action
 from robot.sim.ur5e_urdf import T_flange_tool
 from robot.ur.dashboard import DashboardClient
+from robot.ur.primary import ROBOT_MODE_RUNNING
 from robot.ur.primary_client import PrimaryClient
 from robot.ur.script import SuctionIO, action_program, urscript_pose
 from robot.ur.settings import UR5eSettings
@@ -90,7 +91,7 @@ class UR5eRobot:
         s = self.settings
         self.primary = PrimaryClient(s.host, s.primary_port, s.connect_timeout_s).connect()
         mode = self.primary.state.robot_mode
-        if mode is not None and (not mode.power_on or mode.robot_mode != 7):
+        if mode is not None and (not mode.power_on or mode.robot_mode != ROBOT_MODE_RUNNING):
             with DashboardClient(s.host, s.dashboard_port, s.connect_timeout_s) as dash:
                 dash.command("power on")
                 dash.command("brake release")
