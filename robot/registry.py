@@ -10,6 +10,7 @@ from planning.errors import BadInputError
 BACKENDS: dict[str, str] = {
     "sim": "robot.sim.backend:SimRobot",
     "ur5e": "robot.ur.backend:create",
+    "ur5e-loopback": "robot.ur.loopback_world:create",
 }
 
 

@@ -134,8 +134,11 @@ class LoopbackController:
 
     def __init__(self, q_start=DEFAULT_Q, time_scale: float = 0.0, state_hz: float = 10.0,
                  realtime_hz: float = 125.0, version=(5, 12, 6, 1102099),
-                 host: str = "127.0.0.1", ports=(0, 0, 0)):
+                 host: str = "127.0.0.1", ports=(0, 0, 0), world=None):
         self.state = ControllerState(q=np.asarray(q_start, dtype=float).copy())
+        #: told of suction switching and finished motions (``on_suction``, ``on_motion``;
+        #: :class:`robot.ur.loopback_world.LoopbackWorld`), or None
+        self.world = world
         self.time_scale = float(time_scale)
         self.state_hz = float(state_hz)
         self.realtime_hz = float(realtime_hz)
@@ -525,10 +528,16 @@ class LoopbackController:
         self.clock_s += seconds
         return not self._abort.is_set()
 
+    def _tcp_matrix(self) -> np.ndarray:
+        with self._lock:
+            return fk(self.state.q) @ self.state.T_flange_tcp
+
     def _move_joints(self, q_target: np.ndarray, seconds: float) -> None:
         if self._wait(seconds):
             with self._lock:
                 self.state.q = np.asarray(q_target, dtype=float).copy()
+            if self.world is not None:
+                self.world.on_motion(self._tcp_matrix())
 
     # URScript functions -------------------------------------------------------
     def _movel(self, pose, a=MOVEL_DEFAULTS[0], v=MOVEL_DEFAULTS[1], t=0.0, r=0.0):
@@ -557,6 +566,8 @@ class LoopbackController:
             bit = 1 << int(n)
             self.state.tool_outputs = (self.state.tool_outputs | bit) if value else \
                 (self.state.tool_outputs & ~bit)
+        if self.world is not None:
+            self.world.on_suction(int(n), bool(value), self._tcp_matrix())
 
     def _set_standard_out(self, n, value):
         with self._lock:

@@ -1,0 +1,159 @@
+"""A kinematic world behind the loopback controller, so that ``--robot ur5e-loopback``
+runs the whole percept-plan-act loop over real sockets without hardware.
+
+:class:`LoopbackWorld` holds the case's object poses. The loopback controller reports two
+things to it: the suction output switching (:meth:`LoopbackWorld.on_suction`) and every
+completed motion (:meth:`LoopbackWorld.on_motion`, with the new cup-tip pose). Suction on
+with the cup on an object's top face (its footprint contains the tip, within
+``SEAL_HEIGHT_TOL`` of the top) attaches that object; while attached it follows the tip
+rigidly in SE(2) (pick-n-place and push alike: no physics, no contacts, no slipping);
+suction off leaves it where it is. :class:`WorldCamera` renders those poses with the
+simulator's wrist camera (PyBullet, its own DIRECT client), so perception sees what the
+programs did.
+
+:func:`create` is the registry's factory: a started controller with a world, and a
+:class:`~robot.ur.backend.UR5eRobot` connected to it through its ports.
+"""
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import shapely
+
+from perception.frame import Frame
+from planning.case import Case
+from planning.cost import RobotTimeModel
+from planning.errors import BadInputError
+from robot.sim.kinematics import tool_yaw
+from robot.sim.primitives import SEAL_GAP
+from robot.ur.backend import UR5eRobot
+from robot.ur.loopback import LoopbackController
+from robot.ur.settings import UR5eSettings
+
+#: How far (m) the cup tip may be from an object's top face and still seal on it.
+SEAL_HEIGHT_TOL = 0.01
+
+
+class LoopbackWorld:
+    """Object poses ``(n, 3)`` moved by the suction cup (see the module docstring).
+
+    Args:
+        case: the objects (footprints, heights).
+        start: initial poses ``(n, 3)``; the case's start when ``None``.
+        table_z: the table's height (m) in the base frame.
+        suction_pin: the tool output that switches the cup.
+    """
+
+    def __init__(self, case: Case, start=None, table_z: float = 0.0, suction_pin: int = 0):
+        self.case = case
+        self.poses = np.array(case.start if start is None else start, dtype=float)
+        self.table_z = float(table_z)
+        self.suction_pin = int(suction_pin)
+        self.held: int | None = None
+        self._grasp: tuple[np.ndarray, np.ndarray] | None = None
+        self._lock = threading.Lock()
+
+    def true_poses(self) -> np.ndarray:
+        with self._lock:
+            return self.poses.copy()
+
+    def on_suction(self, pin: int, on: bool, T_base_tcp: np.ndarray) -> None:
+        """The tool output ``pin`` switched; attach or release at the cup tip."""
+        if pin != self.suction_pin:
+            return
+        with self._lock:
+            if not on:
+                self.held, self._grasp = None, None
+                return
+            tip = T_base_tcp[:3, 3]
+            for i, spec in enumerate(self.case.objects):
+                top = self.table_z + spec.height + SEAL_GAP
+                if abs(tip[2] - top) <= SEAL_HEIGHT_TOL and shapely.contains_xy(
+                        spec.footprint(self.poses[i]), tip[0], tip[1]):
+                    tcp = np.array([tip[0], tip[1], tool_yaw(T_base_tcp)])
+                    self.held, self._grasp = i, (tcp, self.poses[i].copy())
+                    return
+
+    def on_motion(self, T_base_tcp: np.ndarray) -> None:
+        """A motion ended with the cup tip at ``T_base_tcp``; a held object follows."""
+        with self._lock:
+            if self.held is None:
+                return
+            tcp0, pose0 = self._grasp
+            yaw = tool_yaw(T_base_tcp)
+            d = yaw - tcp0[2]
+            c, s = np.cos(d), np.sin(d)
+            rel = pose0[:2] - tcp0[:2]
+            xy = T_base_tcp[:2, 3] + np.array([c * rel[0] - s * rel[1], s * rel[0] + c * rel[1]])
+            self.poses[self.held] = (xy[0], xy[1], np.angle(np.exp(1j * (pose0[2] + d))))
+
+
+class WorldCamera:
+    """A :class:`~robot.interface.CameraSource` that renders a :class:`LoopbackWorld` with
+    the simulator's wrist camera (a PyBullet DIRECT client of its own)."""
+
+    def __init__(self, world: LoopbackWorld):
+        from pybullet_utils import bullet_client
+        import pybullet
+
+        from robot.sim.camera import WristCamera
+        from robot.sim.scene import Scene
+
+        self.world = world
+        self.client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+        self.scene = Scene(self.client, world.case, table_z=world.table_z)
+        self.camera = WristCamera(self.client)
+
+    def capture(self, T_base_camera: np.ndarray, timestamp: float = 0.0,
+                name: str = "frame") -> Frame:
+        self.scene.set_poses(self.world.true_poses())
+        return self.camera.capture(T_base_camera, timestamp=timestamp, name=name)
+
+    def close(self) -> None:
+        if self.client is not None:
+            self.client.disconnect()
+            self.client = None
+
+
+class LoopbackUR5e(UR5eRobot):
+    """A :class:`UR5eRobot` wired to its own loopback controller and world; closing it
+    stops both. It knows the truth (``--perception truth`` works), and its robot time is
+    the controller's clock (the time model's durations), not wall time."""
+
+    name = "ur5e-loopback"
+
+    def __init__(self, case: Case, controller: LoopbackController, world: LoopbackWorld,
+                 time_model: RobotTimeModel | None = None):
+        settings = UR5eSettings(host="127.0.0.1", primary_port=controller.ports["primary"],
+                                dashboard_port=controller.ports["dashboard"],
+                                suction_pin=world.suction_pin)
+        super().__init__(case, settings=settings, camera=WorldCamera(world),
+                         time_model=time_model)
+        self.controller, self.world = controller, world
+
+    def true_poses(self) -> np.ndarray:
+        return self.world.true_poses()
+
+    def _run(self, text_for, label: str) -> float:
+        """As :meth:`UR5eRobot._run`, but the seconds are the controller's clock (the
+        loopback moves instantly in wall time)."""
+        before = self.controller.clock_s
+        super()._run(text_for, label)
+        return self.controller.clock_s - before
+
+    def close(self) -> None:
+        super().close()
+        self.controller.close()
+
+
+def create(case: Case, *, gui: bool = False, seed: int = 0,
+           time_model: RobotTimeModel | None = None, config=None, start=None) -> LoopbackUR5e:
+    """The ``--robot ur5e-loopback`` backend: everything of ``--robot ur5e`` but the cell,
+    which is the loopback controller and a kinematic world on this machine."""
+    if gui:
+        raise BadInputError("the loopback cell has no window", source="--gui")
+    model = time_model if time_model is not None else RobotTimeModel()
+    world = LoopbackWorld(case, start=start, table_z=model.table_z)
+    controller = LoopbackController(world=world).start()
+    return LoopbackUR5e(case, controller, world, time_model=model)

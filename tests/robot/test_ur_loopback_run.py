@@ -1,0 +1,45 @@
+"""``remp-app run --robot ur5e-loopback``: the whole percept-plan-act loop over real
+sockets (URScript to the loopback controller, its kinematic world seen by the rendered
+wrist camera, perception, planning), no hardware."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from app.cli import main
+from planning.case_io import resolve_case
+from planning.cost import RobotTimeModel
+from robot.sim.kinematics import tool_down_pose
+from robot.sim.primitives import SEAL_GAP
+from robot.ur.loopback_world import LoopbackWorld
+
+
+def test_run_solves_the_demo_over_sockets(tmp_path):
+    out = tmp_path / "run"
+    assert main(["run", "--robot", "ur5e-loopback", "--out", str(out), "--no-images"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["solved"] and summary["stop_reason"] == "solved"
+    assert summary["actions"] >= 5 and summary["robot_time_s"] > 0
+    events = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]
+    assert sum(e["event"] == "action_finished" for e in events) == summary["actions"]
+
+
+def test_world_moves_only_the_object_under_the_cup():
+    case = resolve_case("demo")
+    model = RobotTimeModel()
+    world = LoopbackWorld(case, table_z=model.table_z, suction_pin=0)
+    i = 0
+    pose = case.start[i]
+    top = model.table_z + case.objects[i].height + SEAL_GAP
+    world.on_suction(0, True, tool_down_pose(5.0, 5.0, top, 0.0))  # over nothing
+    assert world.held is None
+    world.on_suction(0, True, tool_down_pose(pose[0], pose[1], top, 0.3))
+    assert world.held == i
+    world.on_motion(tool_down_pose(pose[0] + 0.1, pose[1], top + 0.1, 0.3 + np.pi / 2))
+    np.testing.assert_allclose(world.poses[i][:2], [pose[0] + 0.1, pose[1]], atol=1e-12)
+    assert np.isclose(np.angle(np.exp(1j * (world.poses[i][2] - pose[2] - np.pi / 2))), 0.0)
+    world.on_suction(0, False, tool_down_pose(0, 0, 0, 0))
+    world.on_motion(tool_down_pose(0.0, -0.5, 0.3, 0.0))
+    np.testing.assert_allclose(world.poses[i][:2], [pose[0] + 0.1, pose[1]], atol=1e-12)
+    np.testing.assert_array_equal(world.poses[1:], case.start[1:])
