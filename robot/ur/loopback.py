@@ -27,7 +27,7 @@ sleeps take ``time_scale`` wall seconds per controller second (0: instantly), an
 controller clock (:attr:`LoopbackController.clock_s`) advances by their full duration.
 
 Fault injection (:meth:`LoopbackController.inject`): after the k-th statement of the
-next program, a protective stop (program aborted, safety-mode message, a WARNING error
+next program (or of a later one), a protective stop (program aborted, safety-mode message, a WARNING error
 code, robot state protective-stopped) or a dropped connection (every client socket
 closed). Everything is per instance; several controllers can run side by side.
 
@@ -109,6 +109,7 @@ class ControllerState:
 class _Fault:
     kind: str
     after_statements: int
+    after_programs: int = 0
 
 
 class ScriptError(Exception):
@@ -204,12 +205,13 @@ class LoopbackController:
         self._threads.append(t)
 
     # ----------------------------------------------------------------- faults
-    def inject(self, kind: str, after_statements: int = 0) -> None:
-        """Arm a fault for the next program: ``"protective_stop"`` or ``"drop"`` (close
-        every client connection), after ``after_statements`` executed statements."""
+    def inject(self, kind: str, after_statements: int = 0, after_programs: int = 0) -> None:
+        """Arm a fault: ``"protective_stop"`` or ``"drop"`` (close every client
+        connection), in the program that follows ``after_programs`` more programs, after
+        ``after_statements`` of its statements."""
         if kind not in ("protective_stop", "drop"):
             raise ValueError(f"unknown fault {kind!r}")
-        self._fault = _Fault(kind, int(after_statements))
+        self._fault = _Fault(kind, int(after_statements), int(after_programs))
 
     def drop_connections(self) -> None:
         """Close every client socket now (the server keeps listening)."""
@@ -469,7 +471,12 @@ class LoopbackController:
         return number, m.group(1), args, kwargs
 
     def _run_program(self, name: str | None, statements: list) -> None:
-        fault, self._fault = self._fault, None
+        fault = self._fault
+        if fault is not None and fault.after_programs > 0:
+            fault.after_programs -= 1
+            fault = None
+        else:
+            self._fault = None
         with self._lock:
             if self.state.protective_stopped or self.state.robot_mode != primary.ROBOT_MODE_RUNNING:
                 refused = True

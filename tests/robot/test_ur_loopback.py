@@ -150,3 +150,11 @@ def test_realtime_port_streams_the_joint_state(controller, client):
     assert states[0].size == realtime.LENGTH_5_10
     np.testing.assert_allclose(states[0].q_actual, controller.state.q)
     np.testing.assert_allclose(states[0].tool_vector_actual[:3], T[:3, 3], atol=POSE_TOL)
+
+
+def test_fault_armed_for_a_later_program(controller, client):
+    controller.inject("protective_stop", after_statements=0, after_programs=1)
+    client.run_program("first_9", "def first_9():\n  sleep(0.1)\nend\n")
+    with pytest.raises(ProtectiveStopError):
+        client.run_program("second_10", "def second_10():\n  sleep(0.1)\nend\n")
+    assert [fn for name, fn, _ in controller.executed] == ["sleep"]

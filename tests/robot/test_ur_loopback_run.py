@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from app.cli import main
 from planning.case_io import resolve_case
@@ -43,3 +44,42 @@ def test_world_moves_only_the_object_under_the_cup():
     world.on_motion(tool_down_pose(0.0, -0.5, 0.3, 0.0))
     np.testing.assert_allclose(world.poses[i][:2], [pose[0] + 0.1, pose[1]], atol=1e-12)
     np.testing.assert_array_equal(world.poses[1:], case.start[1:])
+
+
+@pytest.mark.parametrize("kind, error", [("protective_stop", "ProtectiveStopError"),
+                                         ("drop", "ConnectionLostError")])
+def test_faults_mid_run_are_recorded_with_the_action(tmp_path, kind, error):
+    """A protective stop or a dropped connection in the third action's program stops the
+    run as a robot fault; the run directory names the fault and keeps the steps done."""
+    from app.run_loop import Episode, RunSettings, TruthObserver
+    from app.run_record import RunRecorder
+    from planning.planners import PlannerOptions
+    from robot.ur.loopback_world import create
+
+    case = resolve_case("demo")
+    model = RobotTimeModel()
+    robot = create(case, time_model=model)
+    actions = []
+    send = robot._run
+
+    def arm_before_the_third_action(text_for, label):
+        """Arms the fault just before the third action's program is sent."""
+        if label == "action":
+            actions.append(label)
+            if len(actions) == 3:
+                robot.controller.inject(kind, after_statements=4)
+        return send(text_for, label)
+
+    robot._run = arm_before_the_third_action
+    recorder = RunRecorder(tmp_path / "run")
+    settings = RunSettings(planner="astar", options=PlannerOptions(), replan="every",
+                           max_actions=20)
+    summary = Episode(robot, case, settings, TruthObserver(), recorder, model,
+                      draw_steps=False).run()
+    recorder.close()
+    assert summary["stop_reason"] == "robot_fault" and error in summary["error"]
+    assert "action 2" in summary["error"]
+    assert summary["actions"] == 2
+    events = [json.loads(line) for line in (tmp_path / "run" / "events.jsonl").read_text()
+              .splitlines()]
+    assert [e["event"] for e in events][-2:] == ["error", "stop"]
