@@ -17,7 +17,7 @@ import numpy as np
 
 from calibration.charuco import CharucoTarget, TargetView, detect_target, render_view
 from calibration.hand_eye import CalibrationError, perturb, pose_error, solve_hand_eye
-from calibration.poses import board_on_table, camera_poses
+from calibration.poses import board_on_table, camera_poses, synthetic_views
 from perception.frame import D455_848x480
 from robot.sim.camera import T_flange_camera
 
@@ -30,8 +30,7 @@ def one_run(views: int, seed: int, source: str, sigma_mm: float, sigma_deg: floa
     rng = np.random.default_rng(seed)
     cams = camera_poses(np.array([*BOARD_CENTRE, 0.0]), rng, views)
     X = T_flange_camera()
-    G = [T @ np.linalg.inv(X) for T in cams]
-    C = [np.linalg.inv(T) @ T_bt for T in cams]
+    G, C = synthetic_views(cams, X, T_bt)
     if source == "images":
         seen = [detect_target(render_view(board, c, D455_848x480), D455_848x480, board) for c in C]
     else:

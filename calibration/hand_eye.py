@@ -26,6 +26,7 @@ import numpy as np
 from calibration.charuco import TargetView
 from planning.errors import RempError
 from robot.sim.kinematics import matrix_to_rotvec, rotvec_to_matrix
+from robot.sim.kinematics import pose_error as kinematic_pose_error
 
 #: Views with fewer corners or a larger reprojection RMS (pixels) are rejected.
 MIN_VIEW_CORNERS = 8
@@ -167,10 +168,10 @@ def target_spread(T_base_flange: list[np.ndarray], T_camera_target: list[np.ndar
 
 
 def pose_error(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:
-    """``(mm, degrees)`` between two poses."""
-    d = np.linalg.inv(T_a) @ T_b
-    return float(np.linalg.norm(d[:3, 3]) * 1000.0), \
-        float(np.degrees(np.linalg.norm(matrix_to_rotvec(d[:3, :3]))))
+    """``(mm, degrees)`` between two poses (:func:`robot.sim.kinematics.pose_error` in
+    calibration units)."""
+    metres, radians = kinematic_pose_error(T_a, T_b)
+    return metres * 1000.0, float(np.degrees(radians))
 
 
 def perturb(T: np.ndarray, rng: np.random.Generator, sigma_mm: float,

@@ -50,3 +50,12 @@ def board_on_table(size_m: tuple[float, float], centre_xy: tuple[float, float],
     w, h = size_m
     T[:3, 3] = (centre_xy[0] - w / 2, centre_xy[1] + h / 2, table_z)
     return T
+
+
+def synthetic_views(camera_poses_: list[np.ndarray], T_flange_camera: np.ndarray,
+                    T_base_target: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """The flange poses and exact target poses ``T_camera_target`` of camera poses for a
+    known mount and board pose: the ground truth of tests and accuracy benchmarks."""
+    flanges = [T @ np.linalg.inv(T_flange_camera) for T in camera_poses_]
+    targets = [np.linalg.inv(T) @ T_base_target for T in camera_poses_]
+    return flanges, targets

@@ -10,6 +10,7 @@ from calibration.hand_eye import (CalibrationError, park_martin, perturb, pose_e
                                   solve_hand_eye)
 from calibration.poses import board_on_table
 from calibration.poses import camera_poses as calibration_poses
+from calibration.poses import synthetic_views
 from perception.frame import D455_848x480
 from robot.sim.camera import T_flange_camera
 from robot.sim.kinematics import rotvec_to_matrix
@@ -39,10 +40,7 @@ def camera_poses(rng: np.random.Generator, n: int) -> list[np.ndarray]:
 
 def views_for(cams: list[np.ndarray]) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """Flange poses and exact target poses of camera poses (true X: the sim's mount)."""
-    X = T_flange_camera()
-    G = [T @ np.linalg.inv(X) for T in cams]
-    C = [np.linalg.inv(T) @ board_in_base() for T in cams]
-    return G, C
+    return synthetic_views(cams, T_flange_camera(), board_in_base())
 
 
 @pytest.mark.parametrize("use_opencv", [True, False])

@@ -135,14 +135,17 @@ class UR5eRobot:
         """``(4, 4)`` the flange pose from the reported joints (base frame)."""
         return fk(self.joints())
 
+    def _camera_source(self) -> CameraSource:
+        if self.camera is None:
+            raise RobotFault("no camera source is configured for this UR5e")
+        return self.camera
+
     def capture_here(self) -> Frame:
         """A frame from the camera source at the arm's current pose."""
-        if self.camera is None:
-            raise RobotFault("no camera source is configured for the UR5e (the RealSense "
-                             "source is not implemented yet)")
+        camera = self._camera_source()
         self._frames += 1
-        return self.camera.capture(self.camera_pose(), timestamp=time.time(),
-                                   name=f"frame_{self._frames:04d}")
+        return camera.capture(self.camera_pose(), timestamp=time.time(),
+                              name=f"frame_{self._frames:04d}")
 
     def camera_pose(self) -> np.ndarray:
         """``(4, 4)`` the camera pose from the reported joints (base frame)."""
@@ -192,9 +195,7 @@ class UR5eRobot:
 
     def capture(self) -> Frame:
         """Move to the observe pose and grab a frame from the camera source."""
-        if self.camera is None:
-            raise RobotFault("no camera source is configured for the UR5e (the RealSense "
-                             "source is not implemented yet)")
+        self._camera_source()  # before moving
         self.stop()
         self.move_tool(self.observe_pose())
         return self.capture_here()

@@ -54,10 +54,6 @@ from robot.ur import primary, realtime
 #: A UR5e configuration with the tool pointing down over the table (rad).
 DEFAULT_Q = np.array([-1.60, -1.73, -2.20, -0.81, 1.60, 0.0])
 
-#: Key-message titles of program start and stop.
-PROGRAM_STARTED = "PROGRAM_XXX_STARTED"
-PROGRAM_STOPPED = "PROGRAM_XXX_STOPPED"
-
 #: Message sources in the key, exception and safety messages (as real controllers send).
 SOURCE_CONTROLLER = -3
 
@@ -87,7 +83,6 @@ class ControllerState:
     brakes_released: bool = True
     protective_stopped: bool = False
     program_running: bool = False
-    program_name: str | None = None
 
     @property
     def robot_mode(self) -> int:
@@ -99,9 +94,13 @@ class ControllerState:
     def safety_mode(self) -> int:
         return primary.SAFETY_PROTECTIVE_STOP if self.protective_stopped else primary.SAFETY_NORMAL
 
+    def tcp_matrix(self) -> np.ndarray:
+        """``(4, 4)`` TCP pose (base frame)."""
+        return fk(self.q) @ self.T_flange_tcp
+
     def tcp_pose(self) -> np.ndarray:
         """``(6,)`` TCP pose: position (m) and rotation vector (rad)."""
-        T = fk(self.q) @ self.T_flange_tcp
+        T = self.tcp_matrix()
         return np.concatenate([T[:3, 3], matrix_to_rotvec(T[:3, :3])])
 
 
@@ -483,14 +482,13 @@ class LoopbackController:
             else:
                 refused = False
                 self.state.program_running = True
-                self.state.program_name = name
         if refused:
             self._send_primary(primary.encode_robot_message(primary.ErrorCodeMessage(
                 self._stamp(), SOURCE_CONTROLLER, 210, 0, 3, 0, 0,
                 "C210A0: the robot cannot run a program in its current mode")))
             return
         if name:
-            self._key(PROGRAM_STARTED, name)
+            self._key(primary.PROGRAM_STARTED, name)
         done = 0
         try:
             for number, fn, args, kwargs in statements:
@@ -514,10 +512,9 @@ class LoopbackController:
         finally:
             with self._lock:
                 self.state.program_running = False
-                self.state.program_name = None
             self._send_primary(self._state_message())
             if name:
-                self._key(PROGRAM_STOPPED, name)
+                self._key(primary.PROGRAM_STOPPED, name)
 
     def _trigger(self, fault: _Fault) -> None:
         if fault.kind == "protective_stop":
@@ -537,7 +534,7 @@ class LoopbackController:
 
     def _tcp_matrix(self) -> np.ndarray:
         with self._lock:
-            return fk(self.state.q) @ self.state.T_flange_tcp
+            return self.state.tcp_matrix()
 
     def _move_joints(self, q_target: np.ndarray, seconds: float) -> None:
         if self._wait(seconds):
@@ -551,8 +548,8 @@ class LoopbackController:
         T = _pose_matrix(pose)
         with self._lock:
             q0, tcp = self.state.q.copy(), self.state.T_flange_tcp.copy()
+            start = self.state.tcp_matrix()
         q = ik(T, q0, T_flange_tool=tcp)
-        start = fk(q0) @ tcp
         distance = float(np.linalg.norm(T[:3, 3] - start[:3, 3]))
         self._move_joints(q, float(t) if t > 0 else trapezoid_time(distance, v, a))
 

@@ -48,6 +48,10 @@ MSG_ERROR_CODE = 6
 MSG_KEY = 7
 MSG_RUNTIME_EXCEPTION = 10
 
+#: Key-message titles that report a program (``def`` name in the text) starting and stopping.
+PROGRAM_STARTED = "PROGRAM_XXX_STARTED"
+PROGRAM_STOPPED = "PROGRAM_XXX_STOPPED"
+
 #: Largest message accepted (bytes); real ones are under 2 kB.
 MAX_MESSAGE_SIZE = 1 << 16
 

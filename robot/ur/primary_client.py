@@ -28,10 +28,6 @@ from dataclasses import dataclass, field
 from robot.errors import ConnectionLostError, ProtectiveStopError, ProtocolError, RobotFault
 from robot.ur import primary
 
-#: Key-message titles of program start and stop.
-PROGRAM_STARTED = "PROGRAM_XXX_STARTED"
-PROGRAM_STOPPED = "PROGRAM_XXX_STOPPED"
-
 #: Index of VIOLATION in :data:`robot.ur.primary.REPORT_LEVELS`.
 VIOLATION_LEVEL = primary.REPORT_LEVELS.index("VIOLATION")
 
@@ -202,10 +198,10 @@ class PrimaryClient:
                 closed = self._closed_reason
             for event in new:
                 if isinstance(event, primary.KeyMessage) and event.text.strip() == name:
-                    if event.title == PROGRAM_STARTED:
+                    if event.title == primary.PROGRAM_STARTED:
                         started = True
                         deadline = time.monotonic() + finish_timeout_s
-                    elif event.title == PROGRAM_STOPPED:
+                    elif event.title == primary.PROGRAM_STOPPED:
                         if started:
                             return self._finished(name, t0, texts)
                 elif isinstance(event, primary.TextMessage):
