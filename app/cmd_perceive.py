@@ -11,6 +11,7 @@ import json
 from pathlib import Path
 
 from app.exit_codes import EXIT_NOT_SOLVED, EXIT_OK
+from perception.config import SEGMENTERS
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -19,8 +20,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("frame_dir", metavar="FRAME_DIR", help="a remp-frame/1 directory")
     p.add_argument("--case", default=None,
                    help="case file or packaged name: name the objects and fit their poses")
-    p.add_argument("--segmenter", default="height", choices=("height", "sam"),
-                   help="mask source (default: height; sam needs the 'sam' extra)")
+    p.add_argument("--segmenter", default=SEGMENTERS[0], choices=SEGMENTERS,
+                   help="mask source (default: footprint; sam needs the 'sam' extra)")
     p.add_argument("--sam-checkpoint", default=None,
                    help="segment-anything checkpoint (.pth); without it SAM has random weights")
     p.add_argument("--sam-model", default=None,

@@ -15,6 +15,7 @@ from app.exit_codes import EXIT_NOT_SOLVED, EXIT_OK, EXIT_ROBOT_FAULT
 from app.options import check_positive, config_from, planner_options
 from app.run_loop import Episode, RgbdObserver, RunSettings, TruthObserver
 from app.run_record import RunRecorder
+from perception.config import SEGMENTERS
 from planning.case_io import resolve_case
 from planning.errors import BadInputError
 
@@ -40,8 +41,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--goal-from-image", action="store_true",
                    help="perceive the goal arrangement from a rendered goal image and plan "
                    "against it (the paper's start image + goal image)")
-    p.add_argument("--segmenter", default="height", choices=("height", "sam"),
-                   help="segmenter of --perception rgbd (default: height)")
+    p.add_argument("--segmenter", default=SEGMENTERS[0], choices=SEGMENTERS,
+                   help="segmenter of --perception rgbd (default: footprint)")
     p.add_argument("--replan", default="every", choices=("every", "never"),
                    help="every: observe after each action and replan when the rest of the "
                    "plan no longer holds from the observed state (PMMR: a new search every "

@@ -15,7 +15,7 @@ perception:            # perception.config.PerceptionConfig; see its docstring f
   sam_checkpoint: /path/to/sam_vit_b_01ec64.pth   # for --segmenter sam
   sam_model_type: vit_b
 ur5e:                  # robot.ur.settings.UR5eSettings: the real cell's controller
-  host: 192.168.56.101
+  host: ur5e.example   # your controller's address (no default)
   suction_pin: 0
   calibration: calibration.yaml   # the camera mount from remp-app calibrate
 ```
@@ -87,11 +87,9 @@ def _coerce(value: Any, default: Any, source: str, name: str) -> Any:
                                 field=name)
         return tuple(float(v) for v in value)
     if default is None:
-        # optional fields without a typed default (paths, optional thresholds)
-        if value is not None and not isinstance(value, (str, int, float)) \
-                or isinstance(value, bool):
-            raise BadInputError(f"expected a path or a number, got {value!r}", source=source,
-                                field=name)
+        # optional strings without a default (paths, the controller's address)
+        if value is not None and not isinstance(value, str):
+            raise BadInputError(f"expected a string, got {value!r}", source=source, field=name)
         return value
     if isinstance(default, str):
         if not isinstance(value, str):

@@ -71,7 +71,7 @@ def main(argv=None) -> int:
     ap.add_argument("--frames", default=str(DEFAULT_FRAMES))
     ap.add_argument("--sim", nargs="+", default=None, metavar="CASE_OR_DIR")
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--segmenter", default="height")
+    ap.add_argument("--segmenter", default="footprint")
     ap.add_argument("--noise", action="store_true")
     ap.add_argument("--no-reference", action="store_true",
                     help="do not give perception the state the objects were put in")

@@ -5,6 +5,10 @@ from dataclasses import dataclass
 
 from planning.case import PAPER_WORKSPACE
 
+#: Segmenter names (``--segmenter``, :func:`perception.segmenters.create_segmenter`); the
+#: first is the default.
+SEGMENTERS = ("footprint", "height", "sam")
+
 
 @dataclass(frozen=True)
 class PerceptionConfig:
@@ -24,6 +28,10 @@ class PerceptionConfig:
         max_table_offset: the fitted plane must pass within this distance (m) of the
             nominal table top z = 0 under the workspace centre (else a large object's top
             was taken for the table, or the calibration is off).
+        table_band: image pixels within this distance (m) of the table plane are table
+            (:mod:`perception.table_region`).
+        max_table_extent: without a workspace the heightmap covers the table region, at
+            most this far (m) from the frame's origin along x and y.
         seed: seed of every random choice in perception.
         top_percentile: the object's height is this percentile of its mask's heights.
         workspace_tolerance: a fitted footprint may leave the workspace by this much (m)
@@ -49,6 +57,8 @@ class PerceptionConfig:
     plane_iterations: int = 300
     plane_sample: int = 20000
     max_table_offset: float = 0.03
+    table_band: float = 0.01
+    max_table_extent: float = 2.0
     seed: int = 0
     top_percentile: float = 90.0
     workspace_tolerance: float = 0.006

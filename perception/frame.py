@@ -2,7 +2,10 @@
 
 Camera frame: OpenCV convention (x right, y down, z forward, metres).
 ``T_base_camera`` maps camera coordinates to robot-base coordinates:
-``p_base = T_base_camera[:3, :3] @ p_cam + T_base_camera[:3, 3]``.
+``p_base = T_base_camera[:3, :3] @ p_cam + T_base_camera[:3, 3]``. A frame from a camera
+that is not on a calibrated robot (a dataset frame, a hand-held camera) has
+``T_base_camera = None``: perception then defines its own frame from the table plane
+(:mod:`perception.table_frame`).
 """
 from __future__ import annotations
 
@@ -40,7 +43,8 @@ class Frame:
         color: ``(H, W, 3)`` uint8 RGB.
         depth: ``(H, W)`` float32 depth along the optical axis in metres; 0 = invalid.
         intrinsics: the pinhole model of both images (depth is aligned to colour).
-        T_base_camera: ``(4, 4)`` camera pose in the robot base frame.
+        T_base_camera: ``(4, 4)`` camera pose in the robot base frame, or ``None`` when
+            the camera pose is unknown (the table plane then defines the frame).
         depth_scale: metres per unit of the stored 16-bit depth PNG (0.001 = millimetres).
         timestamp: seconds (simulated time for ``sim``, UNIX time on hardware).
         source: who took it, e.g. ``"sim"`` or ``"realsense:123456"``.
@@ -50,7 +54,7 @@ class Frame:
     color: np.ndarray
     depth: np.ndarray
     intrinsics: Intrinsics
-    T_base_camera: np.ndarray
+    T_base_camera: np.ndarray | None
     depth_scale: float = 0.001
     timestamp: float = 0.0
     source: str = "unknown"

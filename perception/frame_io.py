@@ -13,7 +13,9 @@ A frame directory holds three files::
      "intrinsics": {"width": 848, "height": 480, "fx": 426.0, "fy": 426.0,
                     "cx": 424.0, "cy": 240.0},
      "depth_scale": 0.001,                 # metres per depth.png unit (0.001 = mm)
-     "T_base_camera": [[...4 numbers...], x4],  # camera pose in the robot base frame
+     "T_base_camera": [[...4 numbers...], x4],  # camera pose in the robot base frame;
+                                           # null or absent: unknown (the table plane
+                                           # then defines the frame)
      "ground_truth": {                     # optional: recorded test frames only
         "case": "case.yaml",               # the case shown, relative to FRAME_DIR
         "objects": [{"name": "o0", "pose": [x, y, yaw]}, ...]}}
@@ -21,6 +23,10 @@ A frame directory holds three files::
 Depth is stored as ``round(depth_m / depth_scale)``; depths beyond the 16-bit range are
 stored as 0 (invalid). Every rejection raises :class:`~perception.errors.FrameFormatError`
 naming the file and the field.
+
+:func:`load_frame` also reads the image-pair layout of public RGB-D datasets
+(``PREFIX-color.png``, ``PREFIX-depth.png`` and ``camera_params.json`` beside them;
+:mod:`perception.dataset_frames`) when given ``PREFIX`` instead of a directory.
 """
 from __future__ import annotations
 
@@ -88,7 +94,8 @@ def save_frame(frame: Frame, directory: str | Path,
         "intrinsics": {"width": int(k.width), "height": int(k.height), "fx": float(k.fx),
                        "fy": float(k.fy), "cx": float(k.cx), "cy": float(k.cy)},
         "depth_scale": float(frame.depth_scale),
-        "T_base_camera": np.asarray(frame.T_base_camera, dtype=float).tolist(),
+        "T_base_camera": (None if frame.T_base_camera is None
+                          else np.asarray(frame.T_base_camera, dtype=float).tolist()),
     }
     if ground_truth is not None:
         sidecar["ground_truth"] = {
@@ -102,7 +109,8 @@ def save_frame(frame: Frame, directory: str | Path,
 
 def _read_sidecar(directory: Path) -> dict:
     if not directory.is_dir():
-        raise FrameFormatError("no such frame directory", source=str(directory))
+        raise FrameFormatError("no such frame directory (nor a dataset frame PREFIX with "
+                               "PREFIX-color.png and PREFIX-depth.png)", source=str(directory))
     path = directory / SIDECAR_FILE
     if not path.is_file():
         raise FrameFormatError("missing file", source=str(path))
@@ -120,7 +128,9 @@ def _read_sidecar(directory: Path) -> dict:
     return data
 
 
-def _number(value: Any, src: str, fld: str, positive: bool = False) -> float:
+def check_number(value: Any, src: str, fld: str, positive: bool = False) -> float:
+    """``value`` as a float when it is a finite number (and positive if asked); else a
+    :class:`FrameFormatError` naming ``src`` and ``fld``."""
     if isinstance(value, bool) or not isinstance(value, (int, float)) \
             or not math.isfinite(float(value)):
         raise FrameFormatError(f"expected a finite number, got {value!r}", source=src, field=fld)
@@ -137,7 +147,7 @@ def _intrinsics(data: dict, src: str) -> Intrinsics:
     for key in _INTRINSIC_KEYS:
         if key not in raw:
             raise FrameFormatError("missing required field", source=src, field=f"intrinsics.{key}")
-        vals[key] = _number(raw[key], src, f"intrinsics.{key}", positive=key != "cx" and key != "cy")
+        vals[key] = check_number(raw[key], src, f"intrinsics.{key}", positive=key != "cx" and key != "cy")
     for key in ("width", "height"):
         if vals[key] != int(vals[key]):
             raise FrameFormatError("must be an integer", source=src, field=f"intrinsics.{key}")
@@ -182,39 +192,48 @@ def _read_png(path: Path, intr: Intrinsics, field: str, dtype, channels: int | N
 
 
 def load_frame(directory: str | Path) -> Frame:
-    """Read a ``remp-frame/1`` directory into a :class:`~perception.frame.Frame`.
+    """Read a ``remp-frame/1`` directory (or a dataset frame ``PREFIX``, see
+    :func:`perception.dataset_frames.load_image_pair`) into a :class:`~perception.frame.Frame`.
 
     Raises:
         FrameFormatError: missing directory or file, malformed sidecar, an image of the
             wrong size or dtype, or a depth image without a single valid pixel.
     """
     directory = Path(directory)
+    if not directory.is_dir():
+        from perception.dataset_frames import is_image_pair, load_image_pair
+        if is_image_pair(directory):
+            return load_image_pair(directory)
     data = _read_sidecar(directory)
     src = str(directory / SIDECAR_FILE)
     intr = _intrinsics(data, src)
-    if "T_base_camera" not in data:
-        raise FrameFormatError("missing required field", source=src, field="T_base_camera")
-    T = _pose_matrix(data["T_base_camera"], src)
-    depth_scale = _number(data.get("depth_scale"), src, "depth_scale", positive=True)
-    timestamp = _number(data.get("timestamp", 0.0), src, "timestamp")
+    raw_T = data.get("T_base_camera")
+    T = None if raw_T is None else _pose_matrix(raw_T, src)
+    depth_scale = check_number(data.get("depth_scale"), src, "depth_scale", positive=True)
+    timestamp = check_number(data.get("timestamp", 0.0), src, "timestamp")
     name = data.get("name", directory.name)
     source = data.get("source", "unknown")
     for fld, val in (("name", name), ("source", source)):
         if not isinstance(val, str):
             raise FrameFormatError(f"expected a string, got {val!r}", source=src, field=fld)
 
-    bgr = _read_png(directory / COLOR_FILE, intr, "color", np.uint8, 3,
-                    "8-bit 3-channel RGB")
-    raw = _read_png(directory / DEPTH_FILE, intr, "depth", np.uint16, None,
-                    "a 16-bit single-channel PNG")
-    depth_path = directory / DEPTH_FILE
-    if not np.any(raw):
-        raise FrameFormatError("no valid depth pixel (all zero)", source=str(depth_path),
-                               field="depth")
-    depth = raw.astype(np.float32) * np.float32(depth_scale)
+    bgr, depth = read_color_depth(directory / COLOR_FILE, directory / DEPTH_FILE, intr,
+                                  depth_scale)
     return Frame(color=cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), depth=depth, intrinsics=intr,
                  T_base_camera=T, depth_scale=depth_scale, timestamp=timestamp, source=source,
                  name=name)
+
+
+def read_color_depth(color_path: Path, depth_path: Path, intr: Intrinsics,
+                     depth_scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """The BGR colour image ``(H, W, 3)`` uint8 and the depth ``(H, W)`` float32 (m) of a
+    frame on disk, checked against ``intr``; one-line errors name the file."""
+    bgr = _read_png(color_path, intr, "color", np.uint8, 3, "8-bit 3-channel RGB")
+    raw = _read_png(depth_path, intr, "depth", np.uint16, None, "a 16-bit single-channel PNG")
+    if not np.any(raw):
+        raise FrameFormatError("no valid depth pixel (all zero)", source=str(depth_path),
+                               field="depth")
+    return bgr, raw.astype(np.float32) * np.float32(depth_scale)
 
 
 def load_ground_truth(directory: str | Path) -> GroundTruth | None:
@@ -240,7 +259,7 @@ def load_ground_truth(directory: str | Path) -> GroundTruth | None:
         if not isinstance(pose, list) or len(pose) != 3:
             raise FrameFormatError("expected [x, y, yaw]", source=src, obj=entry["name"],
                                    field="ground_truth.pose")
-        poses.append([_number(v, src, "ground_truth.pose") for v in pose])
+        poses.append([check_number(v, src, "ground_truth.pose") for v in pose])
         names.append(entry["name"])
     case = gt.get("case")
     if case is not None and not isinstance(case, str):

@@ -80,11 +80,14 @@ class Heightmap:
         height: ``(rows, cols)`` float32 height above the table plane (m); NaN where no
             point fell (occluded or out of view).
         color: ``(rows, cols, 3)`` uint8 RGB of the highest point; 0 where no point fell.
+        source: ``(rows, cols)`` int64 index (into the rendered points) of the point each
+            pixel shows, -1 where none; ``None`` when not asked for.
     """
 
     grid: Grid
     height: np.ndarray
     color: np.ndarray
+    source: np.ndarray | None = None
 
     @property
     def valid(self) -> np.ndarray:
@@ -94,7 +97,7 @@ class Heightmap:
 
 def render_heightmap(points: np.ndarray, colors: np.ndarray, plane: TablePlane, grid: Grid,
                      max_height: float = 0.30, min_height: float = -0.02,
-                     fill_holes: bool = True) -> Heightmap:
+                     fill_holes: bool = True, with_source: bool = False) -> Heightmap:
     """Render base-frame points into ``grid``: per pixel, the highest point wins.
 
     Args:
@@ -107,6 +110,8 @@ def render_heightmap(points: np.ndarray, colors: np.ndarray, plane: TablePlane, 
         fill_holes: fill empty pixels that have at least 5 of 8 filled neighbours with
             the highest neighbour (sparse sampling far from the camera); occlusion
             shadows, which are wider, stay empty.
+        with_source: also return, per pixel, the index of the point it shows
+            (``Heightmap.source``).
     """
     pts = np.asarray(points, dtype=np.float32)
     h = plane.height_above(pts)
@@ -114,6 +119,7 @@ def render_heightmap(points: np.ndarray, colors: np.ndarray, plane: TablePlane, 
     row = np.floor((pts[:, 1] - grid.y_min) / grid.pixel_size).astype(np.int64)
     keep = ((col >= 0) & (col < grid.cols) & (row >= 0) & (row < grid.rows)
             & (h >= min_height) & (h <= max_height))
+    kept = np.flatnonzero(keep)
     lin = row[keep] * grid.cols + col[keep]
     h = h[keep]
     cols_ = np.asarray(colors)[keep]
@@ -130,16 +136,22 @@ def render_heightmap(points: np.ndarray, colors: np.ndarray, plane: TablePlane, 
     color[lin[sel]] = cols_[sel]
     height = height.reshape(grid.shape)
     color = color.reshape(grid.rows, grid.cols, 3)
+    source = None
+    if with_source:
+        source = np.full(grid.rows * grid.cols, -1, dtype=np.int64)
+        source[lin[sel]] = kept[sel]
+        source = source.reshape(grid.shape)
     if fill_holes:
-        height, color = _fill_sparse_holes(height, color)
-    return Heightmap(grid=grid, height=height, color=color)
+        height, color, source = _fill_sparse_holes(height, color, source)
+    return Heightmap(grid=grid, height=height, color=color, source=source)
 
 
-def _fill_sparse_holes(height: np.ndarray, color: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _fill_sparse_holes(height: np.ndarray, color: np.ndarray, source: np.ndarray | None
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """One pass: an empty pixel with >= 5 filled 8-neighbours takes the highest one."""
     empty = ~np.isfinite(height)
     if not empty.any():
-        return height, color
+        return height, color, source
     hp = np.pad(np.where(empty, -np.inf, height), 1, constant_values=-np.inf)
     cp = np.pad(color, ((1, 1), (1, 1), (0, 0)))
     rr, cc = np.nonzero(empty)
@@ -149,11 +161,14 @@ def _fill_sparse_holes(height: np.ndarray, color: np.ndarray) -> tuple[np.ndarra
     vals = hp[nr, nc]                              # (k, 8)
     fill = np.isfinite(vals).sum(axis=1) >= 5
     if not fill.any():
-        return height, color
+        return height, color, source
     best = np.argmax(vals[fill], axis=1)
     sr, sc = nr[fill, best], nc[fill, best]
     height = height.copy()
     color = color.copy()
     height[rr[fill], cc[fill]] = hp[sr, sc]
     color[rr[fill], cc[fill]] = cp[sr, sc]
-    return height, color
+    if source is not None:
+        source = source.copy()
+        source[rr[fill], cc[fill]] = np.pad(source, 1, constant_values=-1)[sr, sc]
+    return height, color, source

@@ -1,8 +1,9 @@
 """The perception pipeline: one RGB-D frame (+ optional case) -> a ``remp-scene/1`` result.
 
-frame -> base-frame points (:mod:`~perception.points`) -> table plane
-(:mod:`~perception.table_plane`) -> orthographic height/colour render
-(:mod:`~perception.heightmap`) -> masks (:mod:`~perception.segmenters`) -> polygons
+frame -> points, table plane, table region and orthographic height/colour render in the
+base frame, or in the table frame when the frame has no camera pose
+(:mod:`~perception.scene_view`) -> masks (:mod:`~perception.segmenters`; the default
+:class:`~perception.segmenters.FootprintSegmenter` uses the camera image too) -> polygons
 (:mod:`~perception.polygons`) -> with a case: assignment to the case's objects
 (:mod:`~perception.matching`) and SE(2) pose fits (:mod:`~perception.pose_fit`).
 """
@@ -14,16 +15,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from perception.config import PerceptionConfig
-from perception.errors import (NoTablePlaneError, ObjectCountError, OffWorkspaceError,
-                               PerceptionError)
+from perception.errors import ObjectCountError, OffWorkspaceError, PerceptionError
 from perception.frame import Frame
-from perception.heightmap import Grid, Heightmap, render_heightmap
+from perception.heightmap import Grid, Heightmap
 from perception.matching import Observation, match_objects
-from perception.points import deproject
 from perception.polygons import mask_polygon, polygon_area, polygon_extents
 from perception.pose_fit import fit_pose, nearest_equivalent, principal_yaw, yaw_ambiguities
-from perception.segmenters import HeightSegmenter, Segmenter
-from perception.table_plane import TablePlane, fit_table_plane
+from perception.scene_view import SceneView, observe
+from perception.segmenters import FootprintSegmenter, Segmenter
+from perception.table_frame import ROBOT_BASE
+from perception.table_plane import TablePlane
 from planning.errors import BadInputError
 
 FORMAT = "remp-scene/1"
@@ -73,6 +74,9 @@ class SceneResult:
         segmenter: the segmenter's name.
         off_workspace: names of matched objects whose footprint leaves the workspace
             (only filled when ``perceive`` ran with ``strict=False``).
+        reference_frame: ``"robot_base"`` or ``"table_plane"`` (the frame had no camera
+            pose; :mod:`perception.table_frame`): the frame of every pose and polygon.
+        view: the segmented view (points, table region; for case building and overlays).
     """
 
     frame: str
@@ -83,8 +87,10 @@ class SceneResult:
     heightmap: Heightmap | None = None
     plane: TablePlane | None = None
     case: str | None = None
-    segmenter: str = "height"
+    segmenter: str = "footprint"
     off_workspace: list[str] = field(default_factory=list)
+    reference_frame: str = ROBOT_BASE
+    view: SceneView | None = None
 
     @property
     def complete(self) -> bool:
@@ -94,13 +100,24 @@ class SceneResult:
 
     def to_dict(self) -> dict:
         """The ``remp-scene/1`` document (``spec/outputs.md``), plus the added fields
-        ``case``, ``segmenter``, ``missing`` and ``off_workspace``."""
-        return {"format": FORMAT, "frame": self.frame,
-                "objects": [o.to_dict() for o in self.objects],
-                "unmatched": [o.to_dict() for o in self.unmatched],
-                "time_s": round(float(self.time_s), 4),
-                "case": self.case, "segmenter": self.segmenter, "missing": list(self.missing),
-                "off_workspace": list(self.off_workspace)}
+        ``case``, ``segmenter``, ``missing``, ``off_workspace``, ``reference_frame``
+        (``robot_base``, or ``table_plane`` for a frame without a camera pose: z up from
+        the table, origin where the optical axis meets it), ``T_frame_camera`` (the
+        camera pose in that frame) and ``table_region`` (the visible table's convex hull,
+        ``[[x, y], ...]``)."""
+        out = {"format": FORMAT, "frame": self.frame,
+               "objects": [o.to_dict() for o in self.objects],
+               "unmatched": [o.to_dict() for o in self.unmatched],
+               "time_s": round(float(self.time_s), 4),
+               "case": self.case, "segmenter": self.segmenter, "missing": list(self.missing),
+               "off_workspace": list(self.off_workspace),
+               "reference_frame": self.reference_frame}
+        if self.view is not None:
+            out["T_frame_camera"] = [[round(float(v), 6) for v in row]
+                                     for row in self.view.T_frame_camera]
+            out["table_region"] = [[round(float(x), 4), round(float(y), 4)]
+                                   for x, y in self.view.table.hull]
+        return out
 
 
 def _observation(mask: np.ndarray, hm: Heightmap, cfg: PerceptionConfig) -> Observation:
@@ -118,7 +135,7 @@ def _observation(mask: np.ndarray, hm: Heightmap, cfg: PerceptionConfig) -> Obse
     return Observation(area=area, extents=ext, height=top, color=color, centre=centre)
 
 
-def _split_merged(masks: list[np.ndarray], case, grid: Grid, seg: HeightSegmenter
+def _split_merged(masks: list[np.ndarray], case, grid: Grid, min_area: float
                   ) -> list[np.ndarray]:
     """Fewer regions than case objects: cut the regions big enough to hold two objects
     with the case's footprints (:func:`~perception.model_split.split_region`); keep the
@@ -133,7 +150,7 @@ def _split_merged(masks: list[np.ndarray], case, grid: Grid, seg: HeightSegmente
     for m in masks:
         if m.sum() * px >= 0.9 * two_smallest:
             out += split_region(m, polys, grid.pixel_size, case.n - len(masks) + 1,
-                                min_area=seg.min_area)
+                                min_area=min_area)
         else:
             out.append(m)
     return out if len(out) == case.n else masks
@@ -150,22 +167,35 @@ def _yaw_ambiguities(spec) -> np.ndarray:
     return _AMBIGUITIES[key]
 
 
-def workspace_grid(case, cfg: PerceptionConfig) -> Grid:
-    """The heightmap grid: the case's workspace (or ``cfg.default_workspace``) plus margin."""
-    x0, x1, y0, y1 = case.workspace.bounds if case is not None else cfg.default_workspace
+def workspace_bounds(workspace, cfg: PerceptionConfig) -> tuple[float, float, float, float]:
+    """The heightmap bounds of a workspace ``(x_min, x_max, y_min, y_max)`` (m): the
+    workspace plus ``cfg.margin`` on every side."""
+    x0, x1, y0, y1 = workspace
     m = cfg.margin
-    return Grid.over((x0 - m, x1 + m, y0 - m, y1 + m), cfg.pixel_size)
+    return (x0 - m, x1 + m, y0 - m, y1 + m)
+
+
+def segment(view: SceneView, segmenter: Segmenter) -> list[np.ndarray]:
+    """Masks of ``view``: segmenters that read the whole view (``segment_view``, e.g. the
+    footprint segmenter) get it, the others the heightmap."""
+    if hasattr(segmenter, "segment_view"):
+        return segmenter.segment_view(view)
+    hm = view.heightmap
+    return segmenter.segment(hm.height, hm.color, hm.grid.pixel_size)
 
 
 def perceive(frame: Frame, case=None, segmenter: Segmenter | None = None,
              config: PerceptionConfig | None = None, strict: bool = True,
-             reference: np.ndarray | None = None) -> SceneResult:
+             reference: np.ndarray | None = None,
+             workspace: tuple[float, float, float, float] | None = None) -> SceneResult:
     """Find the objects in ``frame``; with ``case``, name them and fit their poses.
 
     Args:
-        frame: an RGB-D frame with ``T_base_camera`` (base frame, table top near z = 0).
+        frame: an RGB-D frame; with ``T_base_camera`` (base frame, table top near z = 0),
+            or without (the table plane then defines the frame: :mod:`perception.table_frame`).
         case: a :class:`planning.case.Case`, or ``None`` (objects named ``obj<k>``).
-        segmenter: a :class:`~perception.segmenters.Segmenter` (default HeightSegmenter).
+        segmenter: a :class:`~perception.segmenters.Segmenter` (default
+            :class:`~perception.segmenters.FootprintSegmenter`).
         config: perception settings.
         strict: raise when the objects found do not match the case (otherwise report
             them in ``unmatched`` / ``missing``).
@@ -175,9 +205,11 @@ def perceive(frame: Frame, case=None, segmenter: Segmenter | None = None,
             same rotated (a rectangle declared ``symmetry: 1``, a nearly round polygon):
             such ties go to the assignment and the yaw closest to the reference
             (:func:`~perception.pose_fit.yaw_ambiguities`).
+        workspace: ``(x_min, x_max, y_min, y_max)`` (m) to render, plus the margin;
+            default the case's workspace, without a case the visible table region.
 
     Raises:
-        NoTablePlaneError: no table plane in the frame.
+        NoTablePlaneError: no table plane (or no table region) in the frame.
         ObjectCountError: (``strict``) object count differs, or an object is unlike the
             case object it was assigned to (assignment cost, or fit IoU < ``min_score``).
         OffWorkspaceError: (``strict``) a matched object's footprint leaves the workspace.
@@ -185,24 +217,16 @@ def perceive(frame: Frame, case=None, segmenter: Segmenter | None = None,
     """
     t0 = time.perf_counter()
     cfg = config or PerceptionConfig()
-    seg = segmenter or HeightSegmenter()
-    pts, cols = deproject(frame, max_depth=cfg.max_depth, flying_jump=cfg.flying_jump)
-    plane = fit_table_plane(pts, distance_threshold=cfg.plane_threshold,
-                            num_iterations=cfg.plane_iterations, sample_size=cfg.plane_sample,
-                            seed=cfg.seed, source=frame.name)
-    grid = workspace_grid(case, cfg)
-    x0, x1, y0, y1 = grid.bounds
-    centre_h = -float(plane.height_above(np.array([[(x0 + x1) / 2, (y0 + y1) / 2, 0.0]]))[0])
-    if abs(centre_h) > cfg.max_table_offset:
-        raise NoTablePlaneError(f"the plane found lies {centre_h * 1000:+.0f} mm from the "
-                                f"nominal table top z = 0 (limit {cfg.max_table_offset * 1000:.0f}"
-                                f" mm)", source=frame.name, field="table_plane")
-    hm = render_heightmap(pts, cols, plane, grid, max_height=cfg.max_height)
-    masks = seg.segment(hm.height, hm.color, grid.pixel_size)
-    if (case is not None and len(masks) < case.n and isinstance(seg, HeightSegmenter)
-            and not seg.watershed):
+    seg = segmenter or FootprintSegmenter()
+    if workspace is None and case is not None:
+        workspace = case.workspace.bounds
+    view = observe(frame, cfg, None if workspace is None else workspace_bounds(workspace, cfg))
+    hm, plane, grid = view.heightmap, view.plane, view.grid
+    masks = segment(view, seg)
+    if (case is not None and len(masks) < case.n and hasattr(seg, "min_area")
+            and not getattr(seg, "watershed", False)):
         # Too few regions: touching objects of the same colour and height.
-        masks = _split_merged(masks, case, grid, seg)
+        masks = _split_merged(masks, case, grid, seg.min_area)
     polys = [mask_polygon(m, grid) for m in masks]
     obs = [_observation(m, hm, cfg) for m in masks]
 
@@ -218,7 +242,8 @@ def perceive(frame: Frame, case=None, segmenter: Segmenter | None = None,
     if case is None:
         objects = [unnamed(i, f"obj{i}") for i in range(len(masks))]
         return SceneResult(frame=frame.name, objects=objects, time_s=time.perf_counter() - t0,
-                           heightmap=hm, plane=plane, segmenter=seg.name)
+                           heightmap=hm, plane=plane, segmenter=seg.name,
+                           reference_frame=view.reference_frame, view=view)
 
     ref = np.asarray(case.start if reference is None else reference, dtype=float)
     if ref.shape != (case.n, 3) or not np.all(np.isfinite(ref)):
@@ -232,15 +257,17 @@ def perceive(frame: Frame, case=None, segmenter: Segmenter | None = None,
         if j not in by_spec:
             continue
         i = by_spec[j]
-        # Prisms have flat tops: pixels far from the top height are not evidence.
-        off_top = masks[i] & (np.abs(np.nan_to_num(hm.height, nan=0.0) - obs[i].height)
-                              > cfg.top_tolerance)
-        fit_mask = masks[i] & ~off_top
-        if fit_mask.sum() < 0.5 * masks[i].sum():
-            fit_mask, off_top = masks[i], np.zeros_like(off_top)
+        # Prisms have flat tops: pixels far from the top height are not evidence, nor
+        # are the pixels a footprint took over from unknown space.
+        seen = masks[i] & hm.valid
+        off_top = seen & (np.abs(np.nan_to_num(hm.height, nan=0.0) - obs[i].height)
+                          > cfg.top_tolerance)
+        fit_mask = seen & ~off_top
+        if fit_mask.sum() < 0.5 * seen.sum():
+            fit_mask, off_top = seen, np.zeros_like(off_top)
         fit = fit_pose(fit_mask, grid, spec.polygon, spec.symmetry,
                        cfg.coarse_step_deg, cfg.fine_step_deg, known=hm.valid & ~off_top,
-                       viewpoint=np.asarray(frame.T_base_camera)[:2, 3])
+                       viewpoint=view.T_frame_camera[:2, 3])
         pose = nearest_equivalent(fit.pose, spec.polygon, spec.symmetry,
                                   _yaw_ambiguities(spec), ref[j, 2])
         if fit.score < cfg.min_score:
@@ -260,7 +287,7 @@ def perceive(frame: Frame, case=None, segmenter: Segmenter | None = None,
     return SceneResult(frame=frame.name, objects=objects, unmatched=unmatched,
                        missing=missing_names, time_s=time.perf_counter() - t0, heightmap=hm,
                        plane=plane, case=case.name, segmenter=seg.name,
-                       off_workspace=outside)
+                       off_workspace=outside, reference_frame=view.reference_frame, view=view)
 
 
 def _check_workspace(objects: list[SceneObject], case, cfg: PerceptionConfig, source: str,

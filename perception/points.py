@@ -28,13 +28,38 @@ def flying_pixels(depth: np.ndarray, min_jump: float = 0.01, margin: float = 0.2
     return valid & (span > min_jump) & (d - lo > gap) & (hi - d > gap)
 
 
-def deproject(frame: Frame, stride: int = 1, max_depth: float = 3.0,
-              flying_jump: float | None = 0.01) -> tuple[np.ndarray, np.ndarray]:
-    """Back-project every valid depth pixel of ``frame`` into the base frame.
+def valid_depth(frame: Frame, max_depth: float = 3.0,
+                flying_jump: float | None = 0.01) -> np.ndarray:
+    """``(H, W)`` bool: pixels with a finite depth in ``(0, max_depth]`` that are not
+    :func:`flying_pixels` (at depth edges of more than ``flying_jump`` m; ``None`` keeps
+    them)."""
+    depth = np.asarray(frame.depth, dtype=np.float32)
+    valid = np.isfinite(depth) & (depth > 0) & (depth <= max_depth)
+    if flying_jump is not None:
+        valid &= ~flying_pixels(depth, min_jump=flying_jump)
+    return valid
+
+
+def deproject_image(frame: Frame, T_out_camera: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """``(H, W, 3)`` float32 point of every pixel in the frame ``T_out_camera`` maps the
+    camera into (``(4, 4)``; e.g. ``T_base_camera``), NaN where ``valid`` is False.
 
     Pinhole model (OpenCV camera frame): ``x = (u - cx) z / fx``, ``y = (v - cy) z / fy``
     with ``u`` the column and ``v`` the row of the pixel centre; then
-    ``p_base = T_base_camera @ p_cam``.
+    ``p_out = T_out_camera @ p_cam``.
+    """
+    T = np.asarray(T_out_camera, dtype=np.float32)
+    rays = _base_rays(frame.intrinsics, 1, T[:3, :3])
+    z = np.where(valid, np.asarray(frame.depth, dtype=np.float32), np.nan)
+    return rays * z[..., None] + T[:3, 3]
+
+
+def deproject(frame: Frame, stride: int = 1, max_depth: float = 3.0,
+              flying_jump: float | None = 0.01,
+              T_out_camera: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Back-project every valid depth pixel of ``frame`` into the base frame.
+
+    Pinhole model as in :func:`deproject_image`; ``p_base = T_base_camera @ p_cam``.
 
     Args:
         frame: the RGB-D frame; depth in metres, 0 or non-finite = invalid.
@@ -42,9 +67,12 @@ def deproject(frame: Frame, stride: int = 1, max_depth: float = 3.0,
         max_depth: depths beyond this (m) are treated as invalid.
         flying_jump: drop :func:`flying_pixels` at depth edges of more than this (m);
             ``None`` keeps them.
+        T_out_camera: ``(4, 4)`` the frame to express the points in instead of
+            ``frame.T_base_camera`` (required when that is ``None``; the identity gives
+            camera coordinates).
 
     Returns:
-        ``(points, colors)``: ``(N, 3)`` float32 base-frame coordinates in metres and
+        ``(points, colors)``: ``(N, 3)`` float32 coordinates in metres and
         ``(N, 3)`` uint8 RGB, one row per valid pixel, in row-major pixel order.
 
     Raises:
@@ -58,8 +86,9 @@ def deproject(frame: Frame, stride: int = 1, max_depth: float = 3.0,
         valid &= ~flying_pixels(depth, min_jump=flying_jump)
     if not valid.any():
         raise PerceptionError("no valid depth pixel", source=frame.name, field="depth")
-    T = np.asarray(frame.T_base_camera, dtype=np.float32)
-    rays = _base_rays(k, stride, T[:3, :3])          # (h, w, 3): base-frame ray per unit z
+    T = np.asarray(frame.T_base_camera if T_out_camera is None else T_out_camera,
+                   dtype=np.float32)
+    rays = _base_rays(k, stride, T[:3, :3])          # (h, w, 3): ray per unit z
     z = depth[valid]
     pts = rays[valid] * z[:, None] + T[:3, 3]
     return pts.astype(np.float32, copy=False), color[valid]

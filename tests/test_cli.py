@@ -191,7 +191,8 @@ def test_calibrate_in_simulation_writes_the_mount(tmp_path, capsys):
     from robot.ur.backend import UR5eRobot
     from robot.ur.settings import UR5eSettings
 
-    robot = UR5eRobot(resolve_case("demo"), settings=UR5eSettings(calibration=str(out)))
+    robot = UR5eRobot(resolve_case("demo"), settings=UR5eSettings(host="127.0.0.1",
+                                                                  calibration=str(out)))
     np.testing.assert_allclose(robot.T_flange_cam, T, atol=1e-9)
     capsys.readouterr()
     assert main(["calibrate", "--robot", "ur5e"]) == 2
@@ -216,3 +217,9 @@ def test_run_on_an_unreachable_ur5e_is_a_recorded_robot_fault(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["stop_reason"] == "robot_fault"
     assert "cannot connect to the controller" in summary["error"]
+
+
+def test_ur5e_without_a_controller_address_is_bad_input(tmp_path, capsys):
+    """There is no default controller: without ur5e.host the run is refused (exit 2)."""
+    assert main(["run", "--robot", "ur5e", "--out", str(tmp_path / "run")]) == 2
+    assert "ur5e.host" in capsys.readouterr().err

@@ -1,16 +1,23 @@
 """Segmenters: orthographic height + colour render -> one boolean mask per object.
 
-``HeightSegmenter`` (no learning, the default) and ``SamSegmenter`` (segment-anything,
-optional extra ``sam``; imported lazily) share the :class:`Segmenter` protocol.
+``FootprintSegmenter`` (no learning, the default: objects found in the camera image, one
+footprint each on the render), ``HeightSegmenter`` (the render alone: height steps and
+colour edges) and ``SamSegmenter`` (segment-anything, optional extra ``sam``; imported
+lazily) share the :class:`Segmenter` protocol; the footprint segmenter also reads the
+whole :class:`~perception.scene_view.SceneView` (``segment_view``).
 """
+from perception.config import SEGMENTERS
 from perception.segmenters.base import Segmenter, clean_mask
+from perception.segmenters.footprint import FootprintSegmenter
 from perception.segmenters.height import HeightSegmenter
 
-__all__ = ["Segmenter", "HeightSegmenter", "clean_mask", "create_segmenter"]
+__all__ = ["Segmenter", "FootprintSegmenter", "HeightSegmenter", "SEGMENTERS", "clean_mask",
+           "create_segmenter"]
 
 
 def create_segmenter(name: str, config=None, **options) -> Segmenter:
-    """``"height"`` -> :class:`HeightSegmenter`, ``"sam"`` -> :class:`SamSegmenter`.
+    """``"footprint"`` -> :class:`FootprintSegmenter`, ``"height"`` ->
+    :class:`HeightSegmenter`, ``"sam"`` -> :class:`SamSegmenter`.
 
     ``config`` (a :class:`~perception.config.PerceptionConfig`) gives SAM's checkpoint,
     model type and prompt grid; ``options`` override any field.
@@ -18,6 +25,8 @@ def create_segmenter(name: str, config=None, **options) -> Segmenter:
     """
     from planning.errors import BadInputError
 
+    if name == "footprint":
+        return FootprintSegmenter(**options)
     if name == "height":
         return HeightSegmenter(**options)
     if name == "sam":
@@ -27,4 +36,5 @@ def create_segmenter(name: str, config=None, **options) -> Segmenter:
                         "points_per_side": config.sam_points_per_side}
             options = {**defaults, **{k: v for k, v in options.items() if v is not None}}
         return SamSegmenter(**options)
-    raise BadInputError(f"unknown segmenter {name!r}; choose height or sam", source="--segmenter")
+    raise BadInputError(f"unknown segmenter {name!r}; choose {', '.join(SEGMENTERS)}",
+                        source="--segmenter")

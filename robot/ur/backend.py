@@ -67,6 +67,9 @@ class UR5eRobot:
     def __init__(self, case: Case, *, settings: UR5eSettings = UR5eSettings(),
                  camera: CameraSource | None = None, time_model: RobotTimeModel | None = None,
                  T_flange_tcp: np.ndarray | None = None, T_flange_cam: np.ndarray | None = None):
+        if not settings.host:
+            raise BadInputError("no controller address: set ur5e.host in the configuration "
+                                "(--config)", source="--robot ur5e", field="ur5e.host")
         self.case = case
         self.settings = settings
         self.camera = camera

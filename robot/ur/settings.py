@@ -9,7 +9,8 @@ class UR5eSettings:
     """Where the controller is and how the cup is wired.
 
     Attributes:
-        host: the controller's address.
+        host: the controller's address; ``None`` (the default) until the user sets it:
+            there is no default controller, and the backend refuses to start without one.
         primary_port: the primary interface (URScript in, states and messages out; 30001).
         dashboard_port: the dashboard server (29999).
         suction_pin: the digital output that switches the suction cup.
@@ -21,7 +22,7 @@ class UR5eSettings:
             replaces the nominal one, or ``None``.
     """
 
-    host: str = "192.168.56.101"
+    host: str | None = None
     primary_port: int = 30001
     dashboard_port: int = 29999
     suction_pin: int = 0

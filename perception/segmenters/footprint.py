@@ -1,0 +1,375 @@
+"""The default segmenter: one mask per footprint on the table, for household objects.
+
+Objects are found in the camera image (:mod:`perception.segmenters.image_regions`), where
+occlusion does not cut them, then each one's **footprint** is built on the heightmap:
+
+1. the heightmap pixels whose point belongs to the object (``Heightmap.source``), and
+   high pixels of no object next to them;
+2. gaps closed through *unknown* pixels only (no depth: occlusion shadows, missing
+   returns) with a disk of ``close_radius``; visible table is never added;
+3. pieces separated by unknown space joined (the convex hull of the pieces, restricted
+   to the pieces and unknown pixels: a drill's head and its base behind the head's
+   shadow), pieces smaller than ``min_piece_fraction`` of the largest dropped;
+4. holes filled (the inside of a bowl, the occluded inside of a mug); then low pixels
+   in or near the footprint that have the object's hue rather than the table's join it
+   (the inside bottom and the lower wall of a shallow bowl read at table height);
+5. objects merged into one footprint when one lies mostly inside the other's convex hull
+   (``contain_fraction``: a shaker standing in a bowl, a can lying on another) or when
+   together they close a ring that neither closes alone (``ring_gain``), or when their
+   tops are as high and no table shows between them (``rim_*``: the inside and the
+   outside of a cup, which the rim's occlusion separates in the image), or when a small
+   piece sits against a larger one with no table between (``fragment_*``);
+6. a footprint split where it falls into flat-topped parts of clearly different,
+   uniform hues (touching plain boxes; printed packaging is not uniform and a
+   two-coloured tool is not flat: they stay whole);
+7. footprints smaller than ``min_area``, larger than ``max_area``, or lying mostly off
+   the table region dropped.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from perception.segmenters.base import grow_labels
+from perception.segmenters.image_regions import ImageRegionParams, image_regions
+
+
+def _disk(radius_px: int) -> np.ndarray:
+    r = max(int(radius_px), 1)
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+
+
+def fill_holes(mask: np.ndarray) -> np.ndarray:
+    """``mask`` with every region of ``~mask`` not connected to the image border filled."""
+    m = mask.astype(np.uint8)
+    pad = np.pad(1 - m, 1, constant_values=1)
+    n, labels = cv2.connectedComponents(pad, connectivity=4)
+    outside = labels == labels[0, 0]
+    return ~outside[1:-1, 1:-1]
+
+
+def _hull_mask(mask: np.ndarray) -> np.ndarray:
+    """The filled convex hull of ``mask``'s pixels (bool, same shape)."""
+    pts = cv2.findNonZero(mask.astype(np.uint8))
+    out = np.zeros(mask.shape, np.uint8)
+    if pts is not None:
+        cv2.fillConvexPoly(out, cv2.convexHull(pts), 1)
+    return out.astype(bool) | mask
+
+
+@dataclass
+class FootprintSegmenter:
+    """See the module docstring. Lengths in metres, areas in m^2.
+
+    Attributes:
+        regions: thresholds of the image-space step.
+        absorb_pixels: high heightmap pixels of no object join the object they touch, up
+            to this many pixels away.
+        close_radius: radius of the closing through unknown pixels (m).
+        min_piece_fraction: pieces of a footprint smaller than this share of its largest
+            piece are dropped (stray points).
+        contain_fraction: merge an object into another when this share of its footprint
+            lies inside the other's convex hull.
+        ring_gain: merge two objects when filling their union adds more than this share
+            of their filled areas (they close a ring together).
+        table_color_margin, grow_distance, min_brightness: a low pixel in a footprint's
+            convex hull or within ``grow_distance`` (m) of it joins the object when its
+            chromaticity (``rgb / sum``) is closer to the object's median than to the
+            table's and further than ``table_color_margin`` from the table's (shadows
+            keep the table's chromaticity); pixels and objects darker than
+            ``min_brightness`` (mean of R, G, B in 0..255) take no part.
+        rim_tolerance, rim_table_fraction: merge two objects whose tops are as high
+            (within ``max(rim_tolerance, 15 %)``, m) and whose joint convex hull shows at
+            most this share of visible table (the two sides of one rim).
+        fragment_fraction, fragment_table_fraction: a piece smaller than this share of
+            its neighbour joins it, whatever its height, when their joint convex hull
+            shows at most this share of visible table (a sliver of a bowl's outer wall).
+        color_edge: chroma difference (CIE a*, b*; 3x3 gradient) that bounds a colour
+            part (lightness is left out: shading changes it within one object).
+        uniform_color: largest a*/b* standard deviation of a part that counts as uniform.
+        min_part_fraction: colour parts smaller than this share of the footprint do not
+            split it.
+        flat_tolerance: a colour part splits off only when its top is flat within this
+            (m, 10th to 90th percentile): plain boxes side by side, not the orange and
+            black halves of a drill.
+        min_area, max_area: footprint areas kept (m^2); 5 cm^2 is about the smallest
+            top a suction cup can seal on, and drops slivers of a larger object.
+        min_on_table: share of a footprint that must lie on the table region.
+    """
+
+    regions: ImageRegionParams = field(default_factory=ImageRegionParams)
+    absorb_pixels: int = 3
+    close_radius: float = 0.008
+    min_piece_fraction: float = 0.1
+    contain_fraction: float = 0.6
+    ring_gain: float = 0.15
+    color_edge: float = 14.0
+    uniform_color: float = 6.0
+    min_part_fraction: float = 0.2
+    flat_tolerance: float = 0.006
+    table_color_margin: float = 0.025
+    min_brightness: float = 40.0
+    grow_distance: float = 0.03
+    rim_tolerance: float = 0.015
+    rim_table_fraction: float = 0.10
+    fragment_fraction: float = 0.25
+    fragment_table_fraction: float = 0.05
+    min_area: float = 5e-4
+    max_area: float = 0.25
+    min_on_table: float = 0.5
+    name: str = "footprint"
+
+    # -- the Segmenter protocol on a bare heightmap (no camera image) -------------------
+    def segment(self, height: np.ndarray, color: np.ndarray, pixel_size: float
+                ) -> list[np.ndarray]:
+        """Without the camera image: connected above-table regions of the heightmap,
+        holes filled, split by colour (steps 4, 6 and 7 without the image-space step)."""
+        h = np.nan_to_num(np.asarray(height, dtype=np.float32), nan=0.0)
+        fg = cv2.morphologyEx((h > self.regions.min_height).astype(np.uint8), cv2.MORPH_OPEN,
+                              np.ones((3, 3), np.uint8))
+        n, labels = cv2.connectedComponents(fg, connectivity=8)
+        masks = [fill_holes(labels == k) for k in range(1, n)]
+        masks = self._split_colors(masks, color, pixel_size, height)
+        px = pixel_size * pixel_size
+        return _disjoint([m for m in masks if self.min_area <= m.sum() * px <= self.max_area])
+
+    # -- with the whole view ---------------------------------------------------------
+    def segment_view(self, view) -> list[np.ndarray]:
+        """Footprint masks ``(rows, cols)`` bool on ``view``'s heightmap grid, pairwise
+        disjoint (a :class:`perception.scene_view.SceneView`)."""
+        hm = view.heightmap
+        grid = hm.grid
+        px_area = grid.pixel_size ** 2
+        on_table = self._on_table_image(view)
+        labels = image_regions(view.frame.depth, view.height, on_table, self.regions)
+        if labels.max() == 0:
+            return []
+        src = hm.source
+        hm_labels = np.where(src >= 0, labels.ravel()[np.maximum(src, 0)], 0)
+        # high pixels whose image pixel fell out of every region (noise, a mixed return)
+        # go to the region they touch
+        high = np.nan_to_num(hm.height, nan=0.0) > self.regions.min_height
+        hm_labels = grow_labels(hm_labels, high, max_iter=self.absorb_pixels)
+        unknown = ~hm.valid
+        r_px = self._r_px = int(round(self.close_radius / grid.pixel_size))
+        masks = []
+        for k in range(1, int(labels.max()) + 1):
+            m = self._complete(hm_labels == k, unknown, r_px)
+            if m.any():
+                masks.append(m)
+        masks = self._fill_concavities(masks, hm)
+        masks = self._merge(masks, hm.height)
+        masks = self._split_colors(masks, hm.color, grid.pixel_size, hm.height)
+        table = self._table_mask(view)
+        out = []
+        for m in masks:
+            area = m.sum() * px_area
+            if not self.min_area <= area <= self.max_area:
+                continue
+            if (m & table).sum() < self.min_on_table * m.sum():
+                continue
+            out.append(m)
+        return _disjoint(sorted(out, key=lambda m: -int(m.sum())))
+
+    def _on_table_image(self, view) -> np.ndarray:
+        """``(H, W)`` bool image pixels whose point lies over the table hull."""
+        import shapely
+
+        pts = view.points
+        ok = view.valid.copy()
+        xy = pts[ok][:, :2]
+        inside = shapely.contains_xy(view.table.polygon, xy[:, 0].astype(float),
+                                     xy[:, 1].astype(float))
+        ok[ok] = inside
+        return ok
+
+    def _table_mask(self, view) -> np.ndarray:
+        """The table hull rasterised on the heightmap grid (bool)."""
+        grid = view.grid
+        rc = grid.world_to_pixel(view.table.hull)
+        poly = np.round(rc[:, ::-1] * 16).astype(np.int32).reshape(-1, 1, 2)   # (col, row)
+        out = np.zeros(grid.shape, np.uint8)
+        cv2.fillPoly(out, [poly], 1, lineType=cv2.LINE_8, shift=4)
+        return out.astype(bool)
+
+    def _complete(self, seen: np.ndarray, unknown: np.ndarray, r_px: int) -> np.ndarray:
+        """Steps 2-4 of the module docstring for one object's visible pixels."""
+        if not seen.any():
+            return seen
+        closed = cv2.morphologyEx(seen.astype(np.uint8), cv2.MORPH_CLOSE, _disk(r_px)).astype(bool)
+        m = seen | (closed & unknown)
+        n, lab, stats, _ = cv2.connectedComponentsWithStats(m.astype(np.uint8), connectivity=8)
+        if n > 2:
+            areas = stats[1:, cv2.CC_STAT_AREA]
+            keep = np.flatnonzero(areas >= self.min_piece_fraction * areas.max()) + 1
+            m = np.isin(lab, keep)
+            if len(keep) > 1:
+                m |= _hull_mask(m) & unknown
+                n2, lab2, st2, _ = cv2.connectedComponentsWithStats(m.astype(np.uint8),
+                                                                    connectivity=8)
+                if n2 > 2:   # still apart (visible table between): keep the largest piece
+                    m = lab2 == 1 + int(np.argmax(st2[1:, cv2.CC_STAT_AREA]))
+        return fill_holes(m)
+
+    def _fill_concavities(self, masks: list[np.ndarray], hm) -> list[np.ndarray]:
+        """Step 4b of the module docstring: low visible pixels in a footprint's convex hull
+        or within ``grow_distance`` of it, connected to it, whose chromaticity
+        (``rgb / (r + g + b)``, which shading leaves alone) is the object's rather than the
+        table's, join it. Dark pixels and dark objects (mean RGB under ``min_brightness``)
+        have no reliable chromaticity and are left out."""
+        rgb = hm.color.astype(np.float32)
+        total = rgb.sum(axis=2)
+        chroma = rgb[..., :2] / np.maximum(total, 1.0)[..., None]
+        bright = total >= 3 * self.min_brightness
+        low = hm.valid & (np.nan_to_num(hm.height, nan=np.inf) < self.regions.min_height)
+        claimed = np.zeros(low.shape, bool)
+        for m in masks:
+            claimed |= m
+        table_px = low & ~claimed & bright
+        if table_px.sum() < 50:
+            return masks
+        table_c = np.median(chroma[table_px], axis=0)
+        near = _disk(int(round(self.grow_distance / hm.grid.pixel_size)))
+        out = []
+        for m in masks:
+            seen = m & hm.valid & bright
+            cand = ((_hull_mask(m) | cv2.dilate(m.astype(np.uint8), near).astype(bool))
+                    & ~m & low & bright)
+            if cand.sum() < 10 or seen.sum() < 0.5 * (m & hm.valid).sum():
+                out.append(m)
+                continue
+            obj_c = np.median(chroma[seen], axis=0)
+            d_obj = np.linalg.norm(chroma[cand] - obj_c, axis=1)
+            d_tab = np.linalg.norm(chroma[cand] - table_c, axis=1)
+            take = np.zeros(m.shape, bool)
+            take[cand] = (d_tab > self.table_color_margin) & (d_obj < d_tab)
+            n, comp = cv2.connectedComponents(take.astype(np.uint8), connectivity=8)
+            ring = cv2.dilate(m.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+            touching = np.unique(comp[ring & take])
+            add = np.isin(comp, touching[touching > 0])
+            out.append(fill_holes(m | add))
+        return out
+
+    def _merge(self, masks: list[np.ndarray], height: np.ndarray) -> list[np.ndarray]:
+        """Step 5 of the module docstring, until no pair merges."""
+        masks = list(masks)
+        h = np.nan_to_num(height, nan=np.inf)
+        table = h < self.regions.min_height        # visible table (unknown is +inf)
+
+        def top(m):
+            v = height[m]
+            v = v[np.isfinite(v)]
+            return float(np.percentile(v, 95)) if v.size else 0.0
+
+        changed = True
+        while changed and len(masks) > 1:
+            changed = False
+            hulls = [_hull_mask(m) for m in masks]
+            areas = [int(m.sum()) for m in masks]
+            k = _disk(self._r_px)
+            boxes = [cv2.boundingRect(m.astype(np.uint8)) for m in masks]
+            for i in range(len(masks)):
+                for j in range(i + 1, len(masks)):
+                    if not _boxes_touch(boxes[i], boxes[j]):
+                        continue
+                    small, big = (i, j) if areas[i] <= areas[j] else (j, i)
+                    inside = (masks[small] & hulls[big]).sum() >= self.contain_fraction * areas[small]
+                    closes = _encloses(masks[i], masks[j], k) > self.ring_gain * (areas[i] + areas[j])
+                    same_rim = False
+                    if not (inside or closes):
+                        ta, tb = top(masks[i]), top(masks[j])
+                        level = abs(ta - tb) <= max(self.rim_tolerance, 0.15 * max(ta, tb))
+                        fragment = areas[small] < self.fragment_fraction * areas[big]
+                        if level or fragment:
+                            hull = _hull_mask(masks[i] | masks[j])
+                            share = self.rim_table_fraction if level else self.fragment_table_fraction
+                            same_rim = (table & hull).sum() <= share * hull.sum()
+                    if inside or closes or same_rim:
+                        masks[i] = _closed_fill(masks[i] | masks[j], k)
+                        del masks[j]
+                        changed = True
+                        break
+                if changed:
+                    break
+        return masks
+
+    def _split_colors(self, masks: list[np.ndarray], color: np.ndarray, pixel_size: float,
+                      height: np.ndarray) -> list[np.ndarray]:
+        """Step 6 of the module docstring: parts of uniform hue with flat tops (within
+        ``flat_tolerance``)."""
+        if self.color_edge is None:
+            return masks
+        lab = cv2.cvtColor(cv2.GaussianBlur(color, (3, 3), 0).astype(np.float32) / 255.0,
+                           cv2.COLOR_RGB2Lab)
+        k3 = np.ones((3, 3), np.uint8)
+        # chroma only (a*, b*): shading changes lightness within one object
+        grad = np.max(np.stack([cv2.morphologyEx(lab[..., c], cv2.MORPH_GRADIENT, k3)
+                                for c in (1, 2)]), axis=0)
+        edges = grad > self.color_edge
+        out = []
+        min_px = self.min_area / (pixel_size * pixel_size)
+        for m in masks:
+            core = (m & ~edges).astype(np.uint8)
+            n, parts, stats, _ = cv2.connectedComponentsWithStats(core, connectivity=4)
+            big = [p for p in range(1, n) if stats[p, cv2.CC_STAT_AREA]
+                   >= max(min_px, self.min_part_fraction * m.sum())]
+            uniform = all(float(np.max(lab[parts == p][:, 1:].std(axis=0))) <= self.uniform_color
+                          and _spread(height[parts == p]) <= self.flat_tolerance for p in big)
+            if len(big) < 2 or not uniform:
+                out.append(m)
+                continue
+            seeds = np.zeros(m.shape, np.int32)
+            for q, p in enumerate(big, 1):
+                seeds[parts == p] = q
+            grown = grow_labels(seeds, m, max_iter=200)
+            out += [grown == q for q in range(1, len(big) + 1)]
+        return out
+
+
+def _spread(heights: np.ndarray) -> float:
+    """90th minus 10th percentile (m) of the finite ``heights``; inf for none."""
+    v = heights[np.isfinite(heights)]
+    return float(np.percentile(v, 90) - np.percentile(v, 10)) if v.size else np.inf
+
+
+def _closed_fill(mask: np.ndarray, kernel: np.ndarray) -> np.ndarray:
+    """``mask`` dilated by ``kernel``, holes filled, eroded back (and ``mask`` itself): one
+    footprint from pieces that almost close a ring."""
+    d = fill_holes(cv2.dilate(mask.astype(np.uint8), kernel).astype(bool))
+    return cv2.erode(d.astype(np.uint8), kernel).astype(bool) | mask
+
+
+def _enclosed(mask: np.ndarray) -> np.ndarray:
+    """The holes of ``mask`` (bool): what :func:`fill_holes` adds."""
+    return fill_holes(mask) & ~mask
+
+
+def _encloses(a: np.ndarray, b: np.ndarray, kernel: np.ndarray) -> int:
+    """Pixels that ``a`` and ``b``, each dilated by ``kernel``, enclose together beyond what
+    each encloses alone (a ring that the two close between them)."""
+    da = cv2.dilate(a.astype(np.uint8), kernel).astype(bool)
+    db = cv2.dilate(b.astype(np.uint8), kernel).astype(bool)
+    return int(_enclosed(da | db).sum() - _enclosed(da).sum() - _enclosed(db).sum())
+
+
+def _boxes_touch(a, b, pad: int = 2) -> bool:
+    """Whether two ``cv2.boundingRect`` boxes ``(x, y, w, h)`` overlap or lie within ``pad``."""
+    ax, ay, aw, ah = a
+    bx, by, bw, bh = b
+    return not (ax > bx + bw + pad or bx > ax + aw + pad or ay > by + bh + pad
+                or by > ay + ah + pad)
+
+
+def _disjoint(masks: list[np.ndarray]) -> list[np.ndarray]:
+    """Remove from each mask the pixels already claimed by an earlier one."""
+    taken = None
+    out = []
+    for m in masks:
+        if taken is not None:
+            m = m & ~taken
+        taken = m.copy() if taken is None else (taken | m)
+        if m.any():
+            out.append(m)
+    return out

@@ -1,0 +1,116 @@
+"""FootprintSegmenter and its pieces on synthetic data: rings are one object, shadows are
+unknown, touching plain boxes split, printed ones stay whole, the table frame and the
+table region."""
+from __future__ import annotations
+
+import numpy as np
+
+from perception.heightmap import Grid, Heightmap
+from perception.segmenters import FootprintSegmenter, Segmenter, create_segmenter
+from perception.segmenters.footprint import fill_holes
+from perception.table_frame import table_frame
+from perception.table_plane import TablePlane
+from perception.pipeline import perceive, poses_for_case
+from perception_synth import render_prisms
+from planning.case import Case, ObjectSpec, Workspace
+
+PS = 0.002
+
+
+def _rect(w, d):
+    return np.array([[-w / 2, -d / 2], [w / 2, -d / 2], [w / 2, d / 2], [-w / 2, d / 2]])
+
+
+def test_protocol_and_factory():
+    assert isinstance(FootprintSegmenter(), Segmenter)
+    assert create_segmenter("footprint").name == "footprint"
+
+
+def test_fill_holes_fills_only_enclosed_regions():
+    m = np.zeros((20, 20), bool)
+    m[5:15, 5:15] = True
+    m[8:12, 8:12] = False          # a hole
+    m[0:3, 0:20] = True            # a bar at the border, open below
+    out = fill_holes(m)
+    assert out[8:12, 8:12].all() and not out[4, 4] and not out[18, 18]
+
+
+def test_ring_on_the_heightmap_is_one_object():
+    """A bowl seen from above: a high rim ring around a low inside is one footprint."""
+    h = np.zeros((120, 120), np.float32)
+    c = np.full((120, 120, 3), 150, np.uint8)
+    rr, cc = np.mgrid[0:120, 0:120]
+    r = np.hypot(rr - 60, cc - 60)
+    h[(r < 30) & (r > 26)] = 0.05        # the rim
+    h[r <= 26] = 0.004                   # the inside, at table height
+    c[r < 30] = (230, 230, 230)
+    masks = FootprintSegmenter().segment(h, c, PS)
+    assert len(masks) == 1
+    assert abs(masks[0].sum() - np.sum(r < 30)) < 0.05 * np.sum(r < 30)
+
+
+def test_touching_plain_boxes_split_printed_box_stays_whole():
+    h = np.zeros((150, 200), np.float32)
+    c = np.full((150, 200, 3), 150, np.uint8)
+    a = np.zeros(h.shape, bool)
+    b = np.zeros(h.shape, bool)
+    a[40:100, 30:90] = True
+    b[50:90, 90:160] = True               # touching a, same height
+    h[a | b] = 0.05
+    c[a] = (200, 40, 40)
+    c[b] = (40, 60, 200)
+    assert len(FootprintSegmenter().segment(h, c, PS)) == 2
+    # the same two regions, both printed with a fine two-colour pattern: one object
+    rng = np.random.default_rng(0)
+    noise = rng.random(h.shape) < 0.5
+    c2 = c.copy()
+    c2[(a | b) & noise] = (240, 220, 30)
+    assert len(FootprintSegmenter().segment(h, c2, PS)) == 1
+
+
+def test_table_frame_from_a_plane():
+    """A camera 0.8 m above a table, pitched 50 degrees: the table frame has z up along
+    the normal, the origin on the optical axis and the camera above it."""
+    pitch = np.radians(50.0)
+    # table normal in camera coordinates (camera looks down at the table, y down)
+    n = np.array([0.0, -np.sin(pitch), -np.cos(pitch)])
+    plane = TablePlane(normal=n, offset=0.8)                 # n . p + 0.8 = 0
+    T = table_frame(plane)
+    assert np.isclose(T[2, 3], 0.8, atol=1e-9)               # camera height above the table
+    axis_hit = np.linalg.inv(T) @ np.array([0.0, 0.0, 0.0, 1.0])
+    origin_cam = axis_hit[:3]
+    assert np.allclose(np.cross(origin_cam, [0, 0, 1]), 0, atol=1e-9)   # on the optical axis
+    assert np.isclose(n @ origin_cam + 0.8, 0.0, atol=1e-9)             # on the table
+    assert np.allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-9)
+    assert T[2, 2] < 0                                       # optical axis points down
+
+
+def test_touching_same_height_boxes_from_a_frame():
+    """Through the whole pipeline: two touching boxes of different colours, same height,
+    are two objects without a case."""
+    objs = (ObjectSpec("r", ("pick_place",), _rect(0.10, 0.06), 0.05, 2, (0.85, 0.2, 0.2)),
+            ObjectSpec("b", ("pick_place",), _rect(0.08, 0.08), 0.05, 4, (0.2, 0.3, 0.85)))
+    start = np.array([[-0.05, -0.5, 0.0], [0.0405, -0.5, 0.0]])
+    f = render_prisms(objs, start)
+    res = perceive(f)
+    assert len(res.objects) == 2
+    case = Case(name="touch", workspace=Workspace(-0.36, 0.42, -0.76, -0.24), objects=objs,
+                start=start, goal=start.copy())
+    state = poses_for_case(perceive(f, case), case)
+    assert np.max(np.abs(state[:, :2] - start[:, :2])) < 0.003
+
+
+def test_heightmap_source_points_back_to_the_image():
+    from perception.scene_view import observe
+    objs = (ObjectSpec("r", ("pick_place",), _rect(0.10, 0.06), 0.05, 2, (0.85, 0.2, 0.2)),)
+    f = render_prisms(objs, np.array([[0.0, -0.5, 0.3]]))
+    view = observe(f)
+    hm = view.heightmap
+    src = hm.source
+    ok = src >= 0
+    pts = view.points.reshape(-1, 3)[src[ok]]
+    rc = hm.grid.world_to_pixel(pts[:, :2])
+    rows, cols = np.nonzero(ok)
+    # each pixel's point falls in (or next to, for filled holes) that pixel
+    assert np.max(np.abs(rc[:, 0] - rows)) <= 1.5 and np.max(np.abs(rc[:, 1] - cols)) <= 1.5
+    assert isinstance(hm, Heightmap) and isinstance(hm.grid, Grid)
