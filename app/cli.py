@@ -112,6 +112,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--workspace", type=float, nargs=4, metavar=("X0", "X1", "Y0", "Y1"),
                    default=None, help="workspace bounds in metres (default: the paper's)")
+    c.add_argument("--models", choices=("prism", "mixed"), default="prism",
+                   help="prism: extruded polygons (default); mixed: cylinders, boxes and bowls "
+                        "with their `model` (docs/object-models.md)")
     c.add_argument("--out", required=True, help="output directory")
     return parser
 

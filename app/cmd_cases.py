@@ -51,6 +51,9 @@ def cmd_generate(args: argparse.Namespace) -> int:
         if not (x0 < x1 and y0 < y1):
             raise BadInputError("needs X0 < X1 and Y0 < Y1", field="--workspace")
         kwargs["workspace"] = tuple(args.workspace)
+    if getattr(args, "models", "prism") != "prism":
+        from planning.generator import GeneratorParams
+        kwargs["params"] = GeneratorParams(models=args.models)
     cases = generate_cases(args.objects, args.count, args.seed, **kwargs)
     for case in cases:
         dst = save_case(case, Path(args.out) / f"{case.name}.yaml")

@@ -21,6 +21,48 @@ PRIMITIVES = (PICK_PLACE, PUSH)
 #: Workspace of the paper's cases (m): x in [-0.36, 0.42], y in [-0.76, -0.24].
 PAPER_WORKSPACE = (-0.36, 0.42, -0.76, -0.24)
 
+#: Solid model types of an object (``model.type``; docs/object-models.md): ``prism`` is
+#: the polygon extruded to the height (the default), the others are built over the polygon.
+PRISM, CYLINDER, BOX, BOWL = "prism", "cylinder", "box", "bowl"
+MODEL_TYPES = (PRISM, CYLINDER, BOX, BOWL)
+#: Optional keys of each model type and their defaults: ``base_ratio`` (unitless, base
+#: radius / rim radius), ``wall`` and ``bottom`` (m, thicknesses).
+MODEL_DEFAULTS: dict[str, dict[str, float]] = {
+    PRISM: {}, CYLINDER: {}, BOX: {},
+    BOWL: {"base_ratio": 0.6, "wall": 0.006, "bottom": 0.008},
+}
+
+
+@dataclass(frozen=True)
+class ObjectModel:
+    """Which solid the simulator builds over an object's footprint polygon.
+
+    Attributes:
+        type: one of ``MODEL_TYPES``.
+        params: the keys given in the case (``MODEL_DEFAULTS[type]`` names them), as a
+            tuple of ``(key, value)`` pairs sorted by key; a mapping is accepted and
+            converted. Lengths in metres.
+    """
+
+    type: str = PRISM
+    params: tuple[tuple[str, float], ...] = ()
+
+    def __post_init__(self):
+        items = self.params.items() if isinstance(self.params, dict) else self.params
+        object.__setattr__(self, "params", tuple(sorted((str(k), float(v)) for k, v in items)))
+
+    def value(self, key: str) -> float:
+        """The value of ``key``: as given, else its default; ``KeyError`` for a key the
+        type does not take."""
+        given = dict(self.params)
+        if key in given:
+            return given[key]
+        return MODEL_DEFAULTS[self.type][key]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``model`` mapping of a case file (only the keys given)."""
+        return {"type": self.type, **{k: v for k, v in self.params}}
+
 
 @dataclass(frozen=True)
 class Tolerance:
@@ -79,6 +121,9 @@ class ObjectSpec:
         height: metres above the table.
         symmetry: order of rotational symmetry used by the goal test (1 = none).
         color: RGB in 0..1, or ``None``.
+        model: the solid the simulator builds over the polygon (:class:`ObjectModel`);
+            ``None`` is the prism (the polygon extruded to ``height``). Planners plan
+            with the polygon alone.
     """
 
     name: str
@@ -87,6 +132,21 @@ class ObjectSpec:
     height: float = 0.05
     symmetry: int = 1
     color: tuple[float, float, float] | None = None
+    model: ObjectModel | None = None
+
+    @property
+    def model_type(self) -> str:
+        """``model.type``, ``"prism"`` when the object has no model."""
+        return PRISM if self.model is None else self.model.type
+
+    @property
+    def grasp_height(self) -> float:
+        """Height (m above the table) of the surface the suction cup seals on at the
+        suction point (the object-frame origin): ``height`` for prisms, cylinders and
+        boxes, the inside of the bottom (``model.bottom``) for a bowl."""
+        if self.model is not None and self.model.type == BOWL:
+            return float(self.model.value("bottom"))
+        return self.height
 
     def display_color(self, index: int) -> tuple[float, float, float]:
         """The object's colour, or the default one for object number ``index``."""

@@ -20,13 +20,15 @@ from planning.case import (PAPER_WORKSPACE, PRIMITIVES, PICK_PLACE, PUSH, Case, 
 from planning.errors import CaseFormatError
 from planning.geometry import (inside_workspace, is_simple_polygon, overlap_matrix,
                                signed_area)
+from planning.object_models import parse_model
 
 FORMAT = "remp-case/1"
 NAME_RE = re.compile(r"^[A-Za-z0-9_.-]+$")
 MAX_OBJECTS = 32
 TOP_LEVEL_KEYS = {"format", "name", "frame", "workspace", "tolerance", "objects", "meta"}
 REQUIRED_TOP_LEVEL = ("format", "name", "workspace", "objects")
-OBJECT_KEYS = {"name", "primitives", "polygon", "height", "symmetry", "color", "start", "goal"}
+OBJECT_KEYS = {"name", "primitives", "polygon", "height", "symmetry", "color", "start", "goal",
+               "model"}
 REQUIRED_OBJECT_KEYS = ("name", "primitives", "polygon", "start", "goal")
 #: Closing vertex equal to the first within this distance (m) is dropped.
 CLOSING_VERTEX_TOL = 1e-12
@@ -198,10 +200,13 @@ def _object(chk: _Checker, raw: Any, index: int) -> tuple[ObjectSpec, list[float
         color = tuple(chk.vector(color, 3, name, "color"))
         if not all(0.0 <= c <= 1.0 for c in color):
             chk.fail(f"RGB values must lie in 0..1, got {list(color)}", obj=name, field="color")
+    model = None
+    if raw.get("model") is not None:
+        model = parse_model(chk, raw["model"], name, polygon, height)
     start = chk.vector(raw["start"], 3, name, "start")
     goal = chk.vector(raw["goal"], 3, name, "goal")
     spec = ObjectSpec(name=name, primitives=primitives, polygon=polygon, height=height,
-                      symmetry=symmetry, color=color)
+                      symmetry=symmetry, color=color, model=model)
     return spec, start, goal
 
 
@@ -275,6 +280,8 @@ def case_to_dict(case: Case) -> dict:
         }
         if obj.color is not None:
             entry["color"] = [float(c) for c in obj.color]
+        if obj.model is not None:
+            entry["model"] = obj.model.to_dict()
         entry["start"] = [float(v) for v in s]
         entry["goal"] = [float(v) for v in g]
         objects.append(entry)

@@ -80,7 +80,8 @@ class RobotTimeModel:
         wrist_speed: tool yaw rate (rad/s).
         wrist_accel: tool yaw acceleration (rad/s^2).
         approach_height: height (m) above the table of the pre-grasp point.
-        lift_clearance: clearance (m) above the tallest object while transferring.
+        lift_clearance: clearance (m) between the carried object's bottom and the tallest
+            object's top while transferring.
         suction_on_s: time (s) to build vacuum after contact.
         suction_off_s: time (s) to release.
         table_z: height (m) of the table surface in the base frame.
@@ -108,7 +109,8 @@ class RobotTimeModel:
     def phases(self, action: Action, case: Case) -> list[tuple[str, float]]:
         """The action's phases ``(name, seconds)`` in execution order."""
         obj = case.objects[action.obj]
-        top = self.table_z + obj.height
+        # the cup seals at the grasp height (an object's top; a bowl's inside bottom)
+        top = self.table_z + obj.grasp_height
         above = self.table_z + self.approach_height
         home = np.asarray(self.home, dtype=float)
         start = np.array([*action.from_pose[:2], above])
@@ -117,8 +119,11 @@ class RobotTimeModel:
                ("descend", self._free(above - top)),
                ("suction_on", self.suction_on_s)]
         if action.kind == PICK_PLACE:
+            # the carried object hangs grasp_height below the cup; its bottom clears the
+            # tallest object by lift_clearance
             tallest = max(o.height for o in case.objects)
-            transfer_z = max(above, self.table_z + tallest + obj.height + self.lift_clearance)
+            transfer_z = max(above, self.table_z + tallest + obj.grasp_height
+                             + self.lift_clearance)
             d_xy = float(np.linalg.norm(action.to_pose[:2] - action.from_pose[:2]))
             d_yaw = abs(float(wrap_angle(action.to_pose[2] - action.from_pose[2])))
             out += [("lift", self._free(transfer_z - top)),

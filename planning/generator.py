@@ -28,6 +28,17 @@ Objects
     - If the footprints' total area exceeds ``max_fill`` (35 %) of the
       workspace, the object set is drawn again.
 
+Models (``models``, default ``"prism"``)
+    ``"prism"`` draws the families above, written without a ``model`` key (the output
+    for a seed is what it was before models existed). ``"mixed"`` draws cylinders,
+    boxes and bowls instead (:mod:`planning.generator_models`, ``model_mix``: cylinder
+    radius 3-6 cm, height 4-12 cm; box long side 5-16 cm, side ratio 0.4-1, height
+    3-10 cm; bowl rim radius 6-9 cm, height 5-8 cm; weights 0.4 / 0.3 / 0.3 and, with
+    three objects or more, each type at least once), with matching polygons (a 32-gon
+    for round ones, symmetry 32; rectangles, symmetry 2) and the push-only rule on the
+    solid's volume (a bowl's shell, not its footprint times its height). Everything
+    below is the same for both.
+
 Start
     Objects are placed largest first at uniform random poses (yaw uniform), by
     rejection sampling on the true footprints: inside the workspace shrunk by
@@ -93,12 +104,15 @@ from planning.actions import Action
 from planning.case import PAPER_WORKSPACE, PICK_PLACE, PUSH, Case, yaw_error
 from planning.case_io import FORMAT, case_from_dict
 from planning.errors import BadInputError
+from planning.generator_models import ModelMix, draw_model_objects
 from planning.geometry import footprint, footprints_batch, inside_workspace, wrap_angle
 from planning.lower_bound import action_lower_bound, dependency_graph
 from planning.motion.sweep import path_is_free
 from planning.shapes import FAMILIES, SYMMETRY, area, sample_footprint
 
 GENERATOR_VERSION = 1
+#: Values of ``GeneratorParams.models``.
+MODEL_SETS = ("prism", "mixed")
 #: Pose coordinates are rounded to this many decimals (1 micrometre / microradian).
 POSE_DECIMALS = 6
 
@@ -133,6 +147,11 @@ class GeneratorParams:
         rounds: sampling rounds per move (and per start placement) before giving up.
         path_checks: swept-path checks per push move and round.
         max_attempts: candidates tried before :func:`generate_case` gives up.
+        models: ``"prism"`` (the shape families above, extruded; no ``model`` key) or
+            ``"mixed"`` (cylinders, boxes and bowls with their ``model``, drawn by
+            ``model_mix`` instead of the families, diameters and heights above).
+        model_mix: the distribution of ``mixed`` objects
+            (:class:`planning.generator_models.ModelMix`).
     """
 
     family_weights: tuple[float, ...] = (0.25, 0.20, 0.20, 0.10, 0.10, 0.15)
@@ -159,8 +178,13 @@ class GeneratorParams:
     rounds: int = 6
     path_checks: int = 6
     max_attempts: int = 200
+    models: str = "prism"
+    model_mix: ModelMix = ModelMix()
 
     def __post_init__(self):
+        if self.models not in MODEL_SETS:
+            raise BadInputError(f"needs one of {', '.join(MODEL_SETS)}, got {self.models!r}",
+                                field="models")
         if len(self.family_weights) != len(FAMILIES) or min(self.family_weights) < 0 \
                 or sum(self.family_weights) <= 0:
             raise BadInputError(f"needs {len(FAMILIES)} non-negative weights",
@@ -173,7 +197,9 @@ class GeneratorParams:
 
 @dataclass
 class _Objects:
-    """The drawn object set: families, ``(m, 2)`` polygons, heights, push-only flags."""
+    """The drawn object set: families (or model types), ``(m, 2)`` polygons, heights,
+    push-only flags, colours, diameters, goal-test symmetry orders and ``model`` mappings
+    (``None`` for prisms)."""
 
     families: list[str]
     polygons: list[np.ndarray]
@@ -181,23 +207,55 @@ class _Objects:
     push_only: np.ndarray
     colors: list[tuple[float, float, float]]
     diameters: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    symmetries: list[int] = field(default_factory=list)
+    models: list[dict | None] = field(default_factory=list)
 
 
 def is_push_only(poly_area: float, height: float, largest_dimension: float,
-                 params: GeneratorParams = GeneratorParams()) -> bool:
+                 params: GeneratorParams = GeneratorParams(),
+                 volume: float | None = None) -> bool:
     """The push-only rule: mass estimate above the payload, or too long to lift.
 
     Args:
         poly_area: footprint area, m^2.
         height: object height, m.
         largest_dimension: diameter of the footprint, m.
+        volume: the solid's volume, m^3, when it is not the prism's ``poly_area * height``
+            (a cylinder, a bowl's shell).
     """
-    mass = params.density * poly_area * height
+    if volume is None:
+        mass = params.density * poly_area * height
+    else:
+        mass = params.density * volume
     return bool(mass > params.payload or largest_dimension > params.max_lift_dimension)
+
+
+def _random_colors(rng: np.random.Generator, n: int) -> list[tuple[float, float, float]]:
+    colors = []
+    for _ in range(n):
+        r, g, bl = colorsys.hsv_to_rgb(rng.uniform(), rng.uniform(0.35, 0.7), rng.uniform(0.75, 0.95))
+        colors.append((round(r, 3), round(g, 3), round(bl, 3)))
+    return colors
+
+
+def _draw_model_objects(rng: np.random.Generator, n: int, ws_area: float,
+                        params: GeneratorParams) -> _Objects | None:
+    drawn = draw_model_objects(rng, n, params.model_mix, params.min_side)
+    areas = np.array([area(d.polygon) for d in drawn])
+    if areas.sum() > params.max_fill * ws_area:
+        return None
+    push_only = np.array([is_push_only(ar, d.height, d.diameter, params, d.volume)
+                          for ar, d in zip(areas, drawn)])
+    return _Objects([d.kind for d in drawn], [d.polygon for d in drawn],
+                    np.array([d.height for d in drawn]), push_only, _random_colors(rng, n),
+                    np.array([d.diameter for d in drawn]), [d.symmetry for d in drawn],
+                    [d.model for d in drawn])
 
 
 def _draw_objects(rng: np.random.Generator, n: int, ws_area: float,
                   params: GeneratorParams) -> _Objects | None:
+    if params.models == "mixed":
+        return _draw_model_objects(rng, n, ws_area, params)
     weights = np.asarray(params.family_weights, dtype=float)
     weights = weights / weights.sum()
     lo, hi = params.diameter_range
@@ -211,11 +269,9 @@ def _draw_objects(rng: np.random.Generator, n: int, ws_area: float,
         return None
     push_only = np.array([is_push_only(ar, h, d, params)
                           for ar, h, d in zip(areas, heights, diameters)])
-    colors = []
-    for _ in range(n):
-        r, g, bl = colorsys.hsv_to_rgb(rng.uniform(), rng.uniform(0.35, 0.7), rng.uniform(0.75, 0.95))
-        colors.append((round(r, 3), round(g, 3), round(bl, 3)))
-    return _Objects(families, polygons, heights, push_only, colors, diameters)
+    colors = _random_colors(rng, n)
+    return _Objects(families, polygons, heights, push_only, colors, diameters,
+                    [SYMMETRY[f] for f in families], [None] * n)
 
 
 class _Scene:
@@ -329,7 +385,7 @@ class _Witness:
             else:
                 poses = scene.uniform_poses(rng, k)
         poses = _round_poses(poses)
-        sym = SYMMETRY[self.objs.families[i]]
+        sym = self.objs.symmetries[i]
         ok = _far_enough(poses, cur, sym, p)
         if final:
             ok &= _far_enough(poses, self.start[i], sym, p)
@@ -433,16 +489,19 @@ def _build_case(name: str, ws, objs: _Objects, start: np.ndarray, goal: np.ndarr
     for k, name_k in enumerate(names):
         prims = [PUSH] if objs.push_only[k] else ([PICK_PLACE, PUSH] if light_can_push
                                                    else [PICK_PLACE])
-        objects.append({
+        entry = {
             "name": name_k,
             "primitives": prims,
             "polygon": objs.polygons[k].tolist(),
             "height": float(objs.heights[k]),
-            "symmetry": SYMMETRY[objs.families[k]],
+            "symmetry": objs.symmetries[k],
             "color": list(objs.colors[k]),
             "start": [float(v) for v in start[k]],
             "goal": [float(v) for v in goal[k]],
-        })
+        }
+        if objs.models[k] is not None:
+            entry["model"] = dict(objs.models[k])
+        objects.append(entry)
     meta = {
         "source": "planning.generator",
         "generator": meta_gen,
@@ -533,17 +592,29 @@ def generate_cases(n_objects: int, count: int, seed: int,
                           name=f"{prefix}_{k:03d}", params=params) for k in range(count)]
 
 
+def _lists(mapping: dict) -> dict:
+    return {k: (list(v) if isinstance(v, tuple) else _lists(v) if isinstance(v, dict) else v)
+            for k, v in mapping.items()}
+
+
 def _params_to_meta(params: GeneratorParams) -> dict:
-    out = {}
-    for key, value in asdict(params).items():
-        out[key] = list(value) if isinstance(value, tuple) else value
+    """The parameters as plain YAML values; ``models`` and ``model_mix`` only when the
+    objects are not prisms (so prism cases are written as before the models existed)."""
+    out = _lists(asdict(params))
+    if params.models == "prism":
+        del out["models"], out["model_mix"]
     return out
 
 
 def params_from_meta(meta: dict) -> GeneratorParams:
     """The :class:`GeneratorParams` recorded in a generated case's ``meta.generator.params``."""
     raw = dict(meta["generator"]["params"])
-    return GeneratorParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in raw.items()})
+    mix = raw.pop("model_mix", None)
+    params = {k: tuple(v) if isinstance(v, list) else v for k, v in raw.items()}
+    if mix is not None:
+        params["model_mix"] = ModelMix(**{k: tuple(v) if isinstance(v, list) else v
+                                          for k, v in mix.items()})
+    return GeneratorParams(**params)
 
 
 def witness_from_meta(case: Case) -> list[Action]:

@@ -12,9 +12,10 @@ durations (s), each phase carrying the tool waypoints it moves through:
 - push: approach, descend, suction_on, drag (through every waypoint at the top height,
   object on the table, wrist yaw following the path), release, retreat, return.
 
-Tool heights: the cup tip is ``SEAL_GAP`` above the object's top when it seals, so the
-object hangs from the cup in the pose it had on the table. Tool yaw: the cup is round,
-so the grasp yaw is free; it is chosen so that the wrist's excursion is centred on the
+Tool heights: the cup tip is ``SEAL_GAP`` above the object's grasp surface
+(:attr:`~planning.case.ObjectSpec.grasp_height`: its top, or a bowl's inside bottom) when
+it seals, so the object hangs from the cup in the pose it had on the table. Tool yaw: the
+cup is round, so the grasp yaw is free; it is chosen so that the wrist's excursion is centred on the
 home yaw (``home_yaw``). Poses: metres and radians in the base frame.
 """
 from __future__ import annotations
@@ -29,7 +30,7 @@ from planning.cost import RobotTimeModel, trapezoid_time
 from planning.geometry import wrap_angle
 from robot.sim.motion import ToolWaypoint
 
-#: Height (m) of the cup tip above an object's top face when the cup seals.
+#: Height (m) of the cup tip above an object's grasp surface when the cup seals.
 SEAL_GAP = 0.002
 
 MOVE, ATTACH, RELEASE = "move", "attach", "release"
@@ -67,7 +68,7 @@ def plan_action(action: Action, case: Case, model: RobotTimeModel,
     obj = case.objects[action.obj]
     timing = model.phases(action, case)
     seconds = dict(timing)
-    top = model.table_z + obj.height + SEAL_GAP
+    top = model.table_z + obj.grasp_height + SEAL_GAP
     above = model.table_z + model.approach_height
     home = np.asarray(model.home, dtype=float)
     yaws = cumulative_yaw(action.path)
@@ -92,7 +93,8 @@ def plan_action(action: Action, case: Case, model: RobotTimeModel,
     end_yaw = float(tool_yaws[-1])
     if action.kind == PICK_PLACE:
         tallest = max(o.height for o in case.objects)
-        transfer_z = max(above, model.table_z + tallest + obj.height + model.lift_clearance)
+        transfer_z = max(above, model.table_z + tallest + obj.grasp_height
+                         + model.lift_clearance)
         transfer_z += SEAL_GAP
         d_xy = float(np.hypot(tx - fx, ty - fy))
         acc = free_acc if trapezoid_time(d_xy, model.tool_speed, model.tool_accel) >= \

@@ -2,12 +2,13 @@
 
 Frames: the world frame is the robot base frame (z up); the table top is the plane
 ``z = table_z``. An object's pose is SE(2) ``[x, y, yaw]`` of its object frame (the case
-polygon's frame, origin = suction point) on the table; the object is the polygon
-extruded from the table top to its ``height`` (m), one rigid body per object. A concave
-polygon's collision shape is a compound of convex prisms
-(:func:`robot.sim.convex.convex_pieces`, written as OBJ files to a temporary folder);
-the visual is one (possibly concave) prism mesh. Each body's frame is its centre of mass, offset from the object frame
-by ``T_obj_com`` (translation to the polygon centroid at half height).
+polygon's frame, origin = suction point) on the table; one rigid body per object, whose
+solid is given by the object's ``model`` (:mod:`robot.sim.object_models`): by default the
+polygon extruded from the table top to its ``height`` (m) (a concave polygon's collision
+shape a compound of convex prisms written as OBJ files to a temporary folder), else a
+cylinder, a box or a bowl (a compound of convex pieces) over the polygon. Each body's frame
+is its centre of mass, offset from the object frame by ``com_offset`` (for a prism the
+polygon centroid at half height), with the object frame's axes.
 """
 from __future__ import annotations
 
@@ -16,11 +17,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import shapely
-from shapely.geometry import Polygon
 
 from planning.case import Case, ObjectSpec, Workspace
-from robot.sim.convex import convex_pieces
+from robot.sim.object_models import create_object_body, yaw_quaternion
 
 #: Table top size (m) and thickness (m); the top is centred on the workspace.
 TABLE_SIZE = (1.5, 1.2)
@@ -45,51 +44,6 @@ LIGHT_DENSITY = 500.0
 HEAVY_DENSITY = 1200.0
 
 
-def _prism_mesh(polygon: np.ndarray, height: float, offset: np.ndarray):
-    """Flat-shaded prism triangles: (vertices (k, 3), indices (3t,), normals (k, 3))."""
-    poly = Polygon(polygon)
-    tris = shapely.constrained_delaunay_triangles(poly).geoms
-    verts, norms, idx = [], [], []
-
-    def add(tri, n):
-        base = len(verts)
-        verts.extend(tri)
-        norms.extend([n] * 3)
-        idx.extend([base, base + 1, base + 2])
-
-    for t in tris:
-        c = shapely.geometry.polygon.orient(t, 1.0)
-        a, b, cc = np.asarray(c.exterior.coords)[:3]
-        add([[*a, height], [*b, height], [*cc, height]], [0, 0, 1])
-        add([[*a, 0.0], [*cc, 0.0], [*b, 0.0]], [0, 0, -1])
-    m = len(polygon)
-    for i in range(m):
-        p, q = polygon[i], polygon[(i + 1) % m]
-        e = q - p
-        n = np.array([e[1], -e[0], 0.0]) / (np.linalg.norm(e) + 1e-15)
-        add([[*p, 0.0], [*q, 0.0], [*q, height]], n)
-        add([[*p, 0.0], [*q, height], [*p, height]], n)
-    verts = (np.asarray(verts) - offset).tolist()
-    return verts, idx, np.asarray(norms).tolist()
-
-
-def _write_prism_obj(path: Path, piece: np.ndarray, height: float, offset: np.ndarray) -> None:
-    """Write a convex prism (``piece`` ``(k, 2)`` extruded to ``height``, shifted by
-    ``-offset``) as a Wavefront OBJ file; PyBullet takes its convex hull."""
-    k = len(piece)
-    v = np.vstack([np.c_[piece, np.zeros(k)], np.c_[piece, np.full(k, height)]]) - offset
-    lines = [f"v {x:.9f} {y:.9f} {z:.9f}" for x, y, z in v]
-    lines.append("f " + " ".join(str(i + 1) for i in reversed(range(k))))
-    lines.append("f " + " ".join(str(k + i + 1) for i in range(k)))
-    lines += [f"f {i + 1} {(i + 1) % k + 1} {k + (i + 1) % k + 1} {k + i + 1}" for i in range(k)]
-    path.write_text("\n".join(lines) + "\n")
-
-
-def _ccw(polygon) -> np.ndarray:
-    poly = shapely.geometry.polygon.orient(Polygon(np.asarray(polygon, float)).buffer(0), 1.0)
-    return np.asarray(poly.exterior.coords, dtype=float)[:-1]
-
-
 @dataclass(frozen=True)
 class SceneObject:
     """One object's PyBullet body.
@@ -107,11 +61,6 @@ class SceneObject:
     com_offset: np.ndarray
     height: float
     mass: float
-
-
-def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
-    """PyBullet quaternion ``(x, y, z, w)`` of a rotation by ``yaw`` (rad) about z."""
-    return (0.0, 0.0, float(np.sin(yaw / 2)), float(np.cos(yaw / 2)))
 
 
 class Scene:
@@ -158,29 +107,16 @@ class Scene:
 
     def _add_object(self, index: int, spec: ObjectSpec) -> SceneObject:
         p = self.client
-        polygon = _ccw(spec.polygon)
-        poly = Polygon(polygon)
-        h = float(spec.height)
-        com = np.array([poly.centroid.x, poly.centroid.y, h / 2])
         density = LIGHT_DENSITY if spec.can_pick else HEAVY_DENSITY
-        mass = float(density * poly.area * h)
-        files = []
-        for k, piece in enumerate(convex_pieces(polygon)):
-            path = Path(self._mesh_dir.name) / f"object{index}_piece{k}.obj"
-            _write_prism_obj(path, piece, h, com)
-            files.append(str(path))
-        col = p.createCollisionShapeArray([p.GEOM_MESH] * len(files), fileNames=files)
         rgb = spec.display_color(index)
-        verts, idx, norms = _prism_mesh(polygon, h, com)
-        vis = p.createVisualShape(p.GEOM_MESH, vertices=verts, indices=idx, normals=norms,
-                                  rgbaColor=[*rgb, 1.0])
-        body = p.createMultiBody(baseMass=mass, baseCollisionShapeIndex=col,
-                                 baseVisualShapeIndex=vis, basePosition=[0, 0, 5.0 + index])
+        made = create_object_body(p, spec, index, Path(self._mesh_dir.name), density,
+                                  [*rgb, 1.0], [0, 0, 5.0 + index])
+        body = made.body
         p.changeDynamics(body, -1, lateralFriction=OBJECT_FRICTION,
                          spinningFriction=OBJECT_SPINNING_FRICTION,
                          rollingFriction=OBJECT_ROLLING_FRICTION,
                          collisionMargin=OBJECT_COLLISION_MARGIN)
-        return SceneObject(spec.name, body, com, h, mass)
+        return SceneObject(spec.name, body, made.com_offset, float(spec.height), made.mass)
 
     def close(self) -> None:
         """Remove the temporary mesh files (the bodies live on in the client)."""

@@ -4,8 +4,9 @@ runs the whole percept-plan-act loop over real sockets without hardware.
 :class:`LoopbackWorld` holds the case's object poses. The loopback controller reports two
 things to it: the suction output switching (:meth:`LoopbackWorld.on_suction`) and every
 completed motion (:meth:`LoopbackWorld.on_motion`, with the new cup-tip pose). Suction on
-with the cup on an object's top face (its footprint contains the tip, within
-``SEAL_HEIGHT_TOL`` of the top) attaches that object; while attached it follows the tip
+with the cup on an object's grasp surface (its footprint contains the tip, within
+``SEAL_HEIGHT_TOL`` of :attr:`~planning.case.ObjectSpec.grasp_height`: the top face, or a
+bowl's inside bottom) attaches that object; while attached it follows the tip
 rigidly in SE(2) (pick-n-place and push alike: no physics, no contacts, no slipping);
 suction off leaves it where it is. :class:`WorldCamera` renders those poses with the
 simulator's wrist camera (PyBullet, its own DIRECT client), so perception sees what the
@@ -31,7 +32,7 @@ from robot.ur.backend import UR5eRobot
 from robot.ur.loopback import LoopbackController
 from robot.ur.settings import UR5eSettings
 
-#: How far (m) the cup tip may be from an object's top face and still seal on it.
+#: How far (m) the cup tip may be from an object's grasp surface and still seal on it.
 SEAL_HEIGHT_TOL = 0.01
 
 
@@ -68,7 +69,7 @@ class LoopbackWorld:
                 return
             tip = T_base_tcp[:3, 3]
             for i, spec in enumerate(self.case.objects):
-                top = self.table_z + spec.height + SEAL_GAP
+                top = self.table_z + spec.grasp_height + SEAL_GAP
                 if abs(tip[2] - top) <= SEAL_HEIGHT_TOL and shapely.contains_xy(
                         spec.footprint(self.poses[i]), tip[0], tip[1]):
                     tcp = np.array([tip[0], tip[1], tool_yaw(T_base_tcp)])
