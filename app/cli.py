@@ -116,6 +116,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="prism: extruded polygons (default); mixed: cylinders, boxes and bowls "
                         "with their `model` (docs/object-models.md)")
     c.add_argument("--out", required=True, help="output directory")
+    from app.cmd_from_frames import add_parser as add_from_frames_parser
+    add_from_frames_parser(csub)
     return parser
 
 

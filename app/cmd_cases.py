@@ -62,5 +62,8 @@ def cmd_generate(args: argparse.Namespace) -> int:
 
 
 def dispatch(args: argparse.Namespace) -> int:
+    if args.cases_command == "from-frames":
+        from app.cmd_from_frames import cmd_from_frames
+        return cmd_from_frames(args)
     return {"import": cmd_import, "validate": cmd_validate, "show": cmd_show,
             "generate": cmd_generate}[args.cases_command](args)

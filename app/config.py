@@ -14,6 +14,10 @@ perception:            # perception.config.PerceptionConfig; see its docstring f
   pixel_size: 0.002    # m per heightmap pixel
   sam_checkpoint: /path/to/sam_vit_b_01ec64.pth   # for --segmenter sam
   sam_model_type: vit_b
+cell:                  # CellConfig: the table area the arm serves
+  workspace: [-0.36, 0.42, -0.76, -0.24]   # m, x_min x_max y_min y_max
+case_building:         # perception.config.CaseBuildingConfig: cases from two frames
+  push_only_above: 0.02   # m^2: larger footprints are push-only
 ur5e:                  # robot.ur.settings.UR5eSettings: the real cell's controller
   host: ur5e.example   # your controller's address (no default)
   suction_pin: 0
@@ -32,7 +36,8 @@ from typing import Any
 
 import yaml
 
-from perception.config import PerceptionConfig
+from perception.config import CaseBuildingConfig, PerceptionConfig
+from planning.case import PAPER_WORKSPACE
 from planning.cost import RobotTimeModel
 from planning.errors import BadInputError
 from robot.ur.settings import UR5eSettings
@@ -52,6 +57,20 @@ class PlanningConfig:
 
 
 @dataclass(frozen=True)
+class CellConfig:
+    """The cell the robot works in.
+
+    Attributes:
+        workspace: ``(x_min, x_max, y_min, y_max)`` (m, base frame) of the table area the
+            arm serves: the workspace of cases built from robot frames (``cases
+            from-frames``, ``run --goal-frame``) and of the observe pose when no case is
+            given (``record --robot ur5e``).
+    """
+
+    workspace: tuple[float, float, float, float] = PAPER_WORKSPACE
+
+
+@dataclass(frozen=True)
 class AppConfig:
     """The whole configuration."""
 
@@ -59,6 +78,8 @@ class AppConfig:
     robot_time: RobotTimeModel = field(default_factory=RobotTimeModel)
     perception: PerceptionConfig = field(default_factory=PerceptionConfig)
     ur5e: UR5eSettings = field(default_factory=UR5eSettings)
+    case_building: CaseBuildingConfig = field(default_factory=CaseBuildingConfig)
+    cell: CellConfig = field(default_factory=CellConfig)
 
 
 def _coerce(value: Any, default: Any, source: str, name: str) -> Any:
@@ -137,4 +158,7 @@ def load_config(path: str | Path | None) -> AppConfig:
                                          "robot_time"),
                      perception=_section(config.perception, raw.get("perception"), source,
                                          "perception"),
-                     ur5e=_section(config.ur5e, raw.get("ur5e"), source, "ur5e"))
+                     ur5e=_section(config.ur5e, raw.get("ur5e"), source, "ur5e"),
+                     case_building=_section(config.case_building, raw.get("case_building"),
+                                            source, "case_building"),
+                     cell=_section(config.cell, raw.get("cell"), source, "cell"))

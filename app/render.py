@@ -205,3 +205,48 @@ def render_step(case: Case, state: np.ndarray, path_png, title: str | None = Non
     done = int(np.count_nonzero(case.at_goal(state)))
     ax.set_title(f"{done}/{case.n} at goal (dashed: goal)", fontsize=9)
     return _save(fig, path_png)
+
+
+def _draw_render(ax, heightmap) -> None:
+    """The orthographic colour render under a panel, in the frame's metres (unknown grey)."""
+    img = heightmap.color.astype(float) / 255.0
+    img[~heightmap.valid] = 0.25
+    x0, x1, y0, y1 = heightmap.grid.bounds
+    ax.imshow(img, origin="lower", extent=(x0, x1, y0, y1), interpolation="nearest", zorder=0)
+
+
+def render_built_case(built, path_png, title: str | None = None) -> Path:
+    """The start and goal frames of a case built from two frames
+    (:class:`perception.case_builder.BuiltCase`) side by side: each frame's colour render,
+    every object's polygon where it was found and its name, and start -> goal arrows on
+    both (push-only objects hatched; look-alike objects, paired by least travel, are
+    listed in the title). Returns the written path."""
+    case = built.case
+    fig, (ax_s, ax_g) = _new_figure(case, 2, title if title is not None else
+                                    f"{case.name}: built from {built.start_scene.frame} and "
+                                    f"{built.goal_scene.frame}")
+    for ax, scene in ((ax_s, built.start_scene), (ax_g, built.goal_scene)):
+        _draw_render(ax, scene.heightmap)
+    for ax, state in ((ax_s, case.start), (ax_g, case.goal)):
+        for i, (obj, pose) in enumerate(zip(case.objects, state)):
+            verts = transform_vertices(obj.polygon, pose)
+            ax.add_patch(PolygonPatch(verts, closed=True, fill=False, edgecolor="white",
+                                      linewidth=1.6, hatch="///" if obj.push_only else None,
+                                      zorder=2))
+            x, y = _label_point(verts)
+            ax.text(x, y, obj.name, ha="center", va="center", fontsize=7, zorder=4,
+                    bbox=dict(boxstyle="round,pad=0.15", facecolor="white", alpha=0.8,
+                              linewidth=0))
+        for i, obj in enumerate(case.objects):
+            a = np.mean(transform_vertices(obj.polygon, case.start[i]), axis=0)
+            b = np.mean(transform_vertices(obj.polygon, case.goal[i]), axis=0)
+            if np.linalg.norm(b - a) > 1e-3:
+                ax.add_patch(FancyArrowPatch(tuple(a), tuple(b), arrowstyle="-|>",
+                                             mutation_scale=10, color="k", linewidth=1.0,
+                                             alpha=0.8, zorder=3))
+    frame_note = "table frame" if built.reference_frame == "table_plane" else "base frame"
+    ax_s.set_title(f"start ({case.n} objects, {frame_note})", fontsize=9)
+    alike = "; ".join("=".join(g) for g in built.alike)
+    ax_g.set_title("goal" + (f" (look alike, paired by least travel: {alike})" if alike else ""),
+                   fontsize=9)
+    return _save(fig, path_png)

@@ -69,3 +69,42 @@ class PerceptionConfig:
     sam_checkpoint: str | None = None
     sam_model_type: str = "vit_b"
     sam_points_per_side: int = 16
+
+
+@dataclass(frozen=True)
+class CaseBuildingConfig:
+    """Settings of building a case from a start and a goal frame
+    (:func:`perception.case_builder.build_case`, ``remp-app cases from-frames``).
+
+    Attributes:
+        push_only_above: objects whose footprint is larger than this (m^2) are push-only
+            (too heavy to lift, the paper's rule of thumb); ``--push-only`` names more.
+        polygon_tolerance: largest distance (m) of a built polygon from its mask's
+            contour (approxPolyDP).
+        symmetry_iou: self-overlap under a rotation that makes it a symmetry.
+        max_match_cost: a start/goal pair costing more than this has no counterpart
+            (cost terms as in :class:`perception.matching.MatchWeights`, plus the
+            outlines' Hu-moment distance over ``shape_scale``; the same object costs
+            about 1 in simulator frames and up to 10 in the real frame pair).
+        shape_scale: scale of ``cv2.matchShapes`` (I1) in the pair cost (large: on real
+            frames an object's outline changes with what hides it; measured up to 8 for
+            the same object seen twice).
+        alike_cost: two objects of one frame closer than this look alike: they are
+            paired with their goals by least total travel.
+        speck_area: masks smaller than this (m^2) are noise.
+        isolation: a mask smaller than the segmenter's minimum area but larger than
+            ``speck_area`` and further than this (m) from every object is a small object
+            the cell cannot handle (an error), not a sliver of a neighbour.
+        max_separation: overlapping built footprints (touching objects) are shrunk by
+            up to this much (m) to make the start and goal states valid.
+    """
+
+    push_only_above: float = 0.02
+    polygon_tolerance: float = 0.002
+    symmetry_iou: float = 0.95
+    max_match_cost: float = 15.0
+    shape_scale: float = 0.5
+    alike_cost: float = 3.0
+    speck_area: float = 1.5e-4
+    isolation: float = 0.02
+    max_separation: float = 0.002

@@ -34,3 +34,8 @@ class ObjectCountError(PerceptionError):
 
 class OffWorkspaceError(PerceptionError):
     """An observed object lies (partly) outside the case's workspace."""
+
+
+class CaseBuildError(PerceptionError, BadInputError):
+    """Two frames do not make a case: object counts differ, an object has no counterpart,
+    is too small or too large, leaves the workspace, or a frame shows no table."""

@@ -50,6 +50,17 @@ def fill_holes(mask: np.ndarray) -> np.ndarray:
     return ~outside[1:-1, 1:-1]
 
 
+def _window(mask: np.ndarray, pad: int) -> tuple[slice, slice]:
+    """Row and column slices of ``mask``'s bounding box grown by ``pad`` pixels (clipped):
+    the per-object steps run on that window, not on the whole grid."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    cols = np.flatnonzero(mask.any(axis=0))
+    if rows.size == 0:
+        return slice(0, 0), slice(0, 0)
+    return (slice(max(rows[0] - pad, 0), min(rows[-1] + pad + 1, mask.shape[0])),
+            slice(max(cols[0] - pad, 0), min(cols[-1] + pad + 1, mask.shape[1])))
+
+
 def _hull_mask(mask: np.ndarray) -> np.ndarray:
     """The filled convex hull of ``mask``'s pixels (bool, same shape)."""
     pts = cv2.findNonZero(mask.astype(np.uint8))
@@ -89,8 +100,8 @@ class FootprintSegmenter:
         color_edge: chroma difference (CIE a*, b*; 3x3 gradient) that bounds a colour
             part (lightness is left out: shading changes it within one object).
         uniform_color: largest a*/b* standard deviation of a part that counts as uniform.
-        min_part_fraction: colour parts smaller than this share of the footprint do not
-            split it.
+        min_part_fraction, min_part_area: colour parts smaller than this share of the
+            footprint, or than this area (m^2), do not split it.
         flat_tolerance: a colour part splits off only when its top is flat within this
             (m, 10th to 90th percentile): plain boxes side by side, not the orange and
             black halves of a drill.
@@ -108,6 +119,7 @@ class FootprintSegmenter:
     color_edge: float = 14.0
     uniform_color: float = 6.0
     min_part_fraction: float = 0.2
+    min_part_area: float = 5e-4
     flat_tolerance: float = 0.006
     table_color_margin: float = 0.025
     min_brightness: float = 40.0
@@ -153,14 +165,14 @@ class FootprintSegmenter:
         high = np.nan_to_num(hm.height, nan=0.0) > self.regions.min_height
         hm_labels = grow_labels(hm_labels, high, max_iter=self.absorb_pixels)
         unknown = ~hm.valid
-        r_px = self._r_px = int(round(self.close_radius / grid.pixel_size))
+        r_px = int(round(self.close_radius / grid.pixel_size))
         masks = []
         for k in range(1, int(labels.max()) + 1):
             m = self._complete(hm_labels == k, unknown, r_px)
             if m.any():
                 masks.append(m)
         masks = self._fill_concavities(masks, hm)
-        masks = self._merge(masks, hm.height)
+        masks = self._merge(masks, hm.height, r_px)
         masks = self._split_colors(masks, hm.color, grid.pixel_size, hm.height)
         table = self._table_mask(view)
         out = []
@@ -198,6 +210,12 @@ class FootprintSegmenter:
         """Steps 2-4 of the module docstring for one object's visible pixels."""
         if not seen.any():
             return seen
+        win = _window(seen, 2 * r_px + 2)
+        out = np.zeros_like(seen)
+        out[win] = self._complete_window(seen[win], unknown[win], r_px)
+        return out
+
+    def _complete_window(self, seen: np.ndarray, unknown: np.ndarray, r_px: int) -> np.ndarray:
         closed = cv2.morphologyEx(seen.astype(np.uint8), cv2.MORPH_CLOSE, _disk(r_px)).astype(bool)
         m = seen | (closed & unknown)
         n, lab, stats, _ = cv2.connectedComponentsWithStats(m.astype(np.uint8), connectivity=8)
@@ -231,32 +249,40 @@ class FootprintSegmenter:
         if table_px.sum() < 50:
             return masks
         table_c = np.median(chroma[table_px], axis=0)
-        near = _disk(int(round(self.grow_distance / hm.grid.pixel_size)))
+        grow_px = int(round(self.grow_distance / hm.grid.pixel_size))
+        near = _disk(grow_px)
         out = []
-        for m in masks:
-            seen = m & hm.valid & bright
+        for full in masks:
+            win = _window(full, grow_px + 2)
+            m, valid = full[win], hm.valid[win]
+            seen = m & valid & bright[win]
             cand = ((_hull_mask(m) | cv2.dilate(m.astype(np.uint8), near).astype(bool))
-                    & ~m & low & bright)
-            if cand.sum() < 10 or seen.sum() < 0.5 * (m & hm.valid).sum():
-                out.append(m)
+                    & ~m & low[win] & bright[win])
+            if cand.sum() < 10 or seen.sum() < 0.5 * (m & valid).sum():
+                out.append(full)
                 continue
-            obj_c = np.median(chroma[seen], axis=0)
-            d_obj = np.linalg.norm(chroma[cand] - obj_c, axis=1)
-            d_tab = np.linalg.norm(chroma[cand] - table_c, axis=1)
+            c_win = chroma[win]
+            obj_c = np.median(c_win[seen], axis=0)
+            d_obj = np.linalg.norm(c_win[cand] - obj_c, axis=1)
+            d_tab = np.linalg.norm(c_win[cand] - table_c, axis=1)
             take = np.zeros(m.shape, bool)
             take[cand] = (d_tab > self.table_color_margin) & (d_obj < d_tab)
             n, comp = cv2.connectedComponents(take.astype(np.uint8), connectivity=8)
             ring = cv2.dilate(m.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
             touching = np.unique(comp[ring & take])
             add = np.isin(comp, touching[touching > 0])
-            out.append(fill_holes(m | add))
+            grown = full.copy()
+            grown[win] = fill_holes(m | add)
+            out.append(grown)
         return out
 
-    def _merge(self, masks: list[np.ndarray], height: np.ndarray) -> list[np.ndarray]:
+    def _merge(self, masks: list[np.ndarray], height: np.ndarray, r_px: int
+               ) -> list[np.ndarray]:
         """Step 5 of the module docstring, until no pair merges."""
         masks = list(masks)
         h = np.nan_to_num(height, nan=np.inf)
         table = h < self.regions.min_height        # visible table (unknown is +inf)
+        k = _disk(r_px)
 
         def top(m):
             v = height[m]
@@ -266,28 +292,30 @@ class FootprintSegmenter:
         changed = True
         while changed and len(masks) > 1:
             changed = False
-            hulls = [_hull_mask(m) for m in masks]
             areas = [int(m.sum()) for m in masks]
-            k = _disk(self._r_px)
             boxes = [cv2.boundingRect(m.astype(np.uint8)) for m in masks]
             for i in range(len(masks)):
                 for j in range(i + 1, len(masks)):
                     if not _boxes_touch(boxes[i], boxes[j]):
                         continue
-                    small, big = (i, j) if areas[i] <= areas[j] else (j, i)
-                    inside = (masks[small] & hulls[big]).sum() >= self.contain_fraction * areas[small]
-                    closes = _encloses(masks[i], masks[j], k) > self.ring_gain * (areas[i] + areas[j])
+                    win = _window(masks[i] | masks[j], 2 * r_px + 2)
+                    a, b, tab = masks[i][win], masks[j][win], table[win]
+                    small, big = (a, b) if areas[i] <= areas[j] else (b, a)
+                    inside = (small & _hull_mask(big)).sum() >= self.contain_fraction * small.sum()
+                    closes = _encloses(a, b, k) > self.ring_gain * (areas[i] + areas[j])
                     same_rim = False
                     if not (inside or closes):
                         ta, tb = top(masks[i]), top(masks[j])
                         level = abs(ta - tb) <= max(self.rim_tolerance, 0.15 * max(ta, tb))
-                        fragment = areas[small] < self.fragment_fraction * areas[big]
+                        fragment = small.sum() < self.fragment_fraction * big.sum()
                         if level or fragment:
-                            hull = _hull_mask(masks[i] | masks[j])
+                            hull = _hull_mask(a | b)
                             share = self.rim_table_fraction if level else self.fragment_table_fraction
-                            same_rim = (table & hull).sum() <= share * hull.sum()
+                            same_rim = (tab & hull).sum() <= share * hull.sum()
                     if inside or closes or same_rim:
-                        masks[i] = _closed_fill(masks[i] | masks[j], k)
+                        merged = np.zeros_like(masks[i])
+                        merged[win] = _closed_fill(a | b, k)
+                        masks[i] = merged
                         del masks[j]
                         changed = True
                         break
@@ -309,7 +337,7 @@ class FootprintSegmenter:
                                 for c in (1, 2)]), axis=0)
         edges = grad > self.color_edge
         out = []
-        min_px = self.min_area / (pixel_size * pixel_size)
+        min_px = self.min_part_area / (pixel_size * pixel_size)
         for m in masks:
             core = (m & ~edges).astype(np.uint8)
             n, parts, stats, _ = cv2.connectedComponentsWithStats(core, connectivity=4)

@@ -18,6 +18,11 @@ shape at awkward yaws), ``border`` (objects against every workspace edge and a c
 ``twins`` (identical uncoloured copies declared ``symmetry: 1``: identity and the
 180-degree yaw ambiguity are resolved by the reference, here the case's start).
 
+A start/goal pair for the image-defined task (``remp-app cases from-frames``) goes to
+``tests/data/frame_pairs/rearrange/{start,goal}/`` with the true case (``case.yaml``,
+start and goal differ) beside them: five objects (a push-only slab, a round one, a bar,
+an L and a square), each moved and turned.
+
 Usage (from the repository root)::
 
     python tests/perception/record_frames.py [--out tests/data/frames] [--only NAME ...]
@@ -158,6 +163,41 @@ def case_twins() -> Case:
                                      [-0.05, -0.65, -2.9], [0.25, -0.62, 1.9]])
 
 
+def case_rearrange() -> Case:
+    """Five objects, each moved and turned between start and goal (a frame pair)."""
+    disc = [[0.04 * np.cos(t), 0.04 * np.sin(t)] for t in np.linspace(0, 2 * np.pi, 24,
+                                                                       endpoint=False)]
+    L = [[-0.03, -0.05], [0.05, -0.05], [0.05, -0.02], [0.0, -0.02], [0.0, 0.06],
+         [-0.03, 0.06]]
+    objs = [obj("slab", rect(0.20, 0.12), 0.06, (0.55, 0.45, 0.35), 2, push_only=True),
+            obj("disc", disc, 0.07, (0.9, 0.75, 0.2), 24),
+            obj("bar", rect(0.12, 0.04), 0.04, (0.25, 0.35, 0.9), 2),
+            obj("ell", centre_on_suction_point(np.array(L, dtype=float)), 0.05,
+                (0.3, 0.8, 0.35), 1),
+            obj("square", rect(0.07, 0.07), 0.05, (0.85, 0.25, 0.25), 4)]
+    start = np.array([[-0.20, -0.45, 0.2], [0.05, -0.40, 0.0], [0.25, -0.38, 0.4],
+                      [0.22, -0.62, -1.0], [-0.05, -0.64, 0.3]])
+    goal = np.array([[0.18, -0.58, -0.5], [-0.25, -0.62, 0.0], [-0.05, -0.35, -1.2],
+                     [-0.22, -0.38, 2.0], [0.02, -0.55, 1.0]])
+    return Case(name="rearrange", workspace=WS, objects=tuple(objs), start=start, goal=goal,
+                meta={"made_by": "tests/perception/record_frames.py"})
+
+
+def record_pair(case: Case, out: Path) -> Path:
+    """``out/<case>/start``, ``out/<case>/goal`` frames (with ground truth) and the case."""
+    from robot.registry import capture_arrangement
+
+    directory = out / case.name
+    directory.mkdir(parents=True, exist_ok=True)
+    load_case(save_case(case, directory / "case.yaml"))
+    for state, poses in (("start", case.start), ("goal", case.goal)):
+        frame, truth = capture_arrangement("sim", case, poses)
+        frame = dataclasses.replace(frame, name=f"{case.name}_{state}")
+        save_frame(frame, directory / state,
+                   GroundTruth(names=case.names, poses=truth, case="../case.yaml"))
+    return directory
+
+
 def build_cases() -> list[Case]:
     rng = np.random.default_rng(SEED)
     return [case_touching(), case_nonconvex(rng), case_rotated(rng), case_border(rng),
@@ -181,7 +221,13 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "data" / "frames"))
     ap.add_argument("--only", nargs="*", default=None, help="frame names to record")
+    ap.add_argument("--pairs-out", default=str(Path(__file__).resolve().parents[1] / "data"
+                                               / "frame_pairs"))
     args = ap.parse_args(argv)
+    if not args.only or "rearrange" in args.only:
+        d = record_pair(case_rearrange(), Path(args.pairs_out))
+        size = sum(p.stat().st_size for p in d.rglob("*") if p.is_file())
+        print(f"{d}: {size / 1e3:.0f} kB")
     for case in build_cases():
         if args.only and case.name.removeprefix("frame_") not in args.only:
             continue

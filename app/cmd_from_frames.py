@@ -1,0 +1,97 @@
+"""``remp-app cases from-frames START_FRAME GOAL_FRAME --out CASE.yaml``: a case from a
+start image and a goal image (:mod:`perception.case_builder`).
+
+Exit codes: 0 written, 2 bad input (unreadable frames, no table, different object counts,
+an object without a counterpart, too small, too large or off the workspace).
+"""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from app.exit_codes import EXIT_OK
+from perception.config import SEGMENTERS
+
+
+def add_parser(csub) -> argparse.ArgumentParser:
+    """Register ``from-frames`` on the ``cases`` subparsers."""
+    c = csub.add_parser("from-frames", help="build a case from a start frame and a goal frame")
+    c.add_argument("start_frame", metavar="START_FRAME",
+                   help="remp-frame/1 directory, or a dataset frame PREFIX (PREFIX-color.png)")
+    c.add_argument("goal_frame", metavar="GOAL_FRAME", help="the goal arrangement, likewise")
+    c.add_argument("--out", required=True, help="case file to write (.yaml)")
+    c.add_argument("--name", default=None, help="case name (default: the output file's stem)")
+    c.add_argument("--push-only", default="",
+                   help="comma-separated object names (obj0, obj1, ...) to make push-only")
+    c.add_argument("--push-only-above", type=float, default=None, metavar="M2",
+                   help="footprint area (m^2) above which an object is push-only "
+                   "(default: case_building.push_only_above of the configuration, 0.02)")
+    c.add_argument("--segmenter", default=SEGMENTERS[0], choices=SEGMENTERS,
+                   help="mask source (default: footprint)")
+    c.add_argument("--workspace", type=float, nargs=4, metavar=("X0", "X1", "Y0", "Y1"),
+                   default=None, help="workspace (m; default: cell.workspace of the "
+                   "configuration for robot frames, what the camera saw otherwise)")
+    c.add_argument("--overlay", default=None, metavar="PNG",
+                   help="draw both frames with each object's polygon, name and arrow")
+    c.add_argument("--config", default=None, help="YAML configuration file")
+    return c
+
+
+def cmd_from_frames(args: argparse.Namespace) -> int:
+    import numpy as np
+    from rich.console import Console
+    from rich.table import Table
+
+    from app.options import config_from
+    from perception.case_builder import build_case
+    from perception.frame_io import load_frame
+    from perception.segmenters import create_segmenter
+    from planning.case_io import NAME_RE, load_case, save_case
+    from planning.errors import BadInputError
+
+    config = config_from(args)
+    out = Path(args.out)
+    name = args.name or out.stem
+    if not NAME_RE.match(name):
+        raise BadInputError(f"name must match [A-Za-z0-9_.-]+, got {name!r}", field="--name")
+    if args.push_only_above is not None and args.push_only_above <= 0:
+        raise BadInputError(f"must be positive, got {args.push_only_above}",
+                            field="--push-only-above")
+    if args.workspace is not None:
+        x0, x1, y0, y1 = args.workspace
+        if not (x0 < x1 and y0 < y1):
+            raise BadInputError("needs X0 < X1 and Y0 < Y1", field="--workspace")
+    push_only = tuple(n.strip() for n in args.push_only.split(",") if n.strip())
+    start = load_frame(args.start_frame)
+    goal = load_frame(args.goal_frame)
+    segmenter = create_segmenter(args.segmenter, config=config.perception)
+    built = build_case(start, goal, name=name, segmenter=segmenter,
+                       perception=config.perception, settings=config.case_building,
+                       push_only=push_only, push_only_above=args.push_only_above,
+                       workspace=args.workspace or (config.cell.workspace
+                                                    if start.T_base_camera is not None else None),
+                       start_source=args.start_frame, goal_source=args.goal_frame)
+    save_case(built.case, out)
+    load_case(out)   # the written file loads back under every rule
+    console = Console()
+    table = Table(title=f"{name}: {built.case.n} objects ({built.reference_frame}, "
+                  f"{built.time_s:.2f} s)")
+    for col in ("object", "cm^2", "h (m)", "sym", "moved by", "start x y yaw",
+                "goal x y yaw", "fit"):
+        table.add_column(col)
+
+    def fmt(p):
+        return f"{p[0]:+.3f} {p[1]:+.3f} {np.degrees(p[2]):+4.0f}°"
+
+    for o, spec in zip(built.objects, built.case.objects):
+        table.add_row(o.name, f"{o.shape.area * 1e4:.0f}", f"{spec.height:.3f}",
+                      str(spec.symmetry), "push" if spec.push_only else "pick",
+                      fmt(o.start), fmt(o.goal), f"{o.goal_fit:.2f}")
+    console.print(table)
+    for group in built.alike:
+        console.print(f"look alike: {', '.join(group)}: paired with their goals by least travel")
+    console.print(f"wrote {out}")
+    if args.overlay:
+        from app.render import render_built_case
+        console.print(f"wrote {render_built_case(built, args.overlay)}")
+    return EXIT_OK
