@@ -26,8 +26,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
     """Register ``run`` on the CLI's subparsers."""
     p = sub.add_parser("run", help="observe, plan and act on a robot until the goal is reached")
     p.add_argument("--robot", default="sim", help="robot backend (default: sim)")
-    p.add_argument("--case", default="demo",
-                   help="case file or packaged case name (default: demo)")
+    p.add_argument("--case", default=None,
+                   help="case file or packaged case name (default: demo); with --goal-frame "
+                   "on sim or ur5e-loopback, the objects the simulated cell holds (on ur5e "
+                   "the table holds them: no case)")
     p.add_argument("--planner", default="astar", help="astar, hbfs or pmmr (default: astar)")
     p.add_argument("--budget", type=float, default=None,
                    help="planning budget in seconds (HBFS/A*: per plan; PMMR: per step)")
@@ -41,6 +43,21 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--goal-from-image", action="store_true",
                    help="perceive the goal arrangement from a rendered goal image and plan "
                    "against it (the paper's start image + goal image)")
+    p.add_argument("--goal-frame", default=None, metavar="GOAL_DIR",
+                   help="the task from images: the goal arrangement as a recorded frame "
+                   "(remp-app record); the case is built from the robot's start frame and "
+                   "this one (shapes, names and poses from perception) and saved in the run "
+                   "directory")
+    p.add_argument("--shapes-from-image", action="store_true",
+                   help="sim, ur5e-loopback: the same, with the goal frame rendered from the "
+                   "case's goal; the planner and perception never read the case's polygons, "
+                   "names or poses (only its primitives and tolerance, as a user would label "
+                   "them); verdict and errors use the true geometry")
+    p.add_argument("--push-only", default="",
+                   help="with --goal-frame: built objects (obj0, obj1, ...) to make push-only")
+    p.add_argument("--push-only-above", type=float, default=None, metavar="M2",
+                   help="with --goal-frame: footprint area (m^2) above which a built object "
+                   "is push-only (default: the configuration's case_building.push_only_above)")
     p.add_argument("--segmenter", default=SEGMENTERS[0], choices=SEGMENTERS,
                    help="segmenter of --perception rgbd (default: footprint)")
     p.add_argument("--replan", default="every", choices=("every", "never"),
@@ -96,6 +113,25 @@ def goal_from_image(case, args, config, out: Path):
                                        "perception_s": result.time_s}
 
 
+def _check_image_flags(args: argparse.Namespace) -> None:
+    """The image-task flags go together only in the ways they make sense."""
+    if args.goal_frame and args.shapes_from_image:
+        raise BadInputError("give either a goal frame or --shapes-from-image", field="--goal-frame")
+    if (args.goal_frame or args.shapes_from_image) and args.goal_from_image:
+        raise BadInputError("--goal-from-image perceives the goal with the case's shapes; "
+                            "--goal-frame and --shapes-from-image build the shapes",
+                            field="--goal-from-image")
+    if args.shapes_from_image and args.robot not in ("sim", "ur5e-loopback"):
+        raise BadInputError("needs a simulated cell that can render the goal (sim, "
+                            "ur5e-loopback)", field="--shapes-from-image")
+    if (args.push_only or args.push_only_above is not None) and not args.goal_frame:
+        raise BadInputError("only with --goal-frame (--shapes-from-image takes the case's "
+                            "primitives)", field="--push-only" if args.push_only
+                            else "--push-only-above")
+    if args.push_only_above is not None:
+        check_positive(args.push_only_above, "--push-only-above")
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from robot.registry import create_robot
 
@@ -105,7 +141,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     args.no_base_reward = args.no_follow_incumbent = False
     args.action_set = None
     options = planner_options(args, config)
-    case = resolve_case(args.case)
+    image_task = bool(args.goal_frame or args.shapes_from_image)
+    _check_image_flags(args)
+    if args.case is None and image_task and args.robot == "ur5e":
+        from app.image_task import cell_case
+        case = cell_case(config.cell.workspace)
+    else:
+        case = resolve_case(args.case or "demo")
     max_actions = options.max_actions
     out = Path(args.out) if args.out else Path("runs") / f"{case.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     if out.exists() and (out / "summary.json").exists():
@@ -118,8 +160,16 @@ def cmd_run(args: argparse.Namespace) -> int:
             case, details = goal_from_image(case, args, config, out)
         recorder.event("goal_perceived", goal={n: case.goal[i] for i, n in enumerate(case.names)},
                        **details)
-    robot = create_robot(args.robot, case, gui=args.gui, seed=args.seed,
-                         time_model=config.robot_time, config=config)
+    verdict = None
+    if image_task:
+        from app.image_task import prepare_image_task
+        with console.status(f"{case.name}: building the case from the start and goal frames"):
+            task = prepare_image_task(args, config, case, out, recorder, _segmenter(args, config))
+        robot, case, verdict = task.robot, task.case, task.verdict
+        console.print(task.describe())
+    else:
+        robot = create_robot(args.robot, case, gui=args.gui, seed=args.seed,
+                             time_model=config.robot_time, config=config)
     settings = RunSettings(planner=args.planner, options=options, replan=args.replan,
                            max_actions=max_actions)
     status = console.status(f"{case.name}: starting the {args.robot} robot")
@@ -131,7 +181,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     try:
         episode = Episode(robot, case, settings, _observer(args, config), recorder,
-                          config.robot_time, on_step=on_step, draw_steps=not args.no_images)
+                          config.robot_time, on_step=on_step, draw_steps=not args.no_images,
+                          verdict=verdict)
         summary = episode.run()
     finally:
         status.stop()

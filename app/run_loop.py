@@ -124,7 +124,8 @@ class Episode:
 
     def __init__(self, robot, case: Case, settings: RunSettings, observer: StateObserver,
                  recorder: RunRecorder, time_model: RobotTimeModel,
-                 on_step: Callable[[str], None] | None = None, draw_steps: bool = True):
+                 on_step: Callable[[str], None] | None = None, draw_steps: bool = True,
+                 verdict: Callable[[], dict] | None = None):
         self.robot = robot
         self.case = case
         self.settings = settings
@@ -133,6 +134,11 @@ class Episode:
         self.time_model = time_model
         self.on_step = on_step or (lambda text: None)
         self.draw_steps = draw_steps
+        #: the final judgement when the case the loop plans with is not the truth (a case
+        #: built from images): called once before the robot closes, it returns at least
+        #: ``solved``; see :meth:`summary`
+        self.verdict = verdict
+        self._verdict: dict | None = None
         self.executed: list[Action] = []
         self.execution_errors: list[dict] = []
         self.plan_time_s = 0.0
@@ -278,7 +284,11 @@ class Episode:
                 raise
             reason, error = "perception_failed", f"{type(exc).__name__}: {exc}"
         finally:
-            self._safe_stop()
+            try:
+                if self.verdict is not None:
+                    self._verdict = self.verdict()
+            finally:
+                self._safe_stop()
         if error:
             self.rec.event("error", step=self.step, reason=reason, message=error)
         summary = self.summary(reason, error)
@@ -309,6 +319,12 @@ class Episode:
             ang = np.array([abs(e["dyaw_deg"]) for e in self.execution_errors])
             out["execution_error"] = {"mean_mm": 1000 * pos.mean(), "max_mm": 1000 * pos.max(),
                                       "mean_deg": ang.mean(), "max_deg": ang.max()}
+        if self._verdict is not None:
+            # the loop's belief (perceived poses against the built case) and the truth
+            out["perceived_solved"] = out["solved"]
+            out["perceived_final_errors"] = out["final_errors"]
+            out["solved"] = bool(self._verdict["solved"])
+            out.update({k: v for k, v in self._verdict.items() if k != "solved"})
         if error:
             out["error"] = error
         return out

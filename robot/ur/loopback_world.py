@@ -149,12 +149,18 @@ class LoopbackUR5e(UR5eRobot):
 
 
 def create(case: Case, *, gui: bool = False, seed: int = 0,
-           time_model: RobotTimeModel | None = None, config=None, start=None) -> LoopbackUR5e:
+           time_model: RobotTimeModel | None = None, config=None, start=None,
+           world: Case | None = None) -> LoopbackUR5e:
     """The ``--robot ur5e-loopback`` backend: everything of ``--robot ur5e`` but the cell,
-    which is the loopback controller and a kinematic world on this machine."""
+    which is the loopback controller and a kinematic world on this machine.
+
+    ``case`` is what the robot's programs are made from; the world holds ``world`` (the
+    truth; default ``case`` itself) at ``start`` (default its start). They differ when the
+    robot plans with a case built from images (``remp-app run --goal-frame``)."""
     if gui:
         raise BadInputError("the loopback cell has no window", source="--gui")
     model = time_model if time_model is not None else RobotTimeModel()
-    world = LoopbackWorld(case, start=start, table_z=model.table_z)
+    world = LoopbackWorld(world if world is not None else case, start=start,
+                          table_z=model.table_z)
     controller = LoopbackController(world=world).start()
     return LoopbackUR5e(case, controller, world, time_model=model)

@@ -1,0 +1,307 @@
+"""The image-defined task in a run: a case built from the robot's start frame and a goal
+frame (``remp-app run --goal-frame``, ``--shapes-from-image``).
+
+The robot captures the start arrangement at its observe pose; the case is built from that
+frame and the goal frame (:func:`perception.case_builder.build_case`); the loop then
+plans with the built case and perceives every observation against its shapes.
+
+In the simulator (and the loopback cell) the true case is known, so the same path is
+measurable (``--shapes-from-image``): each built object is paired with the true object
+whose start footprint it overlaps most; it takes that object's primitives (what a user
+would mark on the overlay) and the case's goal tolerance; execution moves the true
+object (:class:`BuiltCaseRobot`), and the verdict and the errors reported use the true
+geometry (:func:`true_verdict`, :func:`shape_report`).
+
+SE(2) poses compose as ``a ∘ b = [a_xy + R(a_yaw) b_xy, a_yaw + b_yaw]``; a built
+object's frame sits on its true object at the fixed offset ``inv(true_start) ∘
+built_start``, measured at the start.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+from shapely.geometry import Polygon
+
+from planning.actions import Action
+from planning.case import Case, Workspace, yaw_error
+from planning.geometry import transform_vertices, wrap_angle
+from robot.interface import ExecutionResult, GroundTruth
+
+
+def cell_case(workspace) -> Case:
+    """A case without objects over ``workspace`` ``(x_min, x_max, y_min, y_max)`` (m): what
+    a real cell's backend needs to move to its observe pose before any case exists."""
+    return Case(name="cell", workspace=Workspace(*workspace), objects=(),
+                start=np.zeros((0, 3)), goal=np.zeros((0, 3)))
+
+
+def compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a ∘ b`` for SE(2) poses ``(3,)`` (module docstring)."""
+    c, s = np.cos(a[2]), np.sin(a[2])
+    return np.array([a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1],
+                     float(wrap_angle(a[2] + b[2]))])
+
+
+def inverse(a: np.ndarray) -> np.ndarray:
+    """The SE(2) inverse of ``a`` ``(3,)``."""
+    c, s = np.cos(a[2]), np.sin(a[2])
+    return np.array([-(c * a[0] + s * a[1]), s * a[0] - c * a[1], -a[2]])
+
+
+def footprint_iou(a_poly: np.ndarray, a_pose, b_poly: np.ndarray, b_pose) -> float:
+    """IoU of two placed polygons (object frames ``(m, 2)`` at ``[x, y, yaw]``)."""
+    pa = Polygon(transform_vertices(a_poly, a_pose))
+    pb = Polygon(transform_vertices(b_poly, b_pose))
+    union = pa.union(pb).area
+    return float(pa.intersection(pb).area / union) if union > 0 else 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class TruthLink:
+    """How a built case sits on the true one.
+
+    Attributes:
+        world_index: ``(n_built,)`` the true object of each built object.
+        offsets: ``(n_built, 3)`` built frame in the true object's frame (SE(2)).
+        start_iou: ``(n_built,)`` IoU of the built footprint with the true one at the start.
+    """
+
+    world_index: np.ndarray
+    offsets: np.ndarray
+    start_iou: np.ndarray
+
+    def to_built(self, world_poses: np.ndarray) -> np.ndarray:
+        """True poses ``(n_true, 3)`` -> poses of the built objects' frames ``(n_built, 3)``."""
+        return np.array([compose(world_poses[i], off)
+                         for i, off in zip(self.world_index, self.offsets)])
+
+
+def link_to_truth(built: Case, truth: Case, true_start: np.ndarray) -> TruthLink:
+    """Pair each built object with the true object its start footprint overlaps most.
+
+    Raises:
+        ValueError: when two built objects overlap the same true object most (the
+            segmentation merged or split objects); the caller reports it.
+    """
+    n = built.n
+    world_index = np.zeros(n, dtype=int)
+    ious = np.zeros(n)
+    for k, (obj, pose) in enumerate(zip(built.objects, built.start)):
+        scores = [footprint_iou(obj.polygon, pose, t.polygon, tp)
+                  for t, tp in zip(truth.objects, true_start)]
+        world_index[k] = int(np.argmax(scores))
+        ious[k] = max(scores)
+    if len(set(world_index.tolist())) != n:
+        raise ValueError("two built objects lie on the same true object")
+    offsets = np.array([compose(inverse(true_start[i]), built.start[k])
+                        for k, i in enumerate(world_index)])
+    return TruthLink(world_index=world_index, offsets=offsets, start_iou=ious)
+
+
+def label_from_truth(built: Case, truth: Case, link: TruthLink) -> Case:
+    """``built`` with each object's primitives taken from its true object and the true
+    case's goal tolerance (what a user labels by hand on the overlay)."""
+    objects = tuple(dataclasses.replace(obj, primitives=truth.objects[i].primitives)
+                    for obj, i in zip(built.objects, link.world_index))
+    return dataclasses.replace(built, objects=objects, tolerance=truth.tolerance)
+
+
+def shape_report(built: Case, truth: Case, link: TruthLink) -> dict:
+    """Per built object: its true object, the IoU of the built polygon with the true
+    footprint at the start, and the goal-pose error (the built goal against the true goal
+    carried to the built frame; mm and degrees, yaw modulo the built symmetry)."""
+    out = {}
+    for k, obj in enumerate(built.objects):
+        i = int(link.world_index[k])
+        expected = compose(truth.goal[i], link.offsets[k])
+        d = built.goal[k, :2] - expected[:2]
+        dyaw = float(np.degrees(yaw_error(built.goal[k, 2], expected[2], obj.symmetry)))
+        out[obj.name] = {"true_object": truth.objects[i].name,
+                         "start_iou": round(float(link.start_iou[k]), 4),
+                         "goal_error_mm": round(1000 * float(math.hypot(*d)), 2),
+                         "goal_error_deg": round(dyaw, 2)}
+    return out
+
+
+def true_verdict(truth: Case, world_poses: np.ndarray) -> dict:
+    """``solved`` and per-object final errors of the true objects at ``world_poses``."""
+    errors = {}
+    for i, obj in enumerate(truth.objects):
+        d = world_poses[i] - truth.goal[i]
+        errors[obj.name] = {"dx": float(d[0]), "dy": float(d[1]),
+                            "dyaw_deg": float(np.degrees(yaw_error(world_poses[i, 2],
+                                                                   truth.goal[i, 2],
+                                                                   obj.symmetry)))}
+    return {"solved": truth.is_solved(world_poses), "final_errors": errors}
+
+
+class BuiltCaseRobot:
+    """A simulated backend that knows the truth, driven with a built case's actions.
+
+    The poses the backend reports (after an action, ``true_poses``) are carried to the
+    built frames. With ``readdress`` (the simulator, whose actions name its own objects)
+    action ``k`` is re-addressed to the true object ``link.world_index[k]``: the cup goes
+    where the built pose puts the suction point, which lies on the true object. Without
+    (the loopback cell, whose programs are made from the built case and whose world moves
+    whatever is under the cup) actions pass as they are. Everything else passes through.
+    """
+
+    def __init__(self, robot, link: TruthLink, readdress: bool = True):
+        self.robot = robot
+        self.link = link
+        self.readdress = bool(readdress)
+        self.name = robot.name
+
+    def connect(self) -> None:
+        self.robot.connect()
+
+    def home(self) -> float:
+        return self.robot.home()
+
+    def capture(self):
+        return self.robot.capture()
+
+    def stop(self) -> None:
+        self.robot.stop()
+
+    def close(self) -> None:
+        self.robot.close()
+
+    def world_poses(self) -> np.ndarray:
+        """``(n_true, 3)`` the true objects' poses."""
+        return np.asarray(self.robot.true_poses(), dtype=float)
+
+    def true_poses(self) -> np.ndarray:
+        """``(n_built, 3)`` the built objects' frames on their true objects."""
+        return self.link.to_built(self.world_poses())
+
+    def execute(self, action: Action) -> ExecutionResult:
+        world = Action(action.kind, int(self.link.world_index[action.obj]), action.path) \
+            if self.readdress else action
+        result = self.robot.execute(world)
+        after = None if result.poses_after is None else self.link.to_built(
+            np.asarray(result.poses_after, dtype=float))
+        return ExecutionResult(action=action, robot_time_s=result.robot_time_s,
+                               poses_after=after, phases=result.phases)
+
+
+@dataclasses.dataclass
+class ImageTask:
+    """What :func:`prepare_image_task` hands to the run loop.
+
+    Attributes:
+        robot: the backend to run the loop on (connected, at home).
+        case: the built case (saved as ``case.yaml`` in the run directory).
+        verdict: the true verdict at the end (simulated cells), or ``None``.
+        built: the :class:`perception.case_builder.BuiltCase`.
+        report: per object, the shape report against the truth (simulated cells).
+    """
+
+    robot: Any
+    case: Case
+    verdict: Callable[[], dict] | None
+    built: Any
+    report: dict | None = None
+
+    def describe(self) -> str:
+        """One line for the console."""
+        text = (f"built {self.case.n} objects from the start and goal frames "
+                f"({self.built.time_s:.2f} s, {self.built.reference_frame})")
+        if self.report:
+            ious = [r["start_iou"] for r in self.report.values()]
+            errs = [r["goal_error_mm"] for r in self.report.values()]
+            text += (f"; against the truth: median IoU {np.median(ious):.3f}, median goal "
+                     f"error {np.median(errs):.1f} mm")
+        if self.built.alike:
+            text += "; look alike: " + "; ".join(", ".join(g) for g in self.built.alike)
+        return text
+
+
+def prepare_image_task(args, config, world: Case, out: Path, recorder, segmenter) -> ImageTask:
+    """Capture the start frame, build the case, and set up the backend for the loop.
+
+    ``world`` is what the simulated cell holds (``--case``), or :func:`cell_case` on the
+    real cell. The goal frame is ``args.goal_frame`` or, with ``args.shapes_from_image``,
+    rendered from ``world``'s goal. Both frames, the built case and its overlay are saved
+    in ``out``; the ``case_built`` event records the build.
+
+    Raises:
+        CaseBuildError: the frames do not make a case (recorded as an ``error`` event).
+    """
+    from app.render import render_built_case
+    from perception.case_builder import build_case
+    from perception.errors import CaseBuildError
+    from perception.frame_io import load_frame, save_frame
+    from planning.case_io import save_case
+    from robot.registry import capture_arrangement, create_robot
+
+    options = dict(gui=args.gui, seed=args.seed, time_model=config.robot_time, config=config)
+    if args.shapes_from_image:
+        goal_frame, _ = capture_arrangement(args.robot, world, world.goal, seed=args.seed,
+                                            time_model=config.robot_time, config=config)
+        goal_source = "goal rendered from the case"
+    else:
+        goal_frame = load_frame(args.goal_frame)
+        goal_source = str(args.goal_frame)
+    save_frame(goal_frame, out / "goal_frame")
+    robot = create_robot(args.robot, world, **options)
+    try:
+        robot.connect()
+        robot.home()
+        start_frame = robot.capture()
+        save_frame(start_frame, out / "start_frame")
+        truth = world.n > 0 and isinstance(robot, GroundTruth)
+        true_start = np.asarray(robot.true_poses(), dtype=float) if truth else None
+        workspace = world.workspace.bounds if world.n else config.cell.workspace
+        push_only = tuple(n.strip() for n in (args.push_only or "").split(",") if n.strip())
+        name = f"{world.name}_from_images" if world.n else "from_images"
+        try:
+            built = build_case(start_frame, goal_frame, name=name, segmenter=segmenter,
+                               perception=config.perception, settings=config.case_building,
+                               push_only=push_only, push_only_above=args.push_only_above,
+                               workspace=workspace if start_frame.T_base_camera is not None
+                               else None, start_source="start frame", goal_source=goal_source)
+        except CaseBuildError as exc:
+            recorder.event("error", step=0, reason="case_build_failed", message=exc.one_line())
+            raise
+        case, link, report = built.case, None, None
+        if truth:
+            try:
+                link = link_to_truth(case, world, true_start)
+            except ValueError as exc:
+                raise CaseBuildError(f"the built objects do not map one to one onto the "
+                                     f"case's ({exc})", source="start frame",
+                                     field="objects") from None
+            if args.shapes_from_image:
+                case = label_from_truth(case, world, link)
+            report = shape_report(case, world, link)
+        save_case(case, out / "case.yaml")
+        built.case = case
+        render_built_case(built, out / "case_built.png")
+        recorder.event("case_built", case="case.yaml", objects=case.n, alike=built.alike,
+                       build_s=built.time_s, reference_frame=built.reference_frame,
+                       goal_frame=goal_source, shapes=report,
+                       goal_fit_iou={o.name: o.goal_fit for o in built.objects})
+    except BaseException:
+        robot.close()
+        raise
+    if args.robot == "sim" and link is not None:
+        task_robot = BuiltCaseRobot(robot, link, readdress=True)
+    else:
+        # the UR5e backends make their programs from the case: one for the built case
+        robot.close()
+        extra = {"world": world} if args.robot == "ur5e-loopback" else {}
+        fresh = create_robot(args.robot, case, **options, **extra)
+        task_robot = BuiltCaseRobot(fresh, link, readdress=False) if link is not None else fresh
+    verdict = None
+    if link is not None:
+        def verdict() -> dict:
+            result = true_verdict(world, task_robot.world_poses())
+            result["shapes"] = report
+            result["true_case"] = world.name
+            return result
+    return ImageTask(robot=task_robot, case=case, verdict=verdict, built=built, report=report)

@@ -1,0 +1,187 @@
+"""Image-defined tasks measured in simulation: ``remp-app run --robot sim --shapes-from-image``
+per case, beside the same run with the case's known shapes.
+
+Usage::
+
+    python benchmarks/shapes_from_image.py CASES_OR_DIRS... [--planner astar] [--budget S]
+        [--workers 1] [--seed 0] [--no-known] [--limit N] --out DIR
+
+For every case: one run with ``--shapes-from-image`` (the case is built from the rendered
+goal frame and the start frame; the planner and perception never read the case's
+polygons, names or poses) and, unless ``--no-known``, one with the known shapes
+(``--perception rgbd``, the default loop). Writes ``DIR/runs/<case>/{image,known}/`` (run
+directories), ``DIR/results.csv`` (one row per case, flushed as each case ends) and
+``DIR/summary.md``: completion and mean actions of both modes, the per-object IoU of the
+built polygons against the true footprints (median, 10th percentile, minimum) and the
+goal-pose errors of the built goals (median, 90th percentile, maximum; mm and degrees).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+from app.cli import main as remp_app
+from planning.case_io import load_case
+
+FIELDS = ["case", "n_objects", "built_objects", "solved", "actions", "known_solved",
+          "known_actions", "median_iou", "min_iou", "median_goal_mm", "max_goal_mm",
+          "median_goal_deg", "max_goal_deg", "build_s", "plan_time_s", "wall_s",
+          "stop_reason", "error"]
+
+
+def case_files(items: list[str]) -> list[Path]:
+    files: list[Path] = []
+    for item in items:
+        p = Path(item)
+        if p.is_dir():
+            files += sorted(q for q in p.iterdir() if q.suffix in (".yaml", ".txt"))
+        else:
+            files.append(p)
+    return files
+
+
+def _run(case: Path, out: Path, extra: list[str], planner_args: list[str]) -> dict:
+    code = remp_app(["run", "--robot", "sim", "--case", str(case), "--out", str(out),
+                     "--no-images", *planner_args, *extra])
+    path = out / "summary.json"
+    if not path.exists():
+        return {"solved": False, "actions": 0, "stop_reason": f"exit {code}",
+                "error": _last_error(out)}
+    return json.loads(path.read_text())
+
+
+def _last_error(run_dir: Path) -> str:
+    events = run_dir / "events.jsonl"
+    if not events.exists():
+        return "no run directory"
+    errors = [json.loads(line) for line in events.read_text().splitlines()
+              if '"error"' in line]
+    return errors[-1].get("message", "") if errors else ""
+
+
+def _built_objects(run_dir: Path) -> int:
+    events = run_dir / "events.jsonl"
+    if not events.exists():
+        return 0
+    for line in events.read_text().splitlines():
+        e = json.loads(line)
+        if e.get("event") == "case_built":
+            return int(e["objects"])
+    return 0
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("cases", nargs="+")
+    ap.add_argument("--planner", default="astar")
+    ap.add_argument("--budget", type=float, default=None)
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--no-known", action="store_true", help="skip the known-shape runs")
+    ap.add_argument("--limit", type=int, default=None, help="only the first N cases")
+    ap.add_argument("--out", required=True)
+    args = ap.parse_args(argv)
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    planner_args = ["--planner", args.planner, "--workers", str(args.workers),
+                    "--seed", str(args.seed)]
+    if args.budget is not None:
+        planner_args += ["--budget", str(args.budget)]
+    files = case_files(args.cases)[: args.limit]
+    rows, ious, goal_mm, goal_deg = [], [], [], []
+    with open(out / "results.csv", "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=FIELDS)
+        writer.writeheader()
+        for k, path in enumerate(files):
+            case = load_case(path)
+            t0 = time.monotonic()
+            image_dir = out / "runs" / case.name / "image"
+            s = _run(path, image_dir, ["--shapes-from-image"], planner_args)
+            wall = time.monotonic() - t0
+            known = {} if args.no_known else _run(path, out / "runs" / case.name / "known", [],
+                                                  planner_args)
+            shapes = s.get("shapes") or {}
+            i = [v["start_iou"] for v in shapes.values()]
+            m = [v["goal_error_mm"] for v in shapes.values()]
+            d = [v["goal_error_deg"] for v in shapes.values()]
+            ious += i
+            goal_mm += m
+            goal_deg += d
+            built_s = None
+            for line in (image_dir / "events.jsonl").read_text().splitlines() \
+                    if (image_dir / "events.jsonl").exists() else []:
+                e = json.loads(line)
+                if e.get("event") == "case_built":
+                    built_s = e.get("build_s")
+            row = {"case": case.name, "n_objects": case.n,
+                   "built_objects": _built_objects(image_dir),
+                   "solved": bool(s.get("solved")), "actions": s.get("actions", 0),
+                   "known_solved": known.get("solved", ""), "known_actions": known.get("actions", ""),
+                   "median_iou": round(float(np.median(i)), 4) if i else "",
+                   "min_iou": round(float(np.min(i)), 4) if i else "",
+                   "median_goal_mm": round(float(np.median(m)), 2) if m else "",
+                   "max_goal_mm": round(float(np.max(m)), 2) if m else "",
+                   "median_goal_deg": round(float(np.median(d)), 2) if d else "",
+                   "max_goal_deg": round(float(np.max(d)), 2) if d else "",
+                   "build_s": round(built_s, 3) if built_s is not None else "",
+                   "plan_time_s": round(s.get("plan_time_s", 0.0), 2),
+                   "wall_s": round(wall, 1), "stop_reason": s.get("stop_reason", ""),
+                   "error": s.get("error", "")}
+            writer.writerow(row)
+            fh.flush()
+            rows.append(row)
+            print(f"[{k + 1}/{len(files)}] {case.name}: image {row['stop_reason']} "
+                  f"{row['actions']} actions (known: {row['known_actions']}), IoU median "
+                  f"{row['median_iou']}, goal {row['median_goal_mm']} mm / "
+                  f"{row['median_goal_deg']} deg, {wall:.0f} s", flush=True)
+    text = summarise(rows, ious, goal_mm, goal_deg, " ".join(["python",
+                                                              "benchmarks/shapes_from_image.py",
+                                                              *(argv or [])]))
+    (out / "summary.md").write_text(text)
+    print("\n" + text)
+
+
+def _pct(values, q):
+    return float(np.percentile(values, q)) if values else float("nan")
+
+
+def summarise(rows: list[dict], ious, goal_mm, goal_deg, command: str) -> str:
+    """The markdown summary of :func:`main`'s rows."""
+    n = len(rows)
+    solved = [r for r in rows if r["solved"]]
+    known = [r for r in rows if r["known_solved"] is True]
+    both = [r for r in rows if r["solved"] and r["known_solved"] is True]
+    ran_known = any(r["known_solved"] != "" for r in rows)
+    lines = [f"# --shapes-from-image on {n} cases", "", f"`{command}`", "",
+             "| | image-defined | known shapes |", "|---|---|---|",
+             f"| solved | {len(solved)}/{n} | {f'{len(known)}/{n}' if ran_known else '-'} |"]
+    if solved:
+        lines.append(f"| mean actions (solved) | {statistics.mean(r['actions'] for r in solved):.2f} | "
+                     + (f"{statistics.mean(r['known_actions'] for r in known):.2f} |" if known else "- |"))
+    if both:
+        lines.append(f"| mean actions (both solved, {len(both)} cases) | "
+                     f"{statistics.mean(r['actions'] for r in both):.2f} | "
+                     f"{statistics.mean(r['known_actions'] for r in both):.2f} |")
+    lines += ["", f"Per object ({len(ious)}): built polygon IoU against the true footprint "
+              f"median {_pct(ious, 50):.3f}, p10 {_pct(ious, 10):.3f}, min "
+              f"{min(ious) if ious else float('nan'):.3f}; goal-pose error median "
+              f"{_pct(goal_mm, 50):.2f} mm / {_pct(goal_deg, 50):.2f} deg, p90 "
+              f"{_pct(goal_mm, 90):.2f} mm / {_pct(goal_deg, 90):.2f} deg, max "
+              f"{max(goal_mm) if goal_mm else float('nan'):.2f} mm / "
+              f"{max(goal_deg) if goal_deg else float('nan'):.2f} deg.", ""]
+    failed = [r for r in rows if not r["solved"]]
+    if failed:
+        lines.append("Not solved: " + "; ".join(f"{r['case']} ({r['stop_reason']}: "
+                                                f"{r['error'][:120]})" for r in failed))
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    main()
