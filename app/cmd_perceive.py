@@ -52,6 +52,9 @@ def run(args: argparse.Namespace) -> int:
     truth = _truth(load_ground_truth(args.frame_dir), case)
     print(f"{frame.name}: {len(result.objects)} objects ({result.segmenter}, "
           f"{result.time_s:.2f} s)")
+    if result.reference_frame != "robot_base":
+        print("  no camera pose: poses in the table frame (z up from the table, origin "
+              "where the optical axis meets it)")
     for o in result.objects:
         line = (f"  {o.name:14s} x {o.pose[0]:+.4f}  y {o.pose[1]:+.4f}  yaw "
                 f"{o.pose[2] * 57.29578:+7.2f} deg  h {o.height:.3f}  score {o.score:.2f}")

@@ -3,14 +3,14 @@ per case, beside the same run with the case's known shapes.
 
 Usage::
 
-    python benchmarks/shapes_from_image.py CASES_OR_DIRS... [--planner astar] [--budget S]
+    python benchmarks/shapes_from_image.py CASES_OR_DIRS_OR_NAMES... [--planner astar] [--budget S]
         [--workers 1] [--seed 0] [--no-known] [--limit N] --out DIR
 
 For every case: one run with ``--shapes-from-image`` (the case is built from the rendered
 goal frame and the start frame; the planner and perception never read the case's
 polygons, names or poses) and, unless ``--no-known``, one with the known shapes
 (``--perception rgbd``, the default loop). Writes ``DIR/runs/<case>/{image,known}/`` (run
-directories), ``DIR/results.csv`` (one row per case, flushed as each case ends) and
+directories; ``DIR/cases/`` the cases run), ``DIR/results.csv`` (one row per case, flushed as each case ends) and
 ``DIR/summary.md``: completion and mean actions of both modes, the per-object IoU of the
 built polygons against the true footprints (median, 10th percentile, minimum) and the
 goal-pose errors of the built goals (median, 90th percentile, maximum; mm and degrees).
@@ -26,24 +26,14 @@ from pathlib import Path
 
 import numpy as np
 
+from app.bench import collect_cases
 from app.cli import main as remp_app
-from planning.case_io import load_case
+from planning.case_io import save_case
 
 FIELDS = ["case", "n_objects", "built_objects", "solved", "actions", "known_solved",
           "known_actions", "median_iou", "min_iou", "median_goal_mm", "max_goal_mm",
           "median_goal_deg", "max_goal_deg", "build_s", "plan_time_s", "wall_s",
           "stop_reason", "error"]
-
-
-def case_files(items: list[str]) -> list[Path]:
-    files: list[Path] = []
-    for item in items:
-        p = Path(item)
-        if p.is_dir():
-            files += sorted(q for q in p.iterdir() if q.suffix in (".yaml", ".txt"))
-        else:
-            files.append(p)
-    return files
 
 
 def _run(case: Path, out: Path, extra: list[str], planner_args: list[str]) -> dict:
@@ -94,13 +84,13 @@ def main(argv=None) -> None:
                     "--seed", str(args.seed)]
     if args.budget is not None:
         planner_args += ["--budget", str(args.budget)]
-    files = case_files(args.cases)[: args.limit]
+    cases = collect_cases(args.cases)[: args.limit]
     rows, ious, goal_mm, goal_deg = [], [], [], []
     with open(out / "results.csv", "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=FIELDS)
         writer.writeheader()
-        for k, path in enumerate(files):
-            case = load_case(path)
+        for k, case in enumerate(cases):
+            path = save_case(case, out / "cases" / f"{case.name}.yaml")
             t0 = time.monotonic()
             image_dir = out / "runs" / case.name / "image"
             s = _run(path, image_dir, ["--shapes-from-image"], planner_args)
@@ -137,7 +127,7 @@ def main(argv=None) -> None:
             writer.writerow(row)
             fh.flush()
             rows.append(row)
-            print(f"[{k + 1}/{len(files)}] {case.name}: image {row['stop_reason']} "
+            print(f"[{k + 1}/{len(cases)}] {case.name}: image {row['stop_reason']} "
                   f"{row['actions']} actions (known: {row['known_actions']}), IoU median "
                   f"{row['median_iou']}, goal {row['median_goal_mm']} mm / "
                   f"{row['median_goal_deg']} deg, {wall:.0f} s", flush=True)

@@ -18,7 +18,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from perception.matching import MatchWeights
-from perception.polygons import polygon_centroid, polygon_extents
+from perception.polygons import polygon_extents
 from perception.shape_model import ShapeEstimate
 
 

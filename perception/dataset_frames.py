@@ -16,14 +16,13 @@ frame from the table plane. Every rejection raises
 """
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import cv2
 
 from perception.errors import FrameFormatError
 from perception.frame import Frame, Intrinsics
-from perception.frame_io import check_number, read_color_depth
+from perception.frame_io import check_number, read_color_depth, read_json_object
 
 CAMERA_FILE = "camera_params.json"
 COLOR_SUFFIX = "-color.png"
@@ -40,16 +39,7 @@ def is_image_pair(prefix: str | Path) -> bool:
 
 
 def _camera(path: Path) -> tuple[Intrinsics, float]:
-    if not path.is_file():
-        raise FrameFormatError("missing file", source=str(path))
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError) as exc:
-        raise FrameFormatError(f"cannot read file ({exc})", source=str(path)) from exc
-    except json.JSONDecodeError as exc:
-        raise FrameFormatError(f"not valid JSON at line {exc.lineno}", source=str(path)) from exc
-    if not isinstance(data, dict):
-        raise FrameFormatError("expected a JSON object", source=str(path))
+    data = read_json_object(path)
     vals = {}
     for key, name in _KEYS.items():
         if key not in data:

@@ -107,11 +107,9 @@ def save_frame(frame: Frame, directory: str | Path,
     return directory
 
 
-def _read_sidecar(directory: Path) -> dict:
-    if not directory.is_dir():
-        raise FrameFormatError("no such frame directory (nor a dataset frame PREFIX with "
-                               "PREFIX-color.png and PREFIX-depth.png)", source=str(directory))
-    path = directory / SIDECAR_FILE
+def read_json_object(path: Path) -> dict:
+    """The JSON object in ``path``; a :class:`FrameFormatError` naming the file when it is
+    missing, unreadable, not JSON or not an object."""
     if not path.is_file():
         raise FrameFormatError("missing file", source=str(path))
     try:
@@ -121,7 +119,16 @@ def _read_sidecar(directory: Path) -> dict:
     except json.JSONDecodeError as exc:
         raise FrameFormatError(f"not valid JSON at line {exc.lineno}", source=str(path)) from exc
     if not isinstance(data, dict):
-        raise FrameFormatError("sidecar must be a JSON object", source=str(path))
+        raise FrameFormatError("expected a JSON object", source=str(path))
+    return data
+
+
+def _read_sidecar(directory: Path) -> dict:
+    if not directory.is_dir():
+        raise FrameFormatError("no such frame directory (nor a dataset frame PREFIX with "
+                               "PREFIX-color.png and PREFIX-depth.png)", source=str(directory))
+    path = directory / SIDECAR_FILE
+    data = read_json_object(path)
     if data.get("format") != FORMAT:
         raise FrameFormatError(f"unknown format {data.get('format')!r} (expected {FORMAT!r})",
                                source=str(path), field="format")
@@ -239,9 +246,14 @@ def read_color_depth(color_path: Path, depth_path: Path, intr: Intrinsics,
 def load_ground_truth(directory: str | Path) -> GroundTruth | None:
     """The sidecar's ground-truth block, or ``None`` when the frame has none.
 
-    ``case`` is resolved against ``directory``.
+    ``case`` is resolved against ``directory``. Dataset frames (``PREFIX``,
+    :mod:`perception.dataset_frames`) carry none.
     """
     directory = Path(directory)
+    if not directory.is_dir():
+        from perception.dataset_frames import is_image_pair
+        if is_image_pair(directory):
+            return None
     data = _read_sidecar(directory)
     src = str(directory / SIDECAR_FILE)
     gt = data.get("ground_truth")

@@ -54,3 +54,17 @@ def grow_labels(labels: np.ndarray, region: np.ndarray, max_iter: int = 50) -> n
             break
         labels[add] = grown[add]
     return labels
+
+
+def disjoint(masks: list[np.ndarray]) -> list[np.ndarray]:
+    """The masks in order, each without the pixels an earlier one claimed (empty ones
+    dropped)."""
+    taken = None
+    out = []
+    for m in masks:
+        if taken is not None:
+            m = m & ~taken
+        taken = m.copy() if taken is None else (taken | m)
+        if m.any():
+            out.append(m)
+    return out

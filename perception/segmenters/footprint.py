@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from perception.segmenters.base import grow_labels
+from perception.segmenters.base import disjoint, grow_labels
 from perception.segmenters.image_regions import ImageRegionParams, image_regions
 
 
@@ -83,8 +83,9 @@ class FootprintSegmenter:
             piece are dropped (stray points).
         contain_fraction: merge an object into another when this share of its footprint
             lies inside the other's convex hull.
-        ring_gain: merge two objects when filling their union adds more than this share
-            of their filled areas (they close a ring together).
+        ring_gain: merge two objects when, each grown by ``close_radius``, they enclose
+            together more than this share of their areas beyond what each encloses
+            alone (they close a ring between them).
         table_color_margin, grow_distance, min_brightness: a low pixel in a footprint's
             convex hull or within ``grow_distance`` (m) of it joins the object when its
             chromaticity (``rgb / sum``) is closer to the object's median than to the
@@ -145,7 +146,7 @@ class FootprintSegmenter:
         masks = [fill_holes(labels == k) for k in range(1, n)]
         masks = self._split_colors(masks, color, pixel_size, height)
         px = pixel_size * pixel_size
-        return _disjoint([m for m in masks if self.min_area <= m.sum() * px <= self.max_area])
+        return disjoint([m for m in masks if self.min_area <= m.sum() * px <= self.max_area])
 
     # -- with the whole view ---------------------------------------------------------
     def segment_view(self, view) -> list[np.ndarray]:
@@ -183,7 +184,7 @@ class FootprintSegmenter:
             if (m & table).sum() < self.min_on_table * m.sum():
                 continue
             out.append(m)
-        return _disjoint(sorted(out, key=lambda m: -int(m.sum())))
+        return disjoint(sorted(out, key=lambda m: -int(m.sum())))
 
     def _on_table_image(self, view) -> np.ndarray:
         """``(H, W)`` bool image pixels whose point lies over the table hull."""
@@ -388,16 +389,3 @@ def _boxes_touch(a, b, pad: int = 2) -> bool:
     bx, by, bw, bh = b
     return not (ax > bx + bw + pad or bx > ax + aw + pad or ay > by + bh + pad
                 or by > ay + ah + pad)
-
-
-def _disjoint(masks: list[np.ndarray]) -> list[np.ndarray]:
-    """Remove from each mask the pixels already claimed by an earlier one."""
-    taken = None
-    out = []
-    for m in masks:
-        if taken is not None:
-            m = m & ~taken
-        taken = m.copy() if taken is None else (taken | m)
-        if m.any():
-            out.append(m)
-    return out

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from perception.segmenters.base import clean_mask, grow_labels
+from perception.segmenters.base import clean_mask, disjoint, grow_labels
 
 
 @dataclass
@@ -83,7 +83,7 @@ class HeightSegmenter:
                 part = clean_mask(part)
                 if part.sum() * px_area >= self.min_area:
                     masks.append(part)
-        return _disjoint(masks)
+        return disjoint(masks)
 
 
 def _watershed_split(mask: np.ndarray, ratio: float, min_seed_px: float) -> list[np.ndarray]:
@@ -104,16 +104,3 @@ def _watershed_split(mask: np.ndarray, ratio: float, min_seed_px: float) -> list
     for level in np.linspace(ratio, 0.0, 8)[1:]:
         labels = grow_labels(labels, mask & (dist >= level * dist.max()))
     return [labels == j for j in range(1, len(keep) + 1)]
-
-
-def _disjoint(masks: list[np.ndarray]) -> list[np.ndarray]:
-    """Remove from each mask the pixels already claimed by an earlier one."""
-    taken = None
-    out = []
-    for m in masks:
-        if taken is not None:
-            m = m & ~taken
-        taken = m.copy() if taken is None else (taken | m)
-        if m.any():
-            out.append(m)
-    return out

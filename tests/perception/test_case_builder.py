@@ -140,3 +140,17 @@ def test_real_frame_pair_in_the_table_frame():
     assert built.case.n == 10 and built.reference_frame == "table_plane"
     plan = run_planner("astar", built.case, PlannerOptions(seed=0, budget_s=20.0))
     assert plan.solved
+
+
+def test_no_table_is_bad_input_naming_the_frame():
+    """A frame whose dominant plane is a wall (tilted 60 degrees in the base frame)."""
+    import dataclasses
+    box = ObjectSpec("box", ("pick_place",), _rect(0.10, 0.06), 0.05, 2, (0.8, 0.3, 0.3))
+    f = render_prisms((box,), np.array([[0.0, -0.5, 0.0]]), name="wall")
+    tilt = np.eye(4)
+    c, s = np.cos(np.radians(60)), np.sin(np.radians(60))
+    tilt[:3, :3] = [[1, 0, 0], [0, c, -s], [0, s, c]]
+    wall = dataclasses.replace(f, T_base_camera=tilt @ f.T_base_camera)
+    with pytest.raises(CaseBuildError, match="no table in the start frame") as info:
+        build_case(wall, f, start_source="wall_frame")
+    assert "wall_frame" in info.value.one_line()

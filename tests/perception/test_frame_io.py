@@ -153,3 +153,54 @@ def test_full_size_frame_is_small_on_disk(tmp_path):
               T_base_camera=np.eye(4))
     d = save_frame(f, tmp_path / "big")
     assert load_frame(d).depth.shape == (480, 848)
+
+
+def _dataset_frame(tmp_path, params):
+    import json
+
+    import cv2
+    color = np.zeros((48, 64, 3), np.uint8)
+    depth = np.full((48, 64), 800, np.uint16)
+    cv2.imwrite(str(tmp_path / "000007-color.png"), color)
+    cv2.imwrite(str(tmp_path / "000007-depth.png"), depth)
+    (tmp_path / "camera_params.json").write_text(json.dumps(params))
+    return tmp_path / "000007"
+
+
+def test_dataset_image_pair_loads_without_a_camera_pose(tmp_path):
+    from perception.frame_io import load_frame, load_ground_truth
+    prefix = _dataset_frame(tmp_path, {"img_width": 64, "img_height": 48, "fx": 50.0,
+                                       "fy": 51.0, "x_offset": 31.5, "y_offset": 23.5})
+    f = load_frame(prefix)
+    assert f.T_base_camera is None and f.name == "000007"
+    assert f.intrinsics.fy == 51.0 and f.intrinsics.cx == 31.5
+    assert np.allclose(f.depth, 0.8)
+    assert load_ground_truth(prefix) is None
+
+
+@pytest.mark.parametrize("params, field", [
+    ({"img_width": 64, "img_height": 48, "fx": 50.0, "fy": 51.0, "x_offset": 31.5}, "y_offset"),
+    ({"img_width": 64, "img_height": 48, "fx": -1, "fy": 51.0, "x_offset": 31.5,
+      "y_offset": 23.5}, "fx"),
+    ({"img_width": 60, "img_height": 48, "fx": 50.0, "fy": 51.0, "x_offset": 31.5,
+      "y_offset": 23.5}, "color"),
+])
+def test_dataset_frame_errors_name_file_and_field(tmp_path, params, field):
+    from perception.errors import FrameFormatError
+    from perception.frame_io import load_frame
+    prefix = _dataset_frame(tmp_path, params)
+    with pytest.raises(FrameFormatError) as info:
+        load_frame(prefix)
+    assert f"field '{field}'" in info.value.one_line()
+
+
+def test_frame_without_camera_pose_round_trips(tmp_path):
+
+
+    from perception.frame_io import load_frame, save_frame
+    from perception.frame import D455_848x480, Frame
+    f = Frame(color=np.zeros((480, 848, 3), np.uint8), depth=np.full((480, 848), 0.7, np.float32),
+              intrinsics=D455_848x480, T_base_camera=None)
+    save_frame(f, tmp_path / "f")
+    g = load_frame(tmp_path / "f")
+    assert g.T_base_camera is None

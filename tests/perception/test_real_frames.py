@@ -61,3 +61,15 @@ def test_nothing_beyond_the_table(real_dir):
     far_edge = result.view.table.bounds[3]
     assert all(o.pose[1] < far_edge for o in result.objects)
     assert len(result.objects) == HAND_COUNTS["000001"]
+
+
+def test_perceive_command_on_a_dataset_frame(real_dir, tmp_path, capsys):
+    import json
+
+    from app.cli import main
+    out = tmp_path / "scene.json"
+    assert main(["perceive", str(real_dir / "000002"), "--json", str(out),
+                 "--out", str(tmp_path / "o.png")]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["reference_frame"] == TABLE_PLANE and len(doc["objects"]) == HAND_COUNTS["000002"]
+    assert "table frame" in capsys.readouterr().out
