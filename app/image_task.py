@@ -128,15 +128,34 @@ def shape_report(built: Case, truth: Case, link: TruthLink) -> dict:
 
 
 def true_verdict(truth: Case, world_poses: np.ndarray) -> dict:
-    """``solved`` and per-object final errors of the true objects at ``world_poses``."""
+    """The true objects at ``world_poses`` against the true goal, as far as images can
+    state it.
+
+    A goal image cannot say which of the yaws a camera cannot tell apart is meant (a
+    rectangle, declared without symmetry, turned half round looks the same:
+    :func:`perception.pose_fit.yaw_ambiguities`). So each object is judged against the
+    equivalent of its goal pose nearest to where it ended (``solved``,
+    ``final_errors``); ``solved_exact_yaw`` and ``dyaw_exact_deg`` hold the case's
+    literal goal test, which the image-defined task cannot be held to.
+    """
+    from perception.pose_fit import nearest_equivalent, yaw_ambiguities
+
     errors = {}
+    equivalent_goal = np.array(truth.goal, dtype=float)
     for i, obj in enumerate(truth.objects):
-        d = world_poses[i] - truth.goal[i]
-        errors[obj.name] = {"dx": float(d[0]), "dy": float(d[1]),
-                            "dyaw_deg": float(np.degrees(yaw_error(world_poses[i, 2],
-                                                                   truth.goal[i, 2],
-                                                                   obj.symmetry)))}
-    return {"solved": truth.is_solved(world_poses), "final_errors": errors}
+        equivalent_goal[i] = nearest_equivalent(truth.goal[i], obj.polygon, obj.symmetry,
+                                                yaw_ambiguities(obj.polygon),
+                                                float(world_poses[i, 2]))
+        d = world_poses[i] - equivalent_goal[i]
+        errors[obj.name] = {
+            "dx": float(d[0]), "dy": float(d[1]),
+            "dyaw_deg": float(np.degrees(yaw_error(world_poses[i, 2], equivalent_goal[i, 2],
+                                                   obj.symmetry))),
+            "dyaw_exact_deg": float(np.degrees(yaw_error(world_poses[i, 2], truth.goal[i, 2],
+                                                         obj.symmetry)))}
+    judged = dataclasses.replace(truth, goal=equivalent_goal)
+    return {"solved": judged.is_solved(world_poses),
+            "solved_exact_yaw": truth.is_solved(world_poses), "final_errors": errors}
 
 
 class BuiltCaseRobot:

@@ -21,6 +21,7 @@ import argparse
 import csv
 import json
 import statistics
+import sys
 import time
 from pathlib import Path
 
@@ -30,7 +31,8 @@ from app.bench import collect_cases
 from app.cli import main as remp_app
 from planning.case_io import save_case
 
-FIELDS = ["case", "n_objects", "built_objects", "solved", "actions", "known_solved",
+FIELDS = ["case", "n_objects", "built_objects", "solved", "solved_exact_yaw", "actions",
+          "known_solved",
           "known_actions", "median_iou", "min_iou", "median_goal_mm", "max_goal_mm",
           "median_goal_deg", "max_goal_deg", "build_s", "plan_time_s", "wall_s",
           "stop_reason", "error"]
@@ -112,7 +114,9 @@ def main(argv=None) -> None:
                     built_s = e.get("build_s")
             row = {"case": case.name, "n_objects": case.n,
                    "built_objects": _built_objects(image_dir),
-                   "solved": bool(s.get("solved")), "actions": s.get("actions", 0),
+                   "solved": bool(s.get("solved")),
+                   "solved_exact_yaw": s.get("solved_exact_yaw", ""),
+                   "actions": s.get("actions", 0),
                    "known_solved": known.get("solved", ""), "known_actions": known.get("actions", ""),
                    "median_iou": round(float(np.median(i)), 4) if i else "",
                    "min_iou": round(float(np.min(i)), 4) if i else "",
@@ -127,13 +131,14 @@ def main(argv=None) -> None:
             writer.writerow(row)
             fh.flush()
             rows.append(row)
-            print(f"[{k + 1}/{len(cases)}] {case.name}: image {row['stop_reason']} "
+            verdict = "solved" if row["solved"] else f"NOT solved ({row['stop_reason']})"
+            print(f"[{k + 1}/{len(cases)}] {case.name}: image {verdict} "
                   f"{row['actions']} actions (known: {row['known_actions']}), IoU median "
                   f"{row['median_iou']}, goal {row['median_goal_mm']} mm / "
                   f"{row['median_goal_deg']} deg, {wall:.0f} s", flush=True)
-    text = summarise(rows, ious, goal_mm, goal_deg, " ".join(["python",
-                                                              "benchmarks/shapes_from_image.py",
-                                                              *(argv or [])]))
+    command = " ".join(["python", "benchmarks/shapes_from_image.py",
+                        *(sys.argv[1:] if argv is None else argv)])
+    text = summarise(rows, ious, goal_mm, goal_deg, command)
     (out / "summary.md").write_text(text)
     print("\n" + text)
 
@@ -149,9 +154,12 @@ def summarise(rows: list[dict], ious, goal_mm, goal_deg, command: str) -> str:
     known = [r for r in rows if r["known_solved"] is True]
     both = [r for r in rows if r["solved"] and r["known_solved"] is True]
     ran_known = any(r["known_solved"] != "" for r in rows)
+    exact = [r for r in rows if r["solved_exact_yaw"] is True]
     lines = [f"# --shapes-from-image on {n} cases", "", f"`{command}`", "",
              "| | image-defined | known shapes |", "|---|---|---|",
-             f"| solved | {len(solved)}/{n} | {f'{len(known)}/{n}' if ran_known else '-'} |"]
+             f"| solved | {len(solved)}/{n} | {f'{len(known)}/{n}' if ran_known else '-'} |",
+             f"| solved, yaw also exact where the camera cannot tell (the case's literal goal "
+             f"test) | {len(exact)}/{n} | - |"]
     if solved:
         lines.append(f"| mean actions (solved) | {statistics.mean(r['actions'] for r in solved):.2f} | "
                      + (f"{statistics.mean(r['known_actions'] for r in known):.2f} |" if known else "- |"))

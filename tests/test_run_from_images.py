@@ -126,3 +126,22 @@ def test_shapes_from_image_over_the_loopback_sockets(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["solved"] and summary["robot"] == "ur5e-loopback"
     assert set(summary["final_errors"]) == set(resolve_case("demo").names)
+
+
+def test_true_verdict_forgives_only_what_a_camera_cannot_tell():
+    """A rectangle declared without symmetry, at its goal but turned half round, passes
+    the image-defined verdict and fails the literal one; turned a quarter, fails both."""
+    from app.image_task import true_verdict
+    from planning.case import Case, ObjectSpec, Workspace
+
+    rect = np.array([[-0.05, -0.03], [0.05, -0.03], [0.05, 0.03], [-0.05, 0.03]])
+    obj = ObjectSpec("r", ("pick_place",), rect, 0.05, 1)
+    goal = np.array([[0.0, -0.5, 0.3]])
+    case = Case(name="r", workspace=Workspace(-0.36, 0.42, -0.76, -0.24), objects=(obj,),
+                start=goal.copy(), goal=goal)
+    half = true_verdict(case, goal + [0.0, 0.0, np.pi])
+    assert half["solved"] and not half["solved_exact_yaw"]
+    assert half["final_errors"]["r"]["dyaw_deg"] < 1e-6
+    assert abs(half["final_errors"]["r"]["dyaw_exact_deg"] - 180.0) < 1e-6
+    quarter = true_verdict(case, goal + [0.0, 0.0, np.pi / 2])
+    assert not quarter["solved"] and not quarter["solved_exact_yaw"]

@@ -114,3 +114,15 @@ def test_heightmap_source_points_back_to_the_image():
     # each pixel's point falls in (or next to, for filled holes) that pixel
     assert np.max(np.abs(rc[:, 0] - rows)) <= 1.5 and np.max(np.abs(rc[:, 1] - cols)) <= 1.5
     assert isinstance(hm, Heightmap) and isinstance(hm.grid, Grid)
+
+
+def test_a_marker_lying_flat_is_an_object():
+    """A 1.5 cm high marker (lower than the seed height) beside a box: two objects."""
+    objs = (ObjectSpec("box", ("pick_place",), _rect(0.10, 0.06), 0.06, 2, (0.85, 0.2, 0.2)),
+            ObjectSpec("marker", ("pick_place",), _rect(0.13, 0.015), 0.015, 2,
+                       (0.2, 0.3, 0.85)))
+    poses = np.array([[-0.10, -0.5, 0.2], [0.12, -0.55, -0.4]])
+    res = perceive(render_prisms(objs, poses))
+    assert len(res.objects) == 2
+    heights = sorted(o.height for o in res.objects)
+    assert abs(heights[0] - 0.015) < 0.004 and abs(heights[1] - 0.06) < 0.004
