@@ -132,6 +132,31 @@ def _check_image_flags(args: argparse.Namespace) -> None:
         check_positive(args.push_only_above, "--push-only-above")
 
 
+def _prepare_image_task(args, config, case, out: Path, recorder: RunRecorder, console):
+    """:func:`app.image_task.prepare_image_task`; when it fails (frames that make no case,
+    a robot fault while capturing) the run directory still gets its ``summary.json``."""
+    from app.image_task import prepare_image_task
+    from robot.errors import RobotFault
+
+    try:
+        with console.status(f"{case.name}: building the case from the start and goal frames"):
+            return prepare_image_task(args, config, case, out, recorder, _segmenter(args, config))
+    except (BadInputError, RobotFault) as exc:
+        reason = "robot_fault" if isinstance(exc, RobotFault) else "case_build_failed"
+        message = f"{type(exc).__name__}: {exc.one_line()}"
+        if reason == "robot_fault":
+            recorder.event("error", step=0, reason=reason, message=message)
+        recorder.event("stop", reason=reason, solved=False)
+        recorder.write_summary({"robot": args.robot, "case": case.name, "planner": args.planner,
+                                "perception": args.perception, "replan": args.replan,
+                                "solved": False, "actions": 0, "robot_time_s": 0.0,
+                                "plan_time_s": 0.0, "perception_time_s": 0.0,
+                                "final_errors": {}, "stop_reason": reason, "seed": args.seed,
+                                "error": message})
+        recorder.close()
+        raise
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from robot.registry import create_robot
 
@@ -162,9 +187,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                        **details)
     verdict = None
     if image_task:
-        from app.image_task import prepare_image_task
-        with console.status(f"{case.name}: building the case from the start and goal frames"):
-            task = prepare_image_task(args, config, case, out, recorder, _segmenter(args, config))
+        task = _prepare_image_task(args, config, case, out, recorder, console)
         robot, case, verdict = task.robot, task.case, task.verdict
         console.print(task.describe())
     else:
@@ -187,8 +210,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     finally:
         status.stop()
         recorder.close()
-    verdict = "SOLVED" if summary["solved"] else f"NOT SOLVED ({summary['stop_reason']})"
-    console.print(f"{verdict}: {summary['actions']} actions, robot time "
+    if summary["solved"]:
+        headline = "SOLVED"
+    elif summary.get("perceived_solved"):
+        headline = "NOT SOLVED (the loop saw the goal; the true objects are not all at it)"
+    else:
+        headline = f"NOT SOLVED ({summary['stop_reason']})"
+    console.print(f"{headline}: {summary['actions']} actions, robot time "
                   f"{summary['robot_time_s']:.1f} s, planning {summary['plan_time_s']:.1f} s, "
                   f"perception {summary['perception_time_s']:.1f} s")
     if summary.get("error"):

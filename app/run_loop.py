@@ -43,7 +43,7 @@ from robot.errors import RobotFault
 ONLINE_PLANNERS = frozenset({"pmmr"})
 
 STOP_REASONS = ("solved", "max_actions", "no_plan", "not_solved", "robot_fault",
-                "perception_failed", "interrupted")
+                "perception_failed", "interrupted", "case_build_failed")
 
 
 class StateObserver(Protocol):

@@ -113,8 +113,13 @@ def test_goal_frame_that_does_not_match_is_bad_input_and_recorded(tmp_path, caps
     assert main(["run", "--robot", "sim", "--case", "gen_4_a", "--goal-frame", str(goal),
                  "--no-images", "--out", str(out)]) == 2
     assert "objects in the start frame" in capsys.readouterr().err
-    errors = [e for e in _events(out) if e["event"] == "error"]
+    events = _events(out)
+    errors = [e for e in events if e["event"] == "error"]
     assert errors and errors[0]["reason"] == "case_build_failed"
+    assert events[-1]["event"] == "stop"
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["stop_reason"] == "case_build_failed" and not summary["solved"]
+    assert "objects in the start frame" in summary["error"]
 
 
 def test_shapes_from_image_over_the_loopback_sockets(tmp_path):
@@ -145,3 +150,25 @@ def test_true_verdict_forgives_only_what_a_camera_cannot_tell():
     assert abs(half["final_errors"]["r"]["dyaw_exact_deg"] - 180.0) < 1e-6
     quarter = true_verdict(case, goal + [0.0, 0.0, np.pi / 2])
     assert not quarter["solved"] and not quarter["solved_exact_yaw"]
+
+
+def test_goal_frame_on_an_unreachable_ur5e_is_a_recorded_robot_fault(tmp_path):
+    """The real cell's image task without a controller: no case needed, the capture of
+    the start frame fails as a robot fault, and the run directory says so."""
+    import socket
+
+    import yaml
+    from pathlib import Path
+    goal = Path(__file__).resolve().parent / "data" / "frame_pairs" / "rearrange" / "goal"
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))  # bound, never listening: connections are refused
+        config = tmp_path / "cell.yaml"
+        config.write_text(yaml.safe_dump({"ur5e": {"host": "127.0.0.1",
+                                                   "primary_port": s.getsockname()[1],
+                                                   "connect_timeout_s": 1.0}}))
+        out = tmp_path / "run"
+        assert main(["run", "--robot", "ur5e", "--config", str(config), "--goal-frame",
+                     str(goal), "--no-images", "--out", str(out)]) == 3
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["stop_reason"] == "robot_fault" and summary["case"] == "cell"
+    assert "cannot connect to the controller" in summary["error"]
