@@ -127,16 +127,19 @@ def shape_report(built: Case, truth: Case, link: TruthLink) -> dict:
     return out
 
 
-def true_verdict(truth: Case, world_poses: np.ndarray) -> dict:
+def true_verdict(truth: Case, world_poses: np.ndarray, look_alike_iou: float = 0.95
+                 ) -> dict:
     """The true objects at ``world_poses`` against the true goal, as far as images can
     state it.
 
-    A goal image cannot say which of the yaws a camera cannot tell apart is meant (a
-    rectangle, declared without symmetry, turned half round looks the same:
-    :func:`perception.pose_fit.yaw_ambiguities`). So each object is judged against the
-    equivalent of its goal pose nearest to where it ended (``solved``,
-    ``final_errors``); ``solved_exact_yaw`` and ``dyaw_exact_deg`` hold the case's
-    literal goal test, which the image-defined task cannot be held to.
+    A goal image cannot say which of the yaws that look the same is meant (a rectangle,
+    declared without symmetry, turned half round). The yaws that look the same are the
+    rotations under which the true outline overlaps itself by at least
+    ``look_alike_iou`` (:func:`perception.pose_fit.yaw_ambiguities`): the criterion by
+    which the case builder declares a symmetry (``case_building.symmetry_iou``). Each
+    object is judged against the equivalent of its goal pose nearest to where it ended
+    (``solved``, ``final_errors``); ``solved_exact_yaw`` and ``dyaw_exact_deg`` hold the
+    case's literal goal test, which an image-defined task cannot be held to.
     """
     from perception.pose_fit import nearest_equivalent, yaw_ambiguities
 
@@ -144,7 +147,7 @@ def true_verdict(truth: Case, world_poses: np.ndarray) -> dict:
     equivalent_goal = np.array(truth.goal, dtype=float)
     for i, obj in enumerate(truth.objects):
         equivalent_goal[i] = nearest_equivalent(truth.goal[i], obj.polygon, obj.symmetry,
-                                                yaw_ambiguities(obj.polygon),
+                                                yaw_ambiguities(obj.polygon, look_alike_iou),
                                                 float(world_poses[i, 2]))
         d = world_poses[i] - equivalent_goal[i]
         errors[obj.name] = {
@@ -319,7 +322,8 @@ def prepare_image_task(args, config, world: Case, out: Path, recorder, segmenter
     verdict = None
     if link is not None:
         def verdict() -> dict:
-            result = true_verdict(world, task_robot.world_poses())
+            result = true_verdict(world, task_robot.world_poses(),
+                                  config.case_building.symmetry_iou)
             result["shapes"] = report
             result["true_case"] = world.name
             return result
