@@ -90,7 +90,8 @@ class CaseBuildingConfig:
             frames an object's outline changes with what hides it; measured up to 8 for
             the same object seen twice).
         alike_cost: two objects of one frame closer than this look alike: they are
-            paired with their goals by least total travel.
+            paired with their goals by least total travel (identical copies cost under
+            0.5; two bowls of one size whose reds differ visibly cost 2.6).
         speck_area: masks smaller than this (m^2) are noise.
         isolation: a mask smaller than the segmenter's minimum area but larger than
             ``speck_area`` and further than this (m) from every object is a small object
@@ -104,7 +105,7 @@ class CaseBuildingConfig:
     symmetry_iou: float = 0.95
     max_match_cost: float = 15.0
     shape_scale: float = 0.5
-    alike_cost: float = 3.0
+    alike_cost: float = 1.5
     speck_area: float = 1.5e-4
     isolation: float = 0.02
     max_separation: float = 0.002

@@ -88,7 +88,7 @@ def _groups(cost: np.ndarray, limit: float) -> list[list[int]]:
 
 def pair_objects(starts: list[ShapeEstimate], goals: list[ShapeEstimate],
                  weights: MatchWeights = MatchWeights(), shape_scale: float = 0.5,
-                 alike_cost: float = 3.0) -> Pairing:
+                 alike_cost: float = 1.5) -> Pairing:
     """Pair ``starts`` with ``goals`` (same length; see the module docstring)."""
     cost = cost_matrix(starts, goals, weights, shape_scale)
     rows, cols = linear_sum_assignment(cost)

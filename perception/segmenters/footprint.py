@@ -78,6 +78,8 @@ class FootprintSegmenter:
         regions: thresholds of the image-space step.
         absorb_pixels: high heightmap pixels of no object join the object they touch, up
             to this many pixels away.
+        seal_pixels: holes are filled as if the outline were grown by this many pixels
+            (and shrunk back): a thin rim broken by a pixel still encloses its inside.
         close_radius: radius of the closing through unknown pixels (m).
         min_piece_fraction: pieces of a footprint smaller than this share of its largest
             piece are dropped (stray points).
@@ -113,6 +115,7 @@ class FootprintSegmenter:
 
     regions: ImageRegionParams = field(default_factory=ImageRegionParams)
     absorb_pixels: int = 3
+    seal_pixels: int = 2
     close_radius: float = 0.008
     min_piece_fraction: float = 0.1
     contain_fraction: float = 0.6
@@ -230,11 +233,11 @@ class FootprintSegmenter:
                                                                     connectivity=8)
                 if n2 > 2:   # still apart (visible table between): keep the largest piece
                     m = lab2 == 1 + int(np.argmax(st2[1:, cv2.CC_STAT_AREA]))
-        return fill_holes(m)
+        return _fill_sealed_holes(m, _disk(self.seal_pixels))
 
     def _fill_concavities(self, masks: list[np.ndarray], hm) -> list[np.ndarray]:
-        """Step 4b of the module docstring: low visible pixels in a footprint's convex hull
-        or within ``grow_distance`` of it, connected to it, whose chromaticity
+        """Step 4b of the module docstring: visible pixels of no object in a footprint's
+        convex hull or within ``grow_distance`` of it, connected to it, whose chromaticity
         (``rgb / (r + g + b)``, which shading leaves alone) is the object's rather than the
         table's, join it. Dark pixels and dark objects (mean RGB under ``min_brightness``)
         have no reliable chromaticity and are left out."""
@@ -253,12 +256,18 @@ class FootprintSegmenter:
         grow_px = int(round(self.grow_distance / hm.grid.pixel_size))
         near = _disk(grow_px)
         out = []
-        for full in masks:
+        for k, full in enumerate(masks):
             win = _window(full, grow_px + 2)
             m, valid = full[win], hm.valid[win]
+            others = np.zeros(m.shape, bool)
+            for j, o in enumerate(masks):
+                if j != k:
+                    others |= o[win]
             seen = m & valid & bright[win]
+            # candidates: seen pixels of no object (table-level, or dropped between the
+            # height thresholds, like the floor of a bowl as thick as min_height)
             cand = ((_hull_mask(m) | cv2.dilate(m.astype(np.uint8), near).astype(bool))
-                    & ~m & low[win] & bright[win])
+                    & ~m & ~others & valid & bright[win])
             if cand.sum() < 10 or seen.sum() < 0.5 * (m & valid).sum():
                 out.append(full)
                 continue
@@ -273,7 +282,7 @@ class FootprintSegmenter:
             touching = np.unique(comp[ring & take])
             add = np.isin(comp, touching[touching > 0])
             grown = full.copy()
-            grown[win] = fill_holes(m | add)
+            grown[win] = _fill_sealed_holes(m | add, _disk(self.seal_pixels))
             out.append(grown)
         return out
 
@@ -337,10 +346,13 @@ class FootprintSegmenter:
         grad = np.max(np.stack([cv2.morphologyEx(lab[..., c], cv2.MORPH_GRADIENT, k3)
                                 for c in (1, 2)]), axis=0)
         edges = grad > self.color_edge
+        high = np.nan_to_num(height, nan=0.0) > self.regions.min_height
         out = []
         min_px = self.min_part_area / (pixel_size * pixel_size)
         for m in masks:
-            core = (m & ~edges).astype(np.uint8)
+            # parts are the object's own surfaces: what lies at table height inside a
+            # footprint (the floor of a bowl, a filled hole) is no part
+            core = (m & ~edges & high).astype(np.uint8)
             n, parts, stats, _ = cv2.connectedComponentsWithStats(core, connectivity=4)
             big = [p for p in range(1, n) if stats[p, cv2.CC_STAT_AREA]
                    >= max(min_px, self.min_part_fraction * m.sum())]
@@ -368,6 +380,16 @@ def _closed_fill(mask: np.ndarray, kernel: np.ndarray) -> np.ndarray:
     footprint from pieces that almost close a ring."""
     d = fill_holes(cv2.dilate(mask.astype(np.uint8), kernel).astype(bool))
     return cv2.erode(d.astype(np.uint8), kernel).astype(bool) | mask
+
+
+def _fill_sealed_holes(mask: np.ndarray, kernel: np.ndarray) -> np.ndarray:
+    """``mask`` with its holes filled, counting as holes also the regions that a gap
+    narrower than ``kernel`` lets out (a thin rim broken by a pixel): the holes of the
+    mask grown by ``kernel``, grown back by it. Unlike a closing, it adds nothing to the
+    outline's outside (no fillets in concave corners)."""
+    k = kernel.astype(np.uint8)
+    core = _enclosed(cv2.dilate(mask.astype(np.uint8), k).astype(bool))
+    return fill_holes(mask) | cv2.dilate(core.astype(np.uint8), k).astype(bool)
 
 
 def _enclosed(mask: np.ndarray) -> np.ndarray:
