@@ -10,6 +10,7 @@ import argparse
 from pathlib import Path
 
 from app.exit_codes import EXIT_OK
+from app.options import add_push_only_options
 from perception.config import SEGMENTERS
 
 
@@ -21,11 +22,7 @@ def add_parser(csub) -> argparse.ArgumentParser:
     c.add_argument("goal_frame", metavar="GOAL_FRAME", help="the goal arrangement, likewise")
     c.add_argument("--out", required=True, help="case file to write (.yaml)")
     c.add_argument("--name", default=None, help="case name (default: the output file's stem)")
-    c.add_argument("--push-only", default="",
-                   help="comma-separated object names (obj0, obj1, ...) to make push-only")
-    c.add_argument("--push-only-above", type=float, default=None, metavar="M2",
-                   help="footprint area (m^2) above which an object is push-only "
-                   "(default: case_building.push_only_above of the configuration, 0.02)")
+    add_push_only_options(c)
     c.add_argument("--segmenter", default=SEGMENTERS[0], choices=SEGMENTERS,
                    help="mask source (default: footprint)")
     c.add_argument("--workspace", type=float, nargs=4, metavar=("X0", "X1", "Y0", "Y1"),
@@ -42,7 +39,7 @@ def cmd_from_frames(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.table import Table
 
-    from app.options import config_from
+    from app.options import config_from, push_only_names
     from perception.case_builder import build_case
     from perception.frame_io import load_frame
     from perception.segmenters import create_segmenter
@@ -61,7 +58,7 @@ def cmd_from_frames(args: argparse.Namespace) -> int:
         x0, x1, y0, y1 = args.workspace
         if not (x0 < x1 and y0 < y1):
             raise BadInputError("needs X0 < X1 and Y0 < Y1", field="--workspace")
-    push_only = tuple(n.strip() for n in args.push_only.split(",") if n.strip())
+    push_only = push_only_names(args.push_only)
     start = load_frame(args.start_frame)
     goal = load_frame(args.goal_frame)
     segmenter = create_segmenter(args.segmenter, config=config.perception)

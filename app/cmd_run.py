@@ -12,7 +12,12 @@ from pathlib import Path
 from rich.console import Console
 
 from app.exit_codes import EXIT_NOT_SOLVED, EXIT_OK, EXIT_ROBOT_FAULT
-from app.options import check_positive, config_from, planner_options
+from app.options import (
+    add_push_only_options,
+    check_positive,
+    config_from,
+    planner_options,
+)
 from app.run_loop import Episode, RgbdObserver, RunSettings, TruthObserver
 from app.run_record import RunRecorder
 from perception.config import SEGMENTERS
@@ -53,11 +58,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    "case's goal; the planner and perception never read the case's polygons, "
                    "names or poses (only its primitives and tolerance, as a user would label "
                    "them); verdict and errors use the true geometry")
-    p.add_argument("--push-only", default="",
-                   help="with --goal-frame: built objects (obj0, obj1, ...) to make push-only")
-    p.add_argument("--push-only-above", type=float, default=None, metavar="M2",
-                   help="with --goal-frame: footprint area (m^2) above which a built object "
-                   "is push-only (default: the configuration's case_building.push_only_above)")
+    add_push_only_options(p, prefix="with --goal-frame: ")
     p.add_argument("--segmenter", default=SEGMENTERS[0], choices=SEGMENTERS,
                    help="segmenter of --perception rgbd (default: footprint)")
     p.add_argument("--replan", default="every", choices=("every", "never"),

@@ -254,6 +254,7 @@ def prepare_image_task(args, config, world: Case, out: Path, recorder, segmenter
     Raises:
         CaseBuildError: the frames do not make a case (recorded as an ``error`` event).
     """
+    from app.options import push_only_names
     from app.render import render_built_case
     from perception.case_builder import build_case
     from perception.errors import CaseBuildError
@@ -279,7 +280,7 @@ def prepare_image_task(args, config, world: Case, out: Path, recorder, segmenter
         truth = world.n > 0 and isinstance(robot, GroundTruth)
         true_start = np.asarray(robot.true_poses(), dtype=float) if truth else None
         workspace = world.workspace.bounds if world.n else config.cell.workspace
-        push_only = tuple(n.strip() for n in (args.push_only or "").split(",") if n.strip())
+        push_only = push_only_names(args.push_only)
         name = f"{world.name}_from_images" if world.n else "from_images"
         try:
             built = build_case(start_frame, goal_frame, name=name, segmenter=segmenter,

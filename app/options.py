@@ -8,6 +8,22 @@ from planning.errors import BadInputError
 from planning.planners import PlannerOptions, check_options
 
 
+def add_push_only_options(p: argparse.ArgumentParser, prefix: str = "") -> None:
+    """``--push-only NAMES`` and ``--push-only-above M2``: which objects of a case built
+    from frames may only be pushed (help texts start with ``prefix``)."""
+    p.add_argument("--push-only", default="",
+                   help=f"{prefix}comma-separated built objects (obj0, obj1, ...) to make "
+                   "push-only")
+    p.add_argument("--push-only-above", type=float, default=None, metavar="M2",
+                   help=f"{prefix}footprint area (m^2) above which a built object is push-only "
+                   "(default: case_building.push_only_above of the configuration, 0.02)")
+
+
+def push_only_names(text: str) -> tuple[str, ...]:
+    """The names of ``--push-only``."""
+    return tuple(n.strip() for n in (text or "").split(",") if n.strip())
+
+
 def check_positive(value, flag: str, allow_zero: bool = False) -> None:
     """Reject a non-positive numeric flag with a one-line error naming it."""
     if value is None:
