@@ -28,6 +28,7 @@ SWEEP = [
     ("regions.min_height", 0.006, 0.010), ("regions.core_height", 0.015, 0.025),
     ("regions.jump_rel", 0.02, 0.03), ("regions.jump_abs", 0.008, 0.016),
     ("regions.jump_radius", 1, 3), ("regions.min_seed_pixels", 50, 150),
+    ("regions.seed_erosion", 1, 3),
     ("close_radius", 0.006, 0.012), ("contain_fraction", 0.5, 0.7),
     ("rim_table_fraction", 0.07, 0.13), ("fragment_table_fraction", 0.03, 0.08),
     ("table_color_margin", 0.02, 0.035), ("grow_distance", 0.02, 0.04),

@@ -16,7 +16,9 @@ depth jumps (one in front of the other) or where only table-level pixels join th
 3. Seeds: 4-connected regions of object pixels outside the bands and higher than
    ``core_height`` (smoothed depth makes the table between two close objects read a
    centimetre high; requiring a core keeps such bridges from joining them), of at least
-   ``min_seed_pixels``.
+   ``min_seed_pixels`` and with a part thicker than about ``2 seed_erosion`` pixels (a
+   thin strip, like a bowl's near rim cut off by the depth steps on both its sides,
+   seeds nothing: it is flooded from its object).
 4. Every object pixel joins a seed by a marker-based watershed on the depth gradient
    (pixels flood from the seeds across the smallest depth changes first); object
    regions that hold no seed (a marker lying flat, lower than ``core_height``) are
@@ -44,6 +46,8 @@ class ImageRegionParams:
         jump_abs, jump_rel: a depth span over the window larger than
             ``max(jump_abs, jump_rel * depth)`` (m) marks an occlusion band.
         min_seed_pixels: smallest seed (image pixels).
+        seed_erosion: a core region seeds only when something of it survives an erosion
+            by this many pixels (strips narrower than about twice that seed nothing).
         noise_k: depth noise ``sigma = noise_k * depth^2`` (1/m).
         min_height_sigmas, core_height_sigmas: the height thresholds are at least this
             many ``sigma``.
@@ -56,6 +60,7 @@ class ImageRegionParams:
     jump_abs: float = 0.012
     jump_rel: float = 0.025
     min_seed_pixels: int = 80
+    seed_erosion: int = 2
     noise_k: float = 0.0025
     min_height_sigmas: float = 3.0
     core_height_sigmas: float = 6.0
@@ -94,8 +99,14 @@ def image_regions(depth: np.ndarray, height: np.ndarray, on_table: np.ndarray,
     band = occlusion_bands(depth, valid, params.jump_radius, params.jump_abs, params.jump_rel)
     core = obj & ~band & (h > np.maximum(params.core_height, params.core_height_sigmas * sigma))
     n, seeds, stats, _ = cv2.connectedComponentsWithStats(core.astype(np.uint8), connectivity=4)
+    # a core region seeds only if it has a thick part: a thin strip on its own (a bowl's
+    # near rim between two depth steps) seeds nothing, the flood reaches it from the
+    # object it belongs to; a thin part of a thick region (a drill's handle) stays in it
+    k = 2 * params.seed_erosion + 1
+    thick = cv2.erode(core.astype(np.uint8), np.ones((k, k), np.uint8)).astype(bool)
+    thick_px = np.bincount(seeds[thick], minlength=n)
     big = np.zeros(n, dtype=bool)
-    big[1:] = stats[1:, cv2.CC_STAT_AREA] >= params.min_seed_pixels
+    big[1:] = (stats[1:, cv2.CC_STAT_AREA] >= params.min_seed_pixels) & (thick_px[1:] > 0)
     markers = np.where(big[seeds], seeds, 0).astype(np.int32)
     # object regions without a seed: low objects of their own
     n2, regions, stats2, _ = cv2.connectedComponentsWithStats(obj.astype(np.uint8),
