@@ -156,3 +156,17 @@ def signed_area(vertices: np.ndarray) -> float:
     """Shoelace area in m^2: positive for counter-clockwise vertex order."""
     x, y = vertices[:, 0], vertices[:, 1]
     return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def se2_compose(a: Sequence[float], b: Sequence[float]) -> np.ndarray:
+    """``a ∘ b`` for SE(2) poses ``[x, y, yaw]`` (m, rad): ``[a_xy + R(a_yaw) b_xy,
+    a_yaw + b_yaw]``, yaw wrapped; e.g. an object frame ``b`` given in frame ``a``."""
+    c, s = np.cos(a[2]), np.sin(a[2])
+    return np.array([a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1],
+                     float(wrap_angle(a[2] + b[2]))])
+
+
+def se2_inverse(a: Sequence[float]) -> np.ndarray:
+    """The SE(2) inverse of ``a`` ``[x, y, yaw]``: ``se2_compose(a, se2_inverse(a)) = 0``."""
+    c, s = np.cos(a[2]), np.sin(a[2])
+    return np.array([-(c * a[0] + s * a[1]), s * a[0] - c * a[1], -float(a[2])])

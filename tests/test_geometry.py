@@ -144,3 +144,16 @@ def test_object_footprint_memo_is_exact_and_not_pickled():
     clone = pickle.loads(pickle.dumps(spec))
     assert "_footprint_cache" not in clone.__dict__
     assert clone.footprint([0.1, 0.2, 0.3]).equals_exact(a, 0.0)
+
+
+def test_se2_compose_and_inverse():
+    from planning.geometry import se2_compose, se2_inverse, transform_vertices
+    a = np.array([0.3, -0.2, 2.5])
+    b = np.array([0.05, 0.01, -1.0])
+    ab = se2_compose(a, b)
+    # placing a polygon at b, then the result at a, is placing it at a o b
+    poly = np.array([[0.01, 0.0], [0.0, 0.02], [-0.01, -0.01]])
+    assert np.allclose(transform_vertices(transform_vertices(poly, b), a),
+                       transform_vertices(poly, ab))
+    assert np.allclose(se2_compose(a, se2_inverse(a)), 0.0, atol=1e-12)
+    assert np.allclose(se2_compose(se2_inverse(ab), ab), 0.0, atol=1e-12)

@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 
 from app.cli import main
-from app.image_task import compose, inverse, link_to_truth
+from app.truth_link import link_to_truth
 from planning.case_io import load_case, resolve_case
+from planning.geometry import se2_compose as compose
+from planning.geometry import se2_inverse as inverse
 
 #: The built footprints against the true ones on the simulator's clean frames.
 MIN_START_IOU = 0.85
@@ -136,7 +138,7 @@ def test_shapes_from_image_over_the_loopback_sockets(tmp_path):
 def test_true_verdict_forgives_only_what_a_camera_cannot_tell():
     """A rectangle declared without symmetry, at its goal but turned half round, passes
     the image-defined verdict and fails the literal one; turned a quarter, fails both."""
-    from app.image_task import true_verdict
+    from app.truth_link import true_verdict
     from planning.case import Case, ObjectSpec, Workspace
 
     rect = np.array([[-0.05, -0.03], [0.05, -0.03], [0.05, 0.03], [-0.05, 0.03]])
@@ -156,9 +158,9 @@ def test_goal_frame_on_an_unreachable_ur5e_is_a_recorded_robot_fault(tmp_path):
     """The real cell's image task without a controller: no case needed, the capture of
     the start frame fails as a robot fault, and the run directory says so."""
     import socket
+    from pathlib import Path
 
     import yaml
-    from pathlib import Path
     goal = Path(__file__).resolve().parent / "data" / "frame_pairs" / "rearrange" / "goal"
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))  # bound, never listening: connections are refused
