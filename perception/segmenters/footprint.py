@@ -94,12 +94,16 @@ class FootprintSegmenter:
             table's and further than ``table_color_margin`` from the table's (shadows
             keep the table's chromaticity); pixels and objects darker than
             ``min_brightness`` (mean of R, G, B in 0..255) take no part.
-        rim_tolerance, rim_table_fraction: merge two objects whose tops are as high
-            (within ``max(rim_tolerance, 15 %)``, m) and whose joint convex hull shows at
-            most this share of visible table (the two sides of one rim).
-        fragment_fraction, fragment_table_fraction: a piece smaller than this share of
-            its neighbour joins it, whatever its height, when their joint convex hull
-            shows at most this share of visible table (a sliver of a bowl's outer wall).
+        rim_tolerance, rim_table_fraction, rim_hull_fill: merge two objects whose tops
+            are as high (within ``max(rim_tolerance, 15 %)``, m), whose joint convex hull
+            shows at most ``rim_table_fraction`` of visible table and whose own hulls
+            fill at least ``rim_hull_fill`` of it (the two sides of one rim tile it; two
+            objects side by side in each other's shadow do not).
+        fragment_fraction, fragment_area, fragment_table_fraction: a piece smaller than
+            this share of its neighbour and than ``fragment_area`` (m^2) joins it,
+            whatever its height, when their joint convex hull shows at most this share of
+            visible table (a sliver of a bowl's outer wall; a small object standing in
+            a big one's shadow is larger than a sliver).
         color_edge: chroma difference (CIE a*, b*; 3x3 gradient) that bounds a colour
             part (lightness is left out: shading changes it within one object).
         uniform_color: largest a*/b* standard deviation of a part that counts as uniform.
@@ -130,8 +134,10 @@ class FootprintSegmenter:
     grow_distance: float = 0.03
     rim_tolerance: float = 0.015
     rim_table_fraction: float = 0.10
+    rim_hull_fill: float = 0.78
     fragment_fraction: float = 0.25
     fragment_table_fraction: float = 0.05
+    fragment_area: float = 1e-3
     min_area: float = 5e-4
     max_area: float = 0.25
     min_on_table: float = 0.5
@@ -176,7 +182,7 @@ class FootprintSegmenter:
             if m.any():
                 masks.append(m)
         masks = self._fill_concavities(masks, hm)
-        masks = self._merge(masks, hm.height, r_px)
+        masks = self._merge(masks, hm.height, r_px, grid.pixel_size)
         masks = self._split_colors(masks, hm.color, grid.pixel_size, hm.height)
         table = self._table_mask(view)
         out = []
@@ -286,9 +292,10 @@ class FootprintSegmenter:
             out.append(grown)
         return out
 
-    def _merge(self, masks: list[np.ndarray], height: np.ndarray, r_px: int
-               ) -> list[np.ndarray]:
+    def _merge(self, masks: list[np.ndarray], height: np.ndarray, r_px: int,
+               pixel_size: float) -> list[np.ndarray]:
         """Step 5 of the module docstring, until no pair merges."""
+        px_area = pixel_size * pixel_size
         masks = list(masks)
         h = np.nan_to_num(height, nan=np.inf)
         table = h < self.regions.min_height        # visible table (unknown is +inf)
@@ -317,11 +324,17 @@ class FootprintSegmenter:
                     if not (inside or closes):
                         ta, tb = top(masks[i]), top(masks[j])
                         level = abs(ta - tb) <= max(self.rim_tolerance, 0.15 * max(ta, tb))
-                        fragment = small.sum() < self.fragment_fraction * big.sum()
+                        fragment = (small.sum() < self.fragment_fraction * big.sum()
+                                    and small.sum() * px_area < self.fragment_area)
                         if level or fragment:
                             hull = _hull_mask(a | b)
                             share = self.rim_table_fraction if level else self.fragment_table_fraction
                             same_rim = (tab & hull).sum() <= share * hull.sum()
+                            if same_rim and level and not fragment:
+                                # the two sides of one rim tile their joint hull; two
+                                # objects side by side leave the space between them
+                                tiled = (_hull_mask(a).sum() + _hull_mask(b).sum()) / hull.sum()
+                                same_rim = tiled >= self.rim_hull_fill
                     if inside or closes or same_rim:
                         merged = np.zeros_like(masks[i])
                         merged[win] = _closed_fill(a | b, k)

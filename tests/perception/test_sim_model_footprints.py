@@ -1,6 +1,6 @@
-"""Footprints of non-prismatic objects in simulator frames: a bowl seen from the side of
-the image (its near rim, cut off by depth steps on both sides, must not become an object
-or leave the footprint open), a cylinder and a box, without a case."""
+"""Footprints in simulator frames without a case: a bowl seen from the side of the image
+(its near rim, cut off by depth steps on both sides, must not become an object or leave
+the footprint open), a cylinder and a box; a small object in a bigger one's shadow."""
 from __future__ import annotations
 
 import numpy as np
@@ -48,3 +48,14 @@ def test_bowls_at_the_edge_of_the_view_are_whole(seed):
         best = max(footprint_iou(shape.polygon, shape.pose, t.polygon, p)
                    for t, p in zip(case.objects, truth))
         assert best >= MIN_IOU, (shape.pose, best)
+
+
+def test_a_small_object_in_a_big_ones_shadow_stays_apart():
+    """The packaged gen_8_a at its goal: a star beside a taller convex object, their
+    gap in the convex one's occlusion shadow; without a case, eight objects."""
+    from planning.case_io import resolve_case
+    from robot.registry import capture_arrangement
+    case = resolve_case("gen_8_a")
+    frame, _ = capture_arrangement("sim", case, case.goal)
+    result = perceive(frame, None, strict=False, workspace=case.workspace.bounds)
+    assert len(result.objects) == case.n
