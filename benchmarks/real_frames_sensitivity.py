@@ -33,6 +33,7 @@ SWEEP = [
     ("rim_table_fraction", 0.07, 0.13), ("rim_hull_fill", 0.72, 0.84),
     ("fragment_table_fraction", 0.03, 0.08), ("fragment_area", 7e-4, 1.5e-3),
     ("table_color_margin", 0.02, 0.035), ("grow_distance", 0.02, 0.04),
+    ("min_fill_area", 5e-5, 2e-4),
     ("min_area", 4e-4, 6e-4),
 ]
 

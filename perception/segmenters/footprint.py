@@ -93,7 +93,8 @@ class FootprintSegmenter:
             chromaticity (``rgb / sum``) is closer to the object's median than to the
             table's and further than ``table_color_margin`` from the table's (shadows
             keep the table's chromaticity); pixels and objects darker than
-            ``min_brightness`` (mean of R, G, B in 0..255) take no part.
+            ``min_brightness`` (mean of R, G, B in 0..255) take no part; a patch smaller
+            than ``min_fill_area`` (m^2) is the foot of a wall and stays out.
         rim_tolerance, rim_table_fraction, rim_hull_fill: merge two objects whose tops
             are as high (within ``max(rim_tolerance, 15 %)``, m), whose joint convex hull
             shows at most ``rim_table_fraction`` of visible table and whose own hulls
@@ -132,6 +133,7 @@ class FootprintSegmenter:
     table_color_margin: float = 0.025
     min_brightness: float = 40.0
     grow_distance: float = 0.03
+    min_fill_area: float = 1e-4
     rim_tolerance: float = 0.015
     rim_table_fraction: float = 0.10
     rim_hull_fill: float = 0.78
@@ -260,6 +262,7 @@ class FootprintSegmenter:
             return masks
         table_c = np.median(chroma[table_px], axis=0)
         grow_px = int(round(self.grow_distance / hm.grid.pixel_size))
+        px_area = hm.grid.pixel_size ** 2
         near = _disk(grow_px)
         out = []
         for k, full in enumerate(masks):
@@ -283,10 +286,15 @@ class FootprintSegmenter:
             d_tab = np.linalg.norm(c_win[cand] - table_c, axis=1)
             take = np.zeros(m.shape, bool)
             take[cand] = (d_tab > self.table_color_margin) & (d_obj < d_tab)
-            n, comp = cv2.connectedComponents(take.astype(np.uint8), connectivity=8)
+            n, comp, cstats, _ = cv2.connectedComponentsWithStats(take.astype(np.uint8),
+                                                                  connectivity=8)
             ring = cv2.dilate(m.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
             touching = np.unique(comp[ring & take])
-            add = np.isin(comp, touching[touching > 0])
+            # a few pixels along the outline are the foot of a wall, not a floor or a
+            # lower wall seen at table height: they would only blur the outline
+            touching = [t for t in touching if t > 0
+                        and cstats[t, cv2.CC_STAT_AREA] * px_area >= self.min_fill_area]
+            add = np.isin(comp, touching)
             grown = full.copy()
             grown[win] = _fill_sealed_holes(m | add, _disk(self.seal_pixels))
             out.append(grown)
