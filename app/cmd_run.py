@@ -1,7 +1,7 @@
 """``remp-app run --robot sim|...``: the percept-plan-act loop on a robot backend.
 
 Exit codes: 0 solved, 1 ran but not solved (out of actions, no plan, interrupted),
-2 bad input, 3 robot fault.
+2 bad input, 3 robot fault (one that is never retried, or one recovery gave up on).
 """
 from __future__ import annotations
 
@@ -75,6 +75,11 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--no-images", action="store_true",
                    help="skip the per-step pictures and the GIF")
     p.add_argument("--config", default=None, help="YAML configuration file")
+    p.add_argument("--inject", default=None, metavar="KIND@N[,...]|random:P",
+                   help="inject faults (sim: suction_miss, drop, nudge; ur5e-loopback: "
+                   "suction_miss, nudge, protective_stop, disconnect) during the N-th action "
+                   "attempt, or each attempt with probability P, seeded by --seed; the loop "
+                   "recovers as configured in the recovery: section")
     p.add_argument("--resume", default=None, metavar="RUN_DIR",
                    help="go on with a run that was killed: re-observe, then plan and act from "
                    "there; the actions its events.jsonl records as finished are never run "
@@ -182,7 +187,15 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     config = config_from(args)
     if args.resume:
+        if args.inject:
+            raise BadInputError("a resumed run injects no faults", field="--inject")
         return _resume(args, config)
+    inject = None
+    if args.inject:
+        from app.fault_injection import check_kinds, parse_inject
+        from robot.registry import injectable_kinds
+        inject = parse_inject(args.inject)
+        check_kinds(inject, args.robot, injectable_kinds(args.robot))
     check_positive(args.max_actions, "--max-actions")
     _planner_defaults(args)
     options = planner_options(args, config)
@@ -229,9 +242,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         console.log(text)
 
     try:
+        injector = None
+        if inject is not None:
+            from app.fault_injection import Injector
+            injector = Injector(inject, robot, args.seed)
         episode = Episode(robot, case, settings, _observer(args, config), recorder,
                           config.robot_time, on_step=on_step, draw_steps=not args.no_images,
-                          verdict=verdict)
+                          verdict=verdict, recovery=config.recovery, injector=injector)
         summary = episode.run()
     finally:
         status.stop()
@@ -254,7 +271,11 @@ def _report(summary: dict, out: Path, args: argparse.Namespace, console: Console
         console.print(f"remp-app: error: {summary['error']}")
     console.print(f"wrote {out}/summary.json, events.jsonl"
                   + ("" if args.no_images else ", steps/, run.gif"))
-    if summary["stop_reason"] == "robot_fault":
+    faults = summary.get("faults") or {}
+    if faults.get("count"):
+        kinds = ", ".join(f"{k} {n}" for k, n in sorted(faults["by_kind"].items()))
+        console.print(f"faults: {faults['count']} ({kinds}), {faults['recovered']} recovered")
+    if summary["stop_reason"] in ("robot_fault", "recovery_failed"):
         return EXIT_ROBOT_FAULT
     return EXIT_OK if summary["solved"] else EXIT_NOT_SOLVED
 
@@ -295,7 +316,8 @@ def _resume(args: argparse.Namespace, config) -> int:
     try:
         episode = Episode(robot, case, settings, _observer(args, config), recorder,
                           config.robot_time, on_step=console.log,
-                          draw_steps=not args.no_images, resume=point)
+                          draw_steps=not args.no_images, resume=point,
+                          recovery=config.recovery)
         summary = episode.run()
     finally:
         recorder.close()

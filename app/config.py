@@ -29,6 +29,13 @@ safety:                # robot.ur.envelope.SafetyEnvelope: every program is chec
   box: [-0.95, 0.95, -0.95, 0.95, -0.05, 1.0]   # m, cup tip: x_min x_max y_min y_max z_min z_max
   min_tool_height: 0.0   # m above the table
   max_tool_speed: 1.0    # m/s (also max_tool_accel m/s^2, max_joint_speed rad/s)
+recovery:              # app.recovery.RecoveryPolicy: what the run loop does after a fault
+  retries_per_action: 2
+  retries_per_run: 10
+  backoff_s: 0.5         # s, doubled per retry up to backoff_max_s
+  protective_stop_wait_s: 5.5
+  reconnect_timeout_s: 60
+  off_pose_m: 0.02       # m (and off_pose_deg): farther off is an off_pose fault
 ```
 
 Command-line flags override the file. Unknown sections or fields are errors that
@@ -43,6 +50,7 @@ from typing import Any
 
 import yaml
 
+from app.recovery import RecoveryPolicy
 from perception.config import CaseBuildingConfig, PerceptionConfig
 from planning.case import PAPER_WORKSPACE
 from planning.cell_layout import OBSERVE_CAMERA_HEIGHT
@@ -101,6 +109,7 @@ class AppConfig:
     case_building: CaseBuildingConfig = field(default_factory=CaseBuildingConfig)
     cell: CellConfig = field(default_factory=CellConfig)
     safety: SafetyEnvelope = field(default_factory=SafetyEnvelope)
+    recovery: RecoveryPolicy = field(default_factory=RecoveryPolicy)
 
 
 #: Share of the envelope's ``max_tool_speed`` the time model's transits may use (the
@@ -252,4 +261,6 @@ def _read_config(path: str | Path | None) -> AppConfig:
                      case_building=_section(config.case_building, raw.get("case_building"),
                                             source, "case_building"),
                      cell=_section(config.cell, raw.get("cell"), source, "cell"),
-                     safety=_section(config.safety, raw.get("safety"), source, "safety"))
+                     safety=_section(config.safety, raw.get("safety"), source, "safety"),
+                     recovery=_section(config.recovery, raw.get("recovery"), source,
+                                       "recovery"))

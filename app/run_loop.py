@@ -12,11 +12,21 @@ One episode on one :class:`robot.interface.Robot`:
    when the rest of its previous plan, started from the observed poses, no longer
    solves the case in exact geometry (true footprints, every push swept at 1 mm);
    online planners (PMMR) search again after every action, the paper's protocol;
-5. execute, record, go to 2.
+5. execute, record, observe again and verify: an object observed farther than the
+   ``recovery.off_pose_*`` tolerances from where the robot believes it is (a slip, a
+   nudge, a seal that gripped nothing) is an ``off_pose`` fault, and the loop plans again
+   from what it sees (with either ``replan`` mode); go to 3.
+
+Faults: a robot fault during an action or an observation is classified and, when its
+kind is recoverable, recovered (:mod:`app.recovery`: stop, cup off, retreat, unlock a
+protective stop, reconnect), after which the loop re-observes and plans from what it
+sees; the failed action is not counted as executed. Every fault and every recovery
+attempt is an event. ``--inject`` faults are armed attempt by attempt
+(:mod:`app.fault_injection`).
 
 Everything is written to the run directory as it happens (:class:`app.run_record.RunRecorder`);
-on a robot fault, a perception failure or Ctrl-C the robot is stopped and the summary is
-still written with its stop reason.
+on a fault that is not recovered, a perception failure or Ctrl-C the robot is stopped and
+the summary is still written with its stop reason.
 """
 from __future__ import annotations
 
@@ -27,6 +37,7 @@ from typing import Callable, Protocol
 
 import numpy as np
 
+from app.recovery import RECOVERABLE, Recovery, RecoveryFailed, RecoveryPolicy, fault_kind
 from app.run_record import RunRecorder
 from planning.actions import Action
 from planning.case import Case, yaw_error
@@ -43,7 +54,7 @@ from robot.errors import RobotFault
 ONLINE_PLANNERS = frozenset({"pmmr"})
 
 STOP_REASONS = ("solved", "max_actions", "no_plan", "not_solved", "robot_fault",
-                "perception_failed", "interrupted", "case_build_failed")
+                "recovery_failed", "perception_failed", "interrupted", "case_build_failed")
 
 
 class StateObserver(Protocol):
@@ -125,7 +136,8 @@ class Episode:
     def __init__(self, robot, case: Case, settings: RunSettings, observer: StateObserver,
                  recorder: RunRecorder, time_model: RobotTimeModel,
                  on_step: Callable[[str], None] | None = None, draw_steps: bool = True,
-                 verdict: Callable[[], dict] | None = None, resume=None):
+                 verdict: Callable[[], dict] | None = None, resume=None,
+                 recovery: RecoveryPolicy | None = None, injector=None):
         self.robot = robot
         self.case = case
         self.settings = settings
@@ -150,6 +162,18 @@ class Episode:
         self.rest: list[Action] = []
         #: the state the robot believes in: the last observation + commanded poses since
         self.expected = case.start.copy()
+        #: how faults are recovered (:mod:`app.recovery`), and the ``--inject`` faults
+        #: (:class:`app.fault_injection.Injector`) or ``None``
+        self.recovery = Recovery(recovery if recovery is not None else RecoveryPolicy(),
+                                 robot, recorder.event, after=self._truth_fields)
+        self.injector = injector
+        #: action attempts so far (executed or faulted), the kind injected into the
+        #: current one, and one record per fault (``kind``, ``index``, ``injected``)
+        self.attempts = 0
+        self._injected: str | None = None
+        self.faults: list[dict] = []
+        self.injections: list[dict] = []
+        self._last_fault: tuple[str, str] | None = None
         #: a killed run this one goes on with (:class:`app.run_resume.ResumePoint`): its
         #: finished actions count, and are never executed again
         self.resume = resume
@@ -159,7 +183,10 @@ class Episode:
             self.robot_time_s = resume.robot_time_s
             self.plan_time_s = resume.plan_time_s
             self.perception_time_s = resume.perception_time_s
-            self.step = len(resume.actions)
+            self.step = max(len(resume.actions), resume.next_step)
+            self.attempts = resume.attempts
+            self.faults = list(resume.faults)
+            self.recovery.recovered = resume.recovered
             self.expected = np.array(resume.belief, dtype=float)
             recorder.robot_time_s = self.robot_time_s
 
@@ -227,13 +254,28 @@ class Episode:
                        plan_time_s=plan.plan_time_s, file=str(path.relative_to(self.rec.dir)))
         return plan
 
-    def _execute(self, action: Action) -> None:
+    def _execute(self, action: Action) -> dict | None:
+        """Execute ``action`` and record it; returns what an injected fault that let it
+        finish did (``ExecutionResult.injected``). A fault propagates, its partial robot
+        time counted."""
         name = self.case.objects[action.obj].name
         index = len(self.executed)
+        self.attempts += 1
+        self._injected = self.injector.arm(self.attempts) if self.injector else None
+        extra = {"injected": self._injected} if self._injected else {}
+        if self._injected:
+            self.injections.append({"kind": self._injected, "attempt": self.attempts,
+                                    "index": index})
         self.rec.event("action_started", step=self.step, index=index, type=action.kind,
-                       object=name, path=action.path)
-        self.on_step(f"action {index + 1}: {action.kind} {name}")
-        result = self.robot.execute(action)
+                       object=name, path=action.path, attempt=self.attempts, **extra)
+        self.on_step(f"action {index + 1}: {action.kind} {name}"
+                     + (f" (injecting {self._injected})" if self._injected else ""))
+        try:
+            result = self.robot.execute(action)
+        except RobotFault as fault:
+            self.robot_time_s += float(getattr(fault, "robot_time_s", 0.0) or 0.0)
+            self.rec.robot_time_s = self.robot_time_s
+            raise
         self.robot_time_s += result.robot_time_s
         self.rec.robot_time_s = self.robot_time_s
         self.executed.append(action)
@@ -251,9 +293,69 @@ class Episode:
         if truth is not None:
             # what a resumed simulated cell starts from (``remp-app run --resume``)
             fields["true_poses"] = _state_dict(self.case, np.asarray(truth))
+        if result.injected is not None:
+            fields["injected"] = result.injected
         self.rec.event("action_finished", step=self.step, index=index, type=action.kind,
                        object=name, action_robot_time_s=result.robot_time_s,
                        phases=[[n, s] for n, s in result.phases], **fields)
+        return result.injected
+
+    # -- faults ----------------------------------------------------------------
+    def _on_fault(self, kind: str, index: int, message: str, injected: str | None,
+                  **details) -> None:
+        """Record a fault and recover from it (:class:`app.recovery.Recovery`); raises
+        :class:`RecoveryFailed` when the run must stop."""
+        self._last_fault = (kind, message)
+        self.faults.append({"kind": kind, "index": index, "injected": injected})
+        extra = {"injected": injected} if injected else {}
+        self.rec.event("fault", kind=kind, index=index, step=self.step, message=message,
+                       **extra, **details)
+        self.on_step(f"fault ({kind}): {message}")
+        self.recovery.handle(kind, index, message)
+        self.faults[-1]["recovered"] = True
+
+    def _truth_fields(self) -> dict:
+        """``{"true_poses": ...}`` where the backend knows the truth (for ``--resume``)."""
+        if not hasattr(self.robot, "true_poses"):
+            return {}
+        return {"true_poses": _state_dict(self.case, np.asarray(self.robot.true_poses()))}
+
+    def _robot_fault(self, fault: RobotFault, index: int) -> None:
+        injected, self._injected = self._injected, None
+        if fault.action_index is not None:
+            # the backend counts its execute calls; the run counts executed actions
+            fault.action_index = index
+        self._on_fault(fault_kind(fault), index, f"{type(fault).__name__}: {fault.one_line()}",
+                       injected, **({"object": fault.obj} if fault.obj else {}))
+        self._count_recovery_time()
+
+    def _count_recovery_time(self) -> None:
+        """Robot time of the recovery motions goes into the run's robot time."""
+        added = self.recovery.robot_time_s - getattr(self, "_recovery_counted", 0.0)
+        self._recovery_counted = self.recovery.robot_time_s
+        self.robot_time_s += added
+        self.rec.robot_time_s = self.robot_time_s
+
+    def _observe_recovering(self) -> np.ndarray:
+        """:meth:`_observe`, recovering from robot faults met on the way (a dropped
+        connection, a protective stop while moving to the observe pose)."""
+        while True:
+            try:
+                return self._observe()
+            except RobotFault as fault:
+                self._injected = None
+                self._robot_fault(fault, len(self.executed))
+
+    def _off_pose(self, belief: np.ndarray, state: np.ndarray) -> dict:
+        """Objects observed farther than the policy's tolerances from ``belief``:
+        ``{name: pose errors}`` (:func:`pose_errors`)."""
+        p = self.recovery.policy
+        off = {}
+        for i, name in enumerate(self.case.names):
+            err = pose_errors(self.case, i, state[i], belief[i])
+            if math.hypot(err["dx"], err["dy"]) > p.off_pose_m or abs(err["dyaw_deg"]) > p.off_pose_deg:
+                off[name] = err
+        return off
 
     # -- the loop --------------------------------------------------------------
     def run(self) -> dict:
@@ -271,7 +373,7 @@ class Episode:
             self.robot.connect()
             self.robot_time_s += float(self.robot.home() or 0.0)
             self.rec.robot_time_s = self.robot_time_s
-            state = self._observe()
+            state = self._observe_recovering()
             plan_queue: list[Action] = []
             planned_once = False
             while True:
@@ -292,12 +394,38 @@ class Episode:
                         break
                     plan_queue = list(plan.actions[:1] if s.replan == "every" else plan.actions)
                     self.rest = list(plan.actions[1:])
-                self._execute(plan_queue.pop(0))
+                action = plan_queue.pop(0)
+                try:
+                    injected = self._execute(action)
+                except RobotFault as fault:
+                    self._robot_fault(fault, len(self.executed))
+                    # plan again from what is seen; the failed action is not executed
+                    plan_queue, self.rest, planned_once = [], [], False
+                    self.step += 1
+                    state = self._observe_recovering()
+                    continue
                 self.step += 1
-                if s.replan == "every" or not plan_queue:
-                    state = self._observe()
+                belief = self.expected.copy()
+                state = self._observe_recovering()
+                off = self._off_pose(belief, state)
+                if off:
+                    kind = injected.get("kind") if injected and "skipped" not in injected \
+                        else None
+                    self._on_fault("off_pose", len(self.executed) - 1,
+                                   f"{len(off)} object(s) off the expected pose: "
+                                   + ", ".join(f"{n} {1000 * math.hypot(e['dx'], e['dy']):.0f} mm "
+                                               f"{e['dyaw_deg']:.0f} deg" for n, e in off.items()),
+                                   kind, objects=off)
+                    plan_queue, self.rest, planned_once = [], [], False
+                    self.expected = state.copy()
         except KeyboardInterrupt:
             reason, error = "interrupted", "interrupted by the user (Ctrl-C)"
+        except RecoveryFailed as exc:
+            kind, message = self._last_fault
+            if self.recovery.policy.enabled and kind in RECOVERABLE:
+                reason, error = "recovery_failed", f"{message} (recovery gave up: {exc})"
+            else:
+                reason, error = "robot_fault", message
         except RobotFault as exc:
             reason, error = "robot_fault", f"{type(exc).__name__}: {exc.one_line()}"
         except RempError as exc:
@@ -341,6 +469,21 @@ class Episode:
             ang = np.array([abs(e["dyaw_deg"]) for e in self.execution_errors])
             out["execution_error"] = {"mean_mm": 1000 * pos.mean(), "max_mm": 1000 * pos.max(),
                                       "mean_deg": ang.mean(), "max_deg": ang.max()}
+        by_kind: dict[str, int] = {}
+        for f in self.faults:
+            by_kind[f["kind"]] = by_kind.get(f["kind"], 0) + 1
+        out["attempts"] = self.attempts
+        out["faults"] = {"count": len(self.faults),
+                         "recovered": sum(1 for f in self.faults if f.get("recovered")),
+                         "by_kind": by_kind}
+        out["recovery_wait_s"] = self.recovery.wait_s
+        if self.injector is not None:
+            injected: dict[str, int] = {}
+            for i in self.injections:
+                injected[i["kind"]] = injected.get(i["kind"], 0) + 1
+            out["injected"] = {"spec": self.injector.spec.text, "count": len(self.injections),
+                               "by_kind": injected,
+                               "detected": sum(1 for f in self.faults if f.get("injected"))}
         if self._verdict is not None:
             # the loop's belief (perceived poses against the built case) and the truth
             out["perceived_solved"] = out["solved"]

@@ -56,9 +56,10 @@ class RunRecorder:
         self.robot_time_s = 0.0
         self.step_images: list[Path] = []
 
-    def event(self, kind: str, **fields: Any) -> dict:
-        """Append one event line and flush it to the OS."""
-        record = {"event": kind, "t_wall_s": time.monotonic() - self._t0,
+    def event(self, name: str, /, **fields: Any) -> dict:
+        """Append one event ``name`` (its ``event`` field) with ``fields`` and flush it
+        to the OS."""
+        record = {"event": name, "t_wall_s": time.monotonic() - self._t0,
                   "robot_time_s": self.robot_time_s, **fields}
         self._events.write(json.dumps(_jsonable(record)) + "\n")
         self._events.flush()

@@ -10,6 +10,9 @@ plus the commanded poses of the actions finished after it) and, where the backen
 the truth (``sim``, ``ur5e-loopback``), the true object poses after the last finished
 action, which a new simulator is started from. An action that started but did not
 finish is not replayed: the resumed run observes first and plans from what it sees.
+Faults and recoveries recorded before the kill (``fault``, ``recovery`` events) count in
+the resumed run's summary and in its recovery limits; the true poses a recovery event
+recorded (after a dropped object settled) are where a new simulator starts.
 
 Units: metres, radians, seconds; poses ``[x, y, yaw]`` in the robot base frame.
 """
@@ -43,6 +46,10 @@ class ResumePoint:
             (a real cell; or no action finished: the case's start).
         in_flight: the object of an action started but not finished, or ``None``.
         events: how many complete event lines the directory holds.
+        attempts: action attempts started (finished or faulted).
+        faults: one ``{"kind", "index", "injected", "recovered"}`` per fault event.
+        recovered: recoveries that succeeded (``outcome: replanned``).
+        next_step: the step after the last one recorded.
     """
 
     start: dict
@@ -55,6 +62,10 @@ class ResumePoint:
     true_poses: np.ndarray | None = None
     in_flight: str | None = None
     events: int = 0
+    attempts: int = 0
+    faults: list[dict] = field(default_factory=list)
+    recovered: int = 0
+    next_step: int = 0
 
 
 def read_events(path: Path) -> list[dict]:
@@ -117,6 +128,8 @@ def read_resume_point(run_dir: str | Path, case: Case) -> ResumePoint:
     for e in events:
         kind = e["event"]
         point.robot_time_s = max(point.robot_time_s, float(e.get("robot_time_s", 0.0)))
+        if "step" in e:
+            point.next_step = max(point.next_step, int(e["step"]) + 1)
         if kind == "observation":
             point.perception_time_s += float(e.get("seconds", 0.0))
             point.belief = _poses(case, e.get("poses", {}), point.belief, source, "poses")
@@ -125,6 +138,19 @@ def read_resume_point(run_dir: str | Path, case: Case) -> ResumePoint:
         elif kind == "action_started":
             started[int(e["index"])] = e
             point.in_flight = e["object"]
+            point.attempts += 1
+        elif kind == "fault":
+            point.faults.append({"kind": e.get("kind"), "index": e.get("index"),
+                                 "injected": e.get("injected")})
+            point.in_flight = None
+        elif kind == "recovery":
+            if e.get("outcome") == "replanned":
+                point.recovered += 1
+                if point.faults:
+                    point.faults[-1]["recovered"] = True
+            if "true_poses" in e:
+                point.true_poses = _poses(case, e["true_poses"], case.start, source,
+                                          "true_poses")
         elif kind == "action_finished":
             begun = started.get(int(e["index"]))
             if begun is None:

@@ -20,6 +20,9 @@ class RobotFault(RempError):
         self.reason = reason
         self.obj = obj
         self.action_index = action_index
+        #: robot seconds the interrupted command had run when it failed (backends that
+        #: know it set it; the run loop adds it to the run's robot time)
+        self.robot_time_s = 0.0
         super().__init__(self.one_line())
 
     def one_line(self) -> str:
@@ -41,6 +44,14 @@ class OutOfReachError(NoIKSolutionError):
 
 class SuctionLostError(RobotFault):
     """The suction cup lost (or never made) its grip on the object."""
+
+
+class SuctionMissError(SuctionLostError):
+    """The cup did not seal on the object (no vacuum): the object was not lifted."""
+
+
+class ObjectDroppedError(SuctionLostError):
+    """The object fell from the cup (or the seal broke) after it had been gripped."""
 
 
 class ObjectLeftWorkspaceError(RobotFault):

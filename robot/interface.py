@@ -28,12 +28,15 @@ class ExecutionResult:
         poses_after: ``(n, 3)`` measured object poses after the action when the backend
             can measure them without perception (the simulator's truth), else ``None``.
         phases: ``(name, seconds)`` of the executed phases, in order.
+        injected: what an injected fault that lets the action finish did (a ``nudge``:
+            ``{"kind", "object", "from", "to"}``), else ``None``.
     """
 
     action: Action
     robot_time_s: float
     poses_after: np.ndarray | None = None
     phases: tuple[tuple[str, float], ...] = field(default_factory=tuple)
+    injected: dict | None = None
 
 
 @runtime_checkable
@@ -59,6 +62,44 @@ class Robot(Protocol):
 
     def close(self) -> None:
         """Release every resource (idempotent)."""
+
+
+@runtime_checkable
+class FaultRecovery(Protocol):
+    """Optional capability: what the run loop's recovery (:mod:`app.recovery`) asks of a
+    backend after a fault. ``sim`` has :meth:`retreat`; the UR5e backends all three.
+    A backend without it is only stopped and re-observed."""
+
+    def retreat(self) -> float:
+        """Suction off and the cup straight up to the approach height; seconds."""
+
+
+@runtime_checkable
+class ControllerRecovery(Protocol):
+    """Optional capability of controller-driven backends (``ur5e``, ``ur5e-loopback``)."""
+
+    def unlock_protective_stop(self) -> None:
+        """Release a protective stop (through the dashboard)."""
+
+    def reconnect(self) -> None:
+        """Drop the controller connection and open it again (one attempt); raises
+        :class:`robot.errors.ConnectionLostError` when the controller cannot be reached."""
+
+    def controller_state(self) -> dict:
+        """What the controller reports now: ``robot_mode``, ``protective_stopped``,
+        ``program_running`` (for the run's events)."""
+
+
+@runtime_checkable
+class FaultInjection(Protocol):
+    """Optional capability of simulated backends: faults on demand (``run --inject``)."""
+
+    #: the fault kinds :meth:`inject` accepts
+    injectable: tuple[str, ...]
+
+    def inject(self, kind: str, rng: np.random.Generator) -> None:
+        """Arm the fault ``kind`` for the next :meth:`Robot.execute`; random choices from
+        ``rng``."""
 
 
 @runtime_checkable

@@ -34,6 +34,16 @@ def create_robot(name: str, case: Any, **options: Any):
     return getattr(module, factory)(case, **options)
 
 
+def injectable_kinds(name: str) -> tuple[str, ...]:
+    """The fault kinds backend ``name`` can inject (its module's ``INJECTABLE``; none for
+    a real cell). Raises :class:`BadInputError` for an unknown backend."""
+    if name not in BACKENDS:
+        raise BadInputError(f"unknown robot {name!r}; choose one of {', '.join(available())}",
+                            source="--robot")
+    module = importlib.import_module(BACKENDS[name].split(":")[0])
+    return tuple(getattr(module, "INJECTABLE", ()))
+
+
 def capture_arrangement(name: str, case: Any, poses, **options: Any):
     """One RGB-D frame of ``case``'s objects placed at ``poses`` ``(n, 3)`` (backends that
     can place objects, e.g. ``sim``), and the backend's true poses when it has them.

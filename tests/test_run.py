@@ -16,7 +16,7 @@ from app.run_record import RunRecorder
 from planning.case_io import resolve_case
 from planning.cost import RobotTimeModel
 from planning.planners import PlannerOptions
-from robot.errors import SuctionLostError
+from robot.errors import SuctionMissError, UnexpectedCollisionError
 from robot.interface import ExecutionResult, Robot
 
 
@@ -64,8 +64,9 @@ def test_replan_never_plans_once_and_verifies(tmp_path):
     kinds = [e["event"] for e in _events(out)]
     assert code == 0 and summary["solved"]
     assert kinds.count("plan") == 1
-    # one observation at the start, one to verify at the end
-    assert kinds.count("observation") == 2
+    # one observation at the start, and one after every action to verify it
+    assert kinds.count("observation") == summary["actions"] + 1
+    assert "fault" not in kinds
     assert not (out / "run.gif").exists()
 
 
@@ -124,11 +125,12 @@ class KinematicRobot:
         return self.state.copy()
 
 
-def _episode(tmp_path, robot, case):
+def _episode(tmp_path, robot, case, recovery=None):
     settings = RunSettings(planner="hbfs", options=PlannerOptions(seed=0), replan="every",
                            max_actions=20)
     rec = RunRecorder(tmp_path / "run")
-    ep = Episode(robot, case, settings, TruthObserver(), rec, RobotTimeModel(), draw_steps=False)
+    ep = Episode(robot, case, settings, TruthObserver(), rec, RobotTimeModel(), draw_steps=False,
+                 recovery=recovery)
     try:
         return ep.run()
     finally:
@@ -140,19 +142,31 @@ def test_the_kinematic_stand_in_satisfies_the_robot_protocol():
 
 
 def test_a_failed_action_is_reported_not_hidden(tmp_path):
+    """A fault that is never retried (an unexpected collision may be a bug) ends the run."""
     case = resolve_case("gen_4_a")
-    robot = KinematicRobot(case, fail_at=1, fault=SuctionLostError("no vacuum", obj="x"))
+    robot = KinematicRobot(case, fail_at=1, fault=UnexpectedCollisionError("hit o2", obj="x"))
     summary = _episode(tmp_path, robot, case)
     assert summary["stop_reason"] == "robot_fault" and not summary["solved"]
-    assert "SuctionLostError" in summary["error"] and "no vacuum" in summary["error"]
+    assert "UnexpectedCollisionError" in summary["error"] and "hit o2" in summary["error"]
     assert summary["actions"] == 1
     assert robot.stopped and robot.closed
     events = _events(tmp_path / "run")
-    assert [e["event"] for e in events][-2:] == ["error", "stop"]
+    assert [e["event"] for e in events][-4:] == ["fault", "recovery", "error", "stop"]
+    assert events[-3]["outcome"] == "gave_up" and events[-4]["kind"] == "collision"
     started = [e for e in events if e["event"] == "action_started"]
     assert len(started) == 2  # the failed action was started, and only one finished
     assert json.loads((tmp_path / "run" / "summary.json").read_text())["stop_reason"] \
         == "robot_fault"
+
+
+def test_with_recovery_off_a_suction_miss_ends_the_run(tmp_path):
+    from app.recovery import RecoveryPolicy
+
+    case = resolve_case("gen_4_a")
+    robot = KinematicRobot(case, fail_at=1, fault=SuctionMissError("no vacuum", obj="x"))
+    summary = _episode(tmp_path, robot, case, recovery=RecoveryPolicy(enabled=False))
+    assert summary["stop_reason"] == "robot_fault" and "no vacuum" in summary["error"]
+    assert summary["faults"] == {"count": 1, "recovered": 0, "by_kind": {"suction_miss": 1}}
 
 
 def test_ctrl_c_stops_the_robot_and_still_writes_the_summary(tmp_path):

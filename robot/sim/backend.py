@@ -19,6 +19,15 @@ configured observe height above the workspace centre (:mod:`robot.cell_poses`).
 ``capture()`` moves there first, ``execute()`` moves back home first; both moves, and an
 action's approach and return, are joint-space transits (joint interpolation on a
 trapezoidal profile, :mod:`planning.arm_transit`), the other segments straight tool lines.
+
+Injected faults (:meth:`SimRobot.inject`, ``remp-app run --inject``), armed for the next
+action: ``suction_miss`` (the cup does not seal: :class:`~robot.errors.SuctionMissError`
+at the seal), ``drop`` (the vacuum constraint is released mid-transfer, at a seeded
+point of the transfer where the object falls on free table, or mid-drag, where it stays
+put: :class:`~robot.errors.ObjectDroppedError`), ``nudge`` (after the action an object
+is displaced by a seeded random SE(2) offset, :func:`robot.fault_models.nudged_pose`;
+the action itself succeeds). :meth:`SimRobot.retreat` lifts the cup straight up after
+a fault.
 """
 from __future__ import annotations
 
@@ -31,14 +40,16 @@ from planning.actions import Action
 from planning.case import PICK_PLACE, Case
 from planning.cost import RobotTimeModel
 from planning.errors import BadInputError
-from robot.errors import (ObjectLeftWorkspaceError, RobotFault, SuctionLostError,
-                          UnexpectedCollisionError)
+from planning.cost import trapezoid_time
+from robot.errors import (ObjectDroppedError, ObjectLeftWorkspaceError, RobotFault,
+                          SuctionMissError, UnexpectedCollisionError)
+from robot.fault_models import free_to_drop, nudged_pose
 from planning.arm_transit import home_seed
 from robot.cell_poses import home_pose, observe_height_of, observe_pose
 from robot.interface import ExecutionResult
 from robot.sim.arm import Arm
 from robot.sim.camera import T_flange_camera, WristCamera
-from robot.sim.kinematics import fk, ik, tool_down_pose
+from robot.sim.kinematics import fk, ik, tool_down_pose, tool_yaw
 from robot.sim.motion import ToolWaypoint, segment_samples, trapezoid_progress
 from robot.sim.primitives import ATTACH, MOVE, RELEASE, PhasePlan, plan_action
 from robot.sim.scene import Scene
@@ -68,6 +79,14 @@ DISTURB_CHECK_STEPS = 8
 WORKSPACE_TOL = 0.01
 #: Largest joint change (rad) allowed between two physics steps (no IK branch flips).
 MAX_JOINT_STEP = 0.25
+#: Fault kinds :meth:`SimRobot.inject` accepts.
+INJECTABLE = ("suction_miss", "drop", "nudge")
+#: Range of the share of a transfer or drag (by time) after which an injected drop
+#: happens (drawn per drop), and the physics seconds a dropped or nudged object settles.
+DROP_SHARE = (0.2, 0.8)
+DROP_SETTLE_S = 0.5
+#: A transfer is checked for a free spot to drop on every this many physics steps.
+DROP_CHECK_STEPS = 8
 
 
 class SimRobot:
@@ -86,6 +105,7 @@ class SimRobot:
     """
 
     name = "sim"
+    injectable = INJECTABLE
 
     def __init__(self, case: Case, *, gui: bool = False, seed: int = 0, start=None,
                  time_model: RobotTimeModel | None = None, margin: float = PENETRATION_TOL,
@@ -118,6 +138,11 @@ class SimRobot:
         self._last_wp: ToolWaypoint | None = None
         self._observe_q: np.ndarray | None = None
         self._boards: list = []
+        #: the fault armed for the next action: ``(kind, generator)`` or ``None``
+        self._armed: tuple[str, np.random.Generator] | None = None
+        #: the fault of the action being executed, and the drop's share of its phase
+        self._fault_now: tuple[str, np.random.Generator] | None = None
+        self._drop_share = 0.0
 
     # -- life cycle -----------------------------------------------------------------
     @property
@@ -184,6 +209,37 @@ class SimRobot:
         """Release suction; the kinematic arm stops with the call (idempotent)."""
         if self.suction is not None:
             self.suction.release()
+
+    # -- faults ----------------------------------------------------------------------
+    def inject(self, kind: str, rng: np.random.Generator) -> None:
+        """Arm the fault ``kind`` (one of ``INJECTABLE``) for the next :meth:`execute`;
+        its random choices (where a drop happens, which object a nudge moves and how far)
+        are drawn from ``rng``."""
+        if kind not in INJECTABLE:
+            raise ValueError(f"the simulator cannot inject {kind!r} (it can: "
+                             f"{', '.join(INJECTABLE)})")
+        self._armed = (kind, rng)
+
+    def retreat(self) -> float:
+        """After a fault: suction off, then the cup straight up to the approach height
+        (a tool line at the time model's tool speed), so that the next transit starts clear
+        of the objects; seconds (0 when already that high). Counted in ``overhead_time_s``."""
+        self.connect()
+        self.stop()
+        m = self.time_model
+        T = self.tool_pose()
+        z_above = m.table_z + m.approach_height
+        rise = z_above - float(T[2, 3])
+        if rise <= 1e-6:
+            return 0.0
+        start = ToolWaypoint(T[:3, 3].copy(), tool_yaw(T))
+        end = ToolWaypoint.at(float(T[0, 3]), float(T[1, 3]), z_above, start.yaw)
+        seconds = trapezoid_time(rise, m.tool_speed, m.tool_accel)
+        for sample in segment_samples(start, end, seconds, PHYSICS_DT,
+                                      m.tool_speed / m.tool_accel):
+            self._step_to(sample, check=False)
+        self.overhead_time_s += seconds
+        return seconds
 
     # -- poses, frames --------------------------------------------------------------
     def true_poses(self) -> np.ndarray:
@@ -302,8 +358,12 @@ class SimRobot:
         index = self._actions
         self._actions += 1
         name = self.case.objects[action.obj].name
+        self._fault_now, self._armed = self._armed, None
+        if self._fault_now is not None and self._fault_now[0] == "drop":
+            self._drop_share = float(self._fault_now[1].uniform(*DROP_SHARE))
         self.home()
         self._before = self.scene.poses()
+        steps_at_start = self._steps
         # home() left the arm exactly at the home joints, tool at the home yaw
         ws = self.case.workspace
         self._last_wp = ToolWaypoint(self.time_model.home_for(ws), self.time_model.home_yaw_for(ws))
@@ -317,6 +377,7 @@ class SimRobot:
             self._check_workspace()
         except RobotFault as fault:
             self.stop()
+            fault.robot_time_s = (self._steps - steps_at_start) * PHYSICS_DT
             if fault.action_index is None:
                 fault.action_index = index
             if fault.obj is None:
@@ -325,11 +386,27 @@ class SimRobot:
             raise
         finally:
             self._cup_collides_with(action.obj, True)
+            fault_now, self._fault_now = self._fault_now, None
+        injected = self._nudge(fault_now[1]) if fault_now and fault_now[0] == "nudge" else None
         timing = tuple((n, float(s)) for n, s in self.time_model.phases(action, self.case))
         robot_time = float(sum(s for _, s in timing))
         self.total_robot_time_s += robot_time
         return ExecutionResult(action=action, robot_time_s=robot_time,
-                               poses_after=self.scene.poses(), phases=timing)
+                               poses_after=self.scene.poses(), phases=timing,
+                               injected=injected)
+
+    def _nudge(self, rng: np.random.Generator) -> dict:
+        """Displace one object (:func:`robot.fault_models.nudged_pose`) and let it
+        settle; what was done, for the run's events."""
+        poses = self.scene.poses()
+        hit = nudged_pose(self.case, poses, rng)
+        if hit is None:
+            return {"kind": "nudge", "skipped": "no free pose within the nudge's range"}
+        i, pose = hit
+        self.scene.set_pose(i, pose)
+        self._hold(DROP_SETTLE_S)
+        return {"kind": "nudge", "object": self.case.objects[i].name,
+                "from": [float(v) for v in poses[i]], "to": [float(v) for v in pose]}
 
     # -- internals ------------------------------------------------------------------
     def _home_pose(self) -> np.ndarray:
@@ -372,6 +449,7 @@ class SimRobot:
         if phase.kind == MOVE:
             # start from the previous phase's planned (unwrapped) yaw, so that a wrist turn
             # goes the way the plan says (the first phase starts at home)
+            phase_start = self._steps
             wp = self._last_wp
             for seg in phase.segments:
                 if seg.joint:
@@ -382,17 +460,23 @@ class SimRobot:
                     for sample in segment_samples(wp, seg.end, seg.seconds, PHYSICS_DT,
                                                   seg.t_acc):
                         self._step_to(sample, target, name)
+                        self._maybe_drop(phase, action, name, phase_start)
                 wp = seg.end
             self._last_wp = wp
+            if phase.name == "transfer":
+                self._maybe_drop(phase, action, name, phase_start, at_end=True)
             if held:
                 self.suction.check(name)
         elif phase.kind == ATTACH:
+            if self._fault_now is not None and self._fault_now[0] == "suction_miss":
+                self._hold(phase.seconds)
+                raise SuctionMissError("the cup did not seal (no vacuum)", obj=name)
             self.suction.attach(self.scene.objects[action.obj].body, name)
             self._hold(phase.seconds)
             self.suction.check(name)
             if action.kind == PICK_PLACE and not self.case.objects[action.obj].can_pick:
                 # a push-only object is too heavy for the vacuum to lift
-                raise SuctionLostError(f"too heavy to lift ({self.scene.objects[action.obj].mass:.2f} kg, "
+                raise SuctionMissError(f"too heavy to lift ({self.scene.objects[action.obj].mass:.2f} kg, "
                                        f"push-only)", obj=name)
         elif phase.kind == RELEASE:
             half = phase.seconds / 2.0
@@ -400,6 +484,30 @@ class SimRobot:
             self.suction.check(name)
             self.suction.release()
             self._hold(phase.seconds - half)
+
+    def _maybe_drop(self, phase: PhasePlan, action: Action, name: str, phase_start: int,
+                    at_end: bool = False) -> None:
+        """An injected drop: once the drawn share of the transfer or drag has passed, break
+        the seal (a transfer waits for a spot where the object falls on free table, at
+        the latest its end, above the goal), let the object settle and raise
+        :class:`ObjectDroppedError`."""
+        if (self._fault_now is None or self._fault_now[0] != "drop"
+                or phase.name not in ("transfer", "drag") or self.suction.held is None):
+            return
+        elapsed = (self._steps - phase_start) * PHYSICS_DT
+        if not at_end and elapsed < self._drop_share * phase.seconds:
+            return
+        if phase.name == "transfer" and not at_end:
+            if (self._steps - phase_start) % DROP_CHECK_STEPS:
+                return
+            poses = self.scene.poses()
+            if not free_to_drop(self.case, poses, action.obj, poses[action.obj]):
+                return
+        self.suction.release()
+        self._hold(DROP_SETTLE_S)
+        where = "during the transfer" if phase.name == "transfer" else "during the drag"
+        raise ObjectDroppedError(f"the seal broke {where}: the object fell from the cup",
+                                 obj=name)
 
     def _check_contacts(self, target: int | None, held_name: str | None) -> None:
         """Raise :class:`UnexpectedCollisionError` on a contact of the arm or of the held

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from robot.errors import SuctionLostError
+from robot.errors import ObjectDroppedError, SuctionMissError
 
 #: The cup seals when an object's surface is within this distance (m) of the cup.
 SEAL_RANGE = 0.004
@@ -49,11 +49,11 @@ class Suction:
         return len(pts) > 0
 
     def attach(self, body: int, name: str | None = None) -> None:
-        """Seal on ``body``; raises :class:`SuctionLostError` when it is not under the cup."""
+        """Seal on ``body``; raises :class:`SuctionMissError` when it is not under the cup."""
         if self.held is not None:
             self.release()
         if not self.in_contact(body):
-            raise SuctionLostError("no object under the suction cup", obj=name)
+            raise SuctionMissError("no object under the suction cup", obj=name)
         T_tool = self.arm.tool_transform()
         T_tool_obj = np.linalg.inv(T_tool) @ self._body_T(body)
         q = quat_from_matrix(T_tool_obj[:3, :3])
@@ -74,12 +74,12 @@ class Suction:
         return float(np.linalg.norm(self._body_T(self.held)[:3, 3] - want[:3, 3]))
 
     def check(self, name: str | None = None) -> None:
-        """Raise :class:`SuctionLostError` when the held object slipped from the cup."""
+        """Raise :class:`ObjectDroppedError` when the held object slipped from the cup."""
         if self.held is None:
-            raise SuctionLostError("the suction cup holds nothing", obj=name)
+            raise ObjectDroppedError("the suction cup holds nothing", obj=name)
         d = self.drift()
         if d > SUCTION_DRIFT_TOL:
-            raise SuctionLostError(f"object slipped {d * 1000:.1f} mm from the cup", obj=name)
+            raise ObjectDroppedError(f"object slipped {d * 1000:.1f} mm from the cup", obj=name)
 
     def release(self) -> None:
         """Switch the vacuum off (idempotent)."""

@@ -10,7 +10,10 @@ Robot time is wall-clock here (the controller's speed slider stretches it).
 
 Faults: the client's typed faults (protective stop, dropped connection, script error,
 timeout) propagate with the action's index and object name filled in; :meth:`stop`
-sends ``stop program`` and switches the cup off, on any state.
+sends ``stop program`` and switches the cup off, on any state. What the run loop's
+recovery needs (:mod:`app.recovery`): :meth:`retreat` (cup off, straight up to the
+approach height), :meth:`unlock_protective_stop` (dashboard), :meth:`reconnect` (one
+attempt) and :meth:`controller_state` (robot mode and program state as reported).
 
 The frames come from a :class:`~robot.interface.CameraSource` (``camera``): the pose it is
 stamped with is the forward kinematics of the reported joints and the flange-camera
@@ -27,7 +30,7 @@ import numpy as np
 from perception.frame import Frame
 from planning.actions import Action
 from planning.case import Case
-from planning.cost import RobotTimeModel
+from planning.cost import RobotTimeModel, trapezoid_time
 from planning.errors import BadInputError
 from robot.errors import ConnectionLostError, RobotFault
 from planning.cell_layout import OBSERVE_CAMERA_HEIGHT
@@ -129,6 +132,51 @@ class UR5eRobot:
             self.primary.send_script(self.suction.command(False))
         except ConnectionLostError:
             pass
+
+    def reconnect(self) -> None:
+        """Close the primary connection and open it again (one attempt; powers the arm on
+        and releases the brakes when it is not running, as :meth:`connect`). Raises
+        :class:`~robot.errors.ConnectionLostError` when the controller is unreachable."""
+        if self.primary is not None:
+            self.primary.close()
+            self.primary = None
+        self.connect()
+
+    def controller_state(self) -> dict:
+        """The robot mode and program state the controller reports now: ``robot_mode``
+        (a name), ``power_on``, ``protective_stopped``, ``program_running``."""
+        from robot.ur.primary import ROBOT_MODE_NAMES
+
+        self.connect()
+        mode = self.primary.state.robot_mode
+        if mode is None:
+            return {"robot_mode": None}
+        return {"robot_mode": ROBOT_MODE_NAMES.get(mode.robot_mode, str(mode.robot_mode)),
+                "power_on": bool(mode.power_on),
+                "protective_stopped": bool(mode.protective_stopped),
+                "program_running": bool(mode.program_running)}
+
+    def retreat(self) -> float:
+        """After a fault: stop the program and switch the cup off, then move the cup
+        straight up (``movel``) to the approach height above the table, so that the next
+        transit starts clear of the objects; wall seconds (0 when already that high)."""
+        self.stop()
+        m = self.time_model
+        T = fk(self.joints()) @ self.T_flange_tcp
+        z_above = m.table_z + m.approach_height
+        rise = z_above - float(T[2, 3])
+        if rise <= 1e-6:
+            return 0.0
+        T_goal = T.copy()
+        T_goal[2, 3] = z_above
+        seconds = max(trapezoid_time(rise, m.tool_speed, m.tool_accel), 1e-3)
+        tcp = urscript_pose(self.T_flange_tcp)
+        return self._run(lambda name: f"def {name}():\n  set_tcp({tcp})\n"
+                         f"  movel({urscript_pose(T_goal)}, t={seconds:.3f})\nend\n", "retreat")
+
+    def unlock_protective_stop(self) -> None:
+        """:meth:`recover_protective_stop` (the name :mod:`app.recovery` calls)."""
+        self.recover_protective_stop()
 
     def recover_protective_stop(self) -> None:
         """Unlock a protective stop through the dashboard (the controller refuses during
@@ -248,6 +296,7 @@ class UR5eRobot:
         index = self._actions
         self._actions += 1
         phases = plan_action(action, self.case, self.time_model)
+        t0 = self._clock()
         try:
             self.home()
             q_home = self.joints()
@@ -258,10 +307,16 @@ class UR5eRobot:
         except RobotFault as fault:
             fault.action_index = index
             fault.obj = self.case.objects[action.obj].name
+            fault.robot_time_s = self._clock() - t0
             fault.args = (fault.one_line(),)
             raise
         return ExecutionResult(action=action, robot_time_s=seconds, poses_after=None,
                                phases=tuple((p.name, p.seconds) for p in phases))
+
+
+    def _clock(self) -> float:
+        """The clock robot time is read from (s): wall time on a real cell."""
+        return time.monotonic()
 
 
 def create(case: Case, *, gui: bool = False, seed: int = 0,

@@ -12,11 +12,21 @@ suction off leaves it where it is. :class:`WorldCamera` renders those poses with
 simulator's wrist camera (PyBullet, its own DIRECT client), so perception sees what the
 programs did.
 
+Injected faults (:meth:`LoopbackUR5e.inject`, ``remp-app run --inject``), armed for the
+next action: ``protective_stop`` and ``disconnect`` are the controller's own (a
+protective stop, or every client connection closed), triggered after a seeded 1 to 3
+statements of the action's program, before the cup switches on (so no object is left
+hanging: this world has no gravity); ``suction_miss`` makes the world ignore the next
+suction-on (the program has no vacuum sensor and finishes; the observation after it
+shows the object where it was); ``nudge`` displaces an object after the action
+(:func:`robot.fault_models.nudged_pose`).
+
 :func:`create` is the registry's factory: a started controller with a world, and a
 :class:`~robot.ur.backend.UR5eRobot` connected to it through its ports.
 """
 from __future__ import annotations
 
+import dataclasses
 import threading
 
 import numpy as np
@@ -27,6 +37,8 @@ from planning.case import Case
 from planning.cost import RobotTimeModel
 from robot.cell_poses import observe_height_of
 from planning.errors import BadInputError
+from robot.fault_models import nudged_pose
+from robot.interface import ExecutionResult
 from robot.sim.kinematics import tool_yaw
 from robot.sim.primitives import SEAL_GAP
 from robot.ur.backend import UR5eRobot
@@ -56,6 +68,8 @@ class LoopbackWorld:
         self.held: int | None = None
         self._grasp: tuple[np.ndarray, np.ndarray] | None = None
         self._lock = threading.Lock()
+        #: an injected ``suction_miss``: the next suction-on seals on nothing
+        self.refuse_next_seal = False
 
     def true_poses(self) -> np.ndarray:
         with self._lock:
@@ -68,6 +82,9 @@ class LoopbackWorld:
         with self._lock:
             if not on:
                 self.held, self._grasp = None, None
+                return
+            if self.refuse_next_seal:
+                self.refuse_next_seal = False
                 return
             tip = T_base_tcp[:3, 3]
             for i, spec in enumerate(self.case.objects):
@@ -90,6 +107,28 @@ class LoopbackWorld:
             rel = pose0[:2] - tcp0[:2]
             xy = T_base_tcp[:2, 3] + np.array([c * rel[0] - s * rel[1], s * rel[0] + c * rel[1]])
             self.poses[self.held] = (xy[0], xy[1], np.angle(np.exp(1j * (pose0[2] + d))))
+
+
+    def nudge(self, rng: np.random.Generator) -> dict:
+        """Displace one object (:func:`robot.fault_models.nudged_pose`); what was done."""
+        with self._lock:
+            hit = nudged_pose(self.case, self.poses, rng)
+            if hit is None:
+                return {"kind": "nudge", "skipped": "no free pose within the nudge's range"}
+            i, pose = hit
+            before = self.poses[i].copy()
+            self.poses[i] = pose
+        return {"kind": "nudge", "object": self.case.objects[i].name,
+                "from": [float(v) for v in before], "to": [float(v) for v in pose]}
+
+
+#: Fault kinds :meth:`LoopbackUR5e.inject` accepts.
+INJECTABLE = ("suction_miss", "nudge", "protective_stop", "disconnect")
+#: The controller's name of each controller fault (:meth:`LoopbackController.inject`).
+CONTROLLER_FAULTS = {"protective_stop": "protective_stop", "disconnect": "drop"}
+#: Statements of an action's program (``set_tcp``, the approach, the descent) after
+#: which an injected controller fault may trigger: before the cup switches on.
+FAULT_AFTER_STATEMENTS = (1, 4)
 
 
 class WorldCamera:
@@ -126,6 +165,7 @@ class LoopbackUR5e(UR5eRobot):
     the same envelope check (``envelope``) as the real arm's, in :meth:`UR5eRobot._run`."""
 
     name = "ur5e-loopback"
+    injectable = INJECTABLE
 
     def __init__(self, case: Case, controller: LoopbackController, world: LoopbackWorld,
                  time_model: RobotTimeModel | None = None, envelope: SafetyEnvelope | None = None):
@@ -135,6 +175,40 @@ class LoopbackUR5e(UR5eRobot):
         super().__init__(case, settings=settings, camera=WorldCamera(world),
                          time_model=time_model, envelope=envelope)
         self.controller, self.world = controller, world
+        self._armed: tuple[str, np.random.Generator] | None = None
+        self._program_fault: tuple[str, int] | None = None
+
+    def inject(self, kind: str, rng: np.random.Generator) -> None:
+        """Arm the fault ``kind`` (one of ``INJECTABLE``; module docstring) for the next
+        :meth:`execute`, its random choices drawn from ``rng``."""
+        if kind not in INJECTABLE:
+            raise ValueError(f"ur5e-loopback cannot inject {kind!r} (it can: "
+                             f"{', '.join(INJECTABLE)})")
+        self._armed = (kind, rng)
+
+    def execute(self, action) -> ExecutionResult:
+        armed, self._armed = self._armed, None
+        kind = armed[0] if armed else None
+        if kind in CONTROLLER_FAULTS:
+            self._program_fault = (CONTROLLER_FAULTS[kind],
+                                   int(armed[1].integers(*FAULT_AFTER_STATEMENTS)))
+        elif kind == "suction_miss":
+            self.world.refuse_next_seal = True
+        try:
+            result = super().execute(action)
+        finally:
+            self._program_fault = None
+            self.world.refuse_next_seal = False
+        if kind == "nudge":
+            return dataclasses.replace(result, injected=self.world.nudge(armed[1]))
+        if kind == "suction_miss":
+            return dataclasses.replace(result, injected={
+                "kind": "suction_miss", "object": self.case.objects[action.obj].name,
+                "note": "the cup sealed on nothing; the program has no vacuum check"})
+        return result
+
+    def _clock(self) -> float:
+        return self.controller.clock_s
 
     def true_poses(self) -> np.ndarray:
         return self.world.true_poses()
@@ -142,6 +216,10 @@ class LoopbackUR5e(UR5eRobot):
     def _run(self, text_for, label: str) -> float:
         """As :meth:`UR5eRobot._run` (the envelope check included), but the seconds are
         the controller's clock (the loopback moves instantly in wall time)."""
+        if label == "action" and self._program_fault is not None:
+            kind, after = self._program_fault
+            self._program_fault = None
+            self.controller.inject(kind, after_statements=after)
         before = self.controller.clock_s
         super()._run(text_for, label)
         return self.controller.clock_s - before

@@ -49,8 +49,10 @@ def test_world_moves_only_the_object_under_the_cup():
 @pytest.mark.parametrize("kind, error", [("protective_stop", "ProtectiveStopError"),
                                          ("drop", "ConnectionLostError")])
 def test_faults_mid_run_are_recorded_with_the_action(tmp_path, kind, error):
-    """A protective stop or a dropped connection in the third action's program stops the
-    run as a robot fault; the run directory names the fault and keeps the steps done."""
+    """With recovery off, a protective stop or a dropped connection in the third action's
+    program stops the run as a robot fault; the run directory names the fault and keeps
+    the steps done."""
+    from app.recovery import RecoveryPolicy
     from app.run_loop import Episode, RunSettings, TruthObserver
     from app.run_record import RunRecorder
     from planning.planners import PlannerOptions
@@ -75,7 +77,7 @@ def test_faults_mid_run_are_recorded_with_the_action(tmp_path, kind, error):
     settings = RunSettings(planner="astar", options=PlannerOptions(), replan="every",
                            max_actions=20)
     summary = Episode(robot, case, settings, TruthObserver(), recorder, model,
-                      draw_steps=False).run()
+                      draw_steps=False, recovery=RecoveryPolicy(enabled=False)).run()
     recorder.close()
     assert summary["stop_reason"] == "robot_fault" and error in summary["error"]
     assert "action 2" in summary["error"]
