@@ -287,9 +287,8 @@ class Episode:
                               action.path[-1])
             self.execution_errors.append(err)
             fields["landing_error"] = err
-        truth = result.poses_after
-        if truth is None and hasattr(self.robot, "true_poses"):
-            truth = self.robot.true_poses()
+        truth = self.robot.true_poses() if hasattr(self.robot, "true_poses") \
+            else result.poses_after
         if truth is not None:
             # what a resumed simulated cell starts from (``remp-app run --resume``)
             fields["true_poses"] = _state_dict(self.case, np.asarray(truth))

@@ -4,13 +4,16 @@ Usage::
 
     python benchmarks/sim_runs.py CASES_OR_DIRS... --planner pmmr --budget 2 \
         [--perception truth|rgbd] [--replan every|never] [--workers 2] [--seed 0] \
-        [--limit N] --out DIR
+        [--inject KIND@N,...|random:P] [--limit N] --out DIR
 
 Writes ``DIR/runs/<case>/`` (each a run directory: events.jsonl, summary.json, plans/),
 ``DIR/results.csv`` (one row per case, appended and flushed as each run ends) and
 prints completion, mean actions, mean robot time (simulated seconds), planning and
 perception time, and the landing error of executed actions (commanded vs measured pose
-of the moved object; mean and max over all actions).
+of the moved object; mean and max over all actions). With ``--inject`` (as ``remp-app
+run --inject``, seeded by ``--seed``; the recovery policy at its defaults) the rows also
+count attempts, faults, recoveries and injected faults; ``benchmarks/fault_summary.py``
+compares such a run with a clean one.
 """
 from __future__ import annotations
 
@@ -22,6 +25,7 @@ import time
 from pathlib import Path
 
 from app.config import load_config
+from app.fault_injection import Injector, parse_inject
 from app.run_loop import Episode, RgbdObserver, RunSettings, TruthObserver
 from app.run_record import RunRecorder
 from planning.case_io import load_case
@@ -30,7 +34,8 @@ from robot.registry import create_robot
 
 FIELDS = ["case", "n_objects", "planner", "perception", "replan", "solved", "actions",
           "robot_time_s", "plan_time_s", "perception_time_s", "wall_s", "exec_mean_mm",
-          "exec_max_mm", "exec_mean_deg", "exec_max_deg", "stop_reason", "error"]
+          "exec_max_mm", "exec_mean_deg", "exec_max_deg", "stop_reason", "error",
+          "attempts", "faults", "recovered", "faults_by_kind", "injected", "injected_detected"]
 
 
 def case_files(items: list[str]) -> list[Path]:
@@ -54,6 +59,7 @@ def main(argv=None) -> None:
     ap.add_argument("--perception", default="truth", choices=("truth", "rgbd"))
     ap.add_argument("--replan", default="every", choices=("every", "never"))
     ap.add_argument("--max-actions", type=int, default=20)
+    ap.add_argument("--inject", default=None, help="faults to inject (remp-app run --inject)")
     ap.add_argument("--limit", type=int, default=None, help="only the first N cases")
     ap.add_argument("--out", required=True)
     args = ap.parse_args(argv)
@@ -74,11 +80,14 @@ def main(argv=None) -> None:
             settings = RunSettings(args.planner, options, args.replan, args.max_actions)
             observer = TruthObserver() if args.perception == "truth" else RgbdObserver()
             robot = create_robot("sim", case, seed=args.seed, time_model=config.robot_time)
+            injector = Injector(parse_inject(args.inject), robot, args.seed) if args.inject \
+                else None
             rec = RunRecorder(out / "runs" / case.name)
             t0 = time.monotonic()
             try:
                 s = Episode(robot, case, settings, observer, rec, config.robot_time,
-                            draw_steps=False).run()
+                            draw_steps=False, recovery=config.recovery,
+                            injector=injector).run()
             finally:
                 rec.close()
             ex = s.get("execution_error", {})
@@ -93,7 +102,13 @@ def main(argv=None) -> None:
                    "exec_max_mm": round(ex.get("max_mm", math.nan), 3),
                    "exec_mean_deg": round(ex.get("mean_deg", math.nan), 3),
                    "exec_max_deg": round(ex.get("max_deg", math.nan), 3),
-                   "stop_reason": s["stop_reason"], "error": s.get("error", "")}
+                   "stop_reason": s["stop_reason"], "error": s.get("error", ""),
+                   "attempts": s["attempts"], "faults": s["faults"]["count"],
+                   "recovered": s["faults"]["recovered"],
+                   "faults_by_kind": " ".join(f"{k}:{n}" for k, n in
+                                              sorted(s["faults"]["by_kind"].items())),
+                   "injected": s.get("injected", {}).get("count", 0),
+                   "injected_detected": s.get("injected", {}).get("detected", 0)}
             writer.writerow(row)
             fh.flush()
             rows.append((row, s))

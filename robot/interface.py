@@ -26,7 +26,9 @@ class ExecutionResult:
         robot_time_s: duration of the action (s). Simulated seconds for ``sim``
             (deterministic, from the robot-time model), wall-clock on hardware.
         poses_after: ``(n, 3)`` measured object poses after the action when the backend
-            can measure them without perception (the simulator's truth), else ``None``.
+            can measure them without perception (the simulator's truth), else ``None``;
+            an injected nudge after the action is not in them (:attr:`injected` says
+            what it moved).
         phases: ``(name, seconds)`` of the executed phases, in order.
         injected: what an injected fault that lets the action finish did (a ``nudge``:
             ``{"kind", "object", "from", "to"}``), else ``None``.

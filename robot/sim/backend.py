@@ -387,13 +387,13 @@ class SimRobot:
         finally:
             self._cup_collides_with(action.obj, True)
             fault_now, self._fault_now = self._fault_now, None
+        landed = self.scene.poses()  # before a nudge: the action's own result
         injected = self._nudge(fault_now[1]) if fault_now and fault_now[0] == "nudge" else None
         timing = tuple((n, float(s)) for n, s in self.time_model.phases(action, self.case))
         robot_time = float(sum(s for _, s in timing))
         self.total_robot_time_s += robot_time
-        return ExecutionResult(action=action, robot_time_s=robot_time,
-                               poses_after=self.scene.poses(), phases=timing,
-                               injected=injected)
+        return ExecutionResult(action=action, robot_time_s=robot_time, poses_after=landed,
+                               phases=timing, injected=injected)
 
     def _nudge(self, rng: np.random.Generator) -> dict:
         """Displace one object (:func:`robot.fault_models.nudged_pose`) and let it
