@@ -174,6 +174,8 @@ class Episode:
         self.faults: list[dict] = []
         self.injections: list[dict] = []
         self._last_fault: tuple[str, str] | None = None
+        #: recovery robot time already added to ``robot_time_s`` (s)
+        self._recovery_counted = 0.0
         #: a killed run this one goes on with (:class:`app.run_resume.ResumePoint`): its
         #: finished actions count, and are never executed again
         self.resume = resume
@@ -330,7 +332,7 @@ class Episode:
 
     def _count_recovery_time(self) -> None:
         """Robot time of the recovery motions goes into the run's robot time."""
-        added = self.recovery.robot_time_s - getattr(self, "_recovery_counted", 0.0)
+        added = self.recovery.robot_time_s - self._recovery_counted
         self._recovery_counted = self.recovery.robot_time_s
         self.robot_time_s += added
         self.rec.robot_time_s = self.robot_time_s

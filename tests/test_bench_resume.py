@@ -63,6 +63,19 @@ def test_a_killed_benchmark_resumes_where_it_stopped(tmp_path, after_rows):
     keys = _keys(results)
     assert len(set(keys)) == ROWS
     assert (out / "summary.md").exists()
+    # the same rows as a benchmark never killed (HBFS with one restart is deterministic),
+    # apart from the wall-clock columns
+    assert main(["bench", *CASES, *PLANNER, "--out", str(tmp_path / "whole")]) == 0
+    assert _without_times(results) == _without_times(tmp_path / "whole" / "results.csv")
+
+
+#: Columns that hold wall-clock times (they differ between any two runs).
+TIME_COLUMNS = ("plan_time_s", "max_step_time_s")
+
+
+def _without_times(path: Path) -> list[dict]:
+    return [{k: v for k, v in row.items() if k not in TIME_COLUMNS}
+            for row in csv.DictReader(path.open())]
 
 
 def test_a_row_cut_short_is_run_again(tmp_path):

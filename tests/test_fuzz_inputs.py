@@ -454,7 +454,7 @@ def check_yaml_loader(load, doc, m, filename: str) -> None:
 @example(m=Mutation("add_key", ("planning",), True, "1", 1))
 def test_config_loader(m):
     """``load_config`` (what every ``--config`` goes through) on a mutated complete
-    configuration: sections planning, robot_time, perception, cell, safety, ur5e,
+    configuration: sections planning, robot_time, perception, cell, safety, recovery, ur5e,
     case_building (loader only; the CLI is exercised by the next test)."""
     check_yaml_loader(load_config, CONFIG_DOC, m, "fuzzed_config.yaml")
 

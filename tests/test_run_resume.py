@@ -32,10 +32,11 @@ def _events(run_dir: Path) -> list[dict]:
     return out
 
 
-def _kill_when(run_dir: Path, reached) -> list[dict]:
-    """Start the run in a process of its own and SIGKILL it once ``reached(events)``."""
+def _kill_when(run_dir: Path, reached, extra=()) -> list[dict]:
+    """Start the run (with ``extra`` arguments) in a process of its own and SIGKILL it
+    once ``reached(events)``."""
     code = "import sys; from app.cli import main; raise SystemExit(main(sys.argv[1:]))"
-    proc = subprocess.Popen([sys.executable, "-c", code, *RUN, "--out", str(run_dir)],
+    proc = subprocess.Popen([sys.executable, "-c", code, *RUN, *extra, "--out", str(run_dir)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             cwd=Path(__file__).resolve().parents[1])
     deadline = time.monotonic() + KILL_POINT_TIMEOUT_S
@@ -58,18 +59,26 @@ def _finished(events: list[dict]) -> list[int]:
 
 KILL_POINTS = {
     # before any action: only the start and the first observation or plan are written
-    "before_any_action": lambda ev: any(e["event"] == "plan" for e in ev),
+    "before_any_action": ((), lambda ev: any(e["event"] == "plan" for e in ev)),
     # between actions: the first one finished
-    "after_an_action": lambda ev: len(_finished(ev)) >= 1,
+    "after_an_action": ((), lambda ev: len(_finished(ev)) >= 1),
     # in the middle of the second action (started, not finished)
-    "during_an_action": lambda ev: sum(e["event"] == "action_started" for e in ev) >= 2,
+    "during_an_action": ((), lambda ev: sum(e["event"] == "action_started" for e in ev) >= 2),
+    # while the loop recovers from a missed seal in the second action
+    "during_a_recovery": (("--inject", "suction_miss@2"),
+                          lambda ev: any(e["event"] == "fault" for e in ev)),
+    # after a dropped object was recovered and two more actions finished
+    "after_a_recovery": (("--inject", "drop@2"),
+                         lambda ev: any(e["event"] == "recovery" for e in ev)
+                         and len(_finished(ev)) >= 3),
 }
 
 
 @pytest.mark.parametrize("point", sorted(KILL_POINTS))
 def test_a_killed_run_resumes_without_repeating_an_action(tmp_path, point):
     run_dir = tmp_path / "run"
-    before = _kill_when(run_dir, KILL_POINTS[point])
+    extra, reached = KILL_POINTS[point]
+    before = _kill_when(run_dir, reached, extra)
     kept = _finished(before)
     robot_before = max(e["robot_time_s"] for e in before)
     assert main(["run", "--resume", str(run_dir), "--no-images"]) == 0
@@ -85,6 +94,11 @@ def test_a_killed_run_resumes_without_repeating_an_action(tmp_path, point):
     assert summary["actions"] == len(finished)
     assert summary["robot_time_s"] >= robot_before
     assert summary["planner"] == "astar" and summary["perception"] == "truth"
+    # faults recorded before the kill count in the whole run's summary
+    faults_before = sum(e["event"] == "fault" for e in before)
+    assert summary["faults"]["count"] >= faults_before
+    if extra:
+        assert faults_before >= 1
 
 
 def test_resume_refuses_a_finished_run_and_a_directory_without_a_run(tmp_path, capsys):
