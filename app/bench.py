@@ -12,10 +12,15 @@ planner, like the paper's Fig. 3) and, for a budget sweep (``--budget 1,2,4,8``)
 benchmark loses at most the row in flight.
 Every plan is replayed by :mod:`planning.validator`; an invalid plan counts as
 unsolved and its first error goes in the ``error`` column.
+``--executor local`` (the default) plans the rows one after the other in this process;
+``--executor ray [--ray-address auto|HOST:PORT]`` runs each as a Ray task
+(:mod:`app.bench_ray`): the same rows and files, the rows in the order they finish, the
+summary and plots in the benchmark's order.
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import json
 import os
@@ -36,7 +41,7 @@ from planning.case_io import load_case, resolve_case
 from planning.cost import summarise
 from planning.errors import BadInputError
 from planning.lower_bound import action_lower_bound
-from planning.plan_io import write_plan
+from planning.plan_io import plan_to_dict, write_plan_document
 from planning.planners import PlannerOptions, run_planner
 from planning.validator import validate_actions
 
@@ -154,27 +159,97 @@ def planner_label(planner: str, budget: float | None, sweep: bool) -> str:
     return f"{planner}-{budget:g}" if sweep and budget is not None else planner
 
 
-def run_one(case: Case, planner: str, options: PlannerOptions, trial: int, config: AppConfig,
-            plans_dir: Path, label: str | None = None) -> Row:
-    """Plan, validate and record one (case, planner, trial)."""
-    bound = action_lower_bound(case).actions
+@dataclass(frozen=True)
+class Job:
+    """One (case, planner, budget, trial) of a benchmark: what one row of results.csv
+    records. ``index`` is its place in the benchmark's order (case, planner, budget,
+    trial), the order of the summary whatever order the rows finish in."""
+
+    index: int
+    case: Case
+    planner: str
+    label: str
+    trial: int
+    options: PlannerOptions
+
+
+def benchmark_jobs(cases: list[Case], planners: list[str], budgets: list[float | None],
+                   trials: int, base: PlannerOptions,
+                   done: set[tuple[str, str, int]] = frozenset()) -> list[Job]:
+    """The jobs of a benchmark in its order, less those whose ``row_key`` is in ``done``
+    (``--resume``); trial ``t`` plans with seed ``base.seed + t``."""
+    sweep = len(budgets) > 1
+    jobs = []
+    index = 0
+    for case in cases:
+        for planner in planners:
+            for budget in budgets:
+                for trial in range(trials):
+                    label = planner_label(planner, budget, sweep)
+                    if row_key(case.name, label, trial) not in done:
+                        options = PlannerOptions(**{**base.__dict__, "seed": base.seed + trial,
+                                                    "budget_s": budget})
+                        jobs.append(Job(index, case, planner, label, trial, options))
+                    index += 1
+    return jobs
+
+
+def plan_path(plans_dir: Path, case: str, label: str, trial: int) -> Path:
+    """Where the plan of a row goes: ``plans/CASE__LABEL__tTRIAL.json``."""
+    return plans_dir / f"{case}__{label}__t{trial}.json"
+
+
+def failed_row(case: Case, planner: str, options: PlannerOptions, trial: int, label: str,
+               error: str) -> Row:
+    """The row of a job that produced no plan (the planner raised, or its task was lost):
+    unsolved, invalid, ``params`` ``{}``, the reason in ``error`` (one line, 300 chars)."""
+    return Row(case=case.name, n_objects=case.n, planner=planner, params="{}", trial=trial,
+               seed=options.seed, solved=False, actions=0,
+               lower_bound=action_lower_bound(case).actions, cost=0.0, robot_time_s=0.0,
+               plan_time_s=0.0, max_step_time_s=0.0,
+               error=error.replace("\n", " ")[:300], valid=False,
+               budget_s=options.budget_s, label=label)
+
+
+def plan_one(case: Case, planner: str, options: PlannerOptions, trial: int, config: AppConfig,
+             label: str | None = None) -> tuple[Row, dict | None]:
+    """Plan, validate and tabulate one (case, planner, trial) without touching the disk.
+
+    Returns the row and the plan's ``remp-plan/1`` document (``None`` when the planner
+    raised: a crash is a result to record, in the row's ``error``, not the end of the
+    benchmark)."""
     label = label or planner
-    base = dict(case=case.name, n_objects=case.n, planner=planner, trial=trial, seed=options.seed,
-                lower_bound=bound, budget_s=options.budget_s, label=label)
     try:
         plan = run_planner(planner, case, options)
     except Exception as exc:  # a planner crash is a result to record, not the end of the run
-        return Row(params="{}", solved=False, actions=0, cost=0.0, robot_time_s=0.0,
-                   plan_time_s=0.0, max_step_time_s=0.0, valid=False,
-                   error=f"{type(exc).__name__}: {exc}".replace("\n", " ")[:300], **base)
+        return failed_row(case, planner, options, trial, label,
+                          f"{type(exc).__name__}: {exc}"), None
     report = validate_actions(case, plan.actions)
     totals = summarise(plan.actions, case, config.robot_time)
-    write_plan(plan, case, config.robot_time, plans_dir / f"{case.name}__{label}__t{trial}.json")
+    doc = plan_to_dict(plan, case, config.robot_time)
     error = "" if report.valid else report.errors[0]
-    return Row(params=json.dumps(plan.params, sort_keys=True), solved=plan.solved and report.valid,
-               actions=totals.actions, cost=totals.cost, robot_time_s=totals.robot_time_s,
-               plan_time_s=plan.plan_time_s, max_step_time_s=plan.max_step_time_s,
-               error=error, valid=report.valid, **base)
+    row = Row(case=case.name, n_objects=case.n, planner=planner,
+              params=json.dumps(plan.params, sort_keys=True), trial=trial, seed=options.seed,
+              solved=plan.solved and report.valid, actions=totals.actions,
+              lower_bound=action_lower_bound(case).actions, cost=totals.cost,
+              robot_time_s=totals.robot_time_s, plan_time_s=plan.plan_time_s,
+              max_step_time_s=plan.max_step_time_s, error=error, valid=report.valid,
+              budget_s=options.budget_s, label=label)
+    return row, doc
+
+
+def plan_job(job: Job, config: AppConfig) -> tuple[Row, dict | None]:
+    """:func:`plan_one` for a :class:`Job` (what one executor task runs)."""
+    return plan_one(job.case, job.planner, job.options, job.trial, config, job.label)
+
+
+def run_one(case: Case, planner: str, options: PlannerOptions, trial: int, config: AppConfig,
+            plans_dir: Path, label: str | None = None) -> Row:
+    """Plan, validate and record one (case, planner, trial): its plan goes to ``plans_dir``."""
+    row, doc = plan_one(case, planner, options, trial, config, label)
+    if doc is not None:
+        write_plan_document(doc, plan_path(plans_dir, row.case, row.label, row.trial))
+    return row
 
 
 def _mean(xs) -> float:
@@ -290,48 +365,89 @@ def plot_budget_sweep(rows: list[Row], path: Path) -> bool:
     return True
 
 
+def _executor(args: argparse.Namespace):
+    """The ``--executor`` of ``bench`` and its ``--ray-address``, checked before anything
+    is written: ``None`` for the local executor, else an unconnected
+    :class:`app.bench_ray.RayExecutor` (a :class:`BadInputError` naming the ``ray``
+    extra when Ray is not installed)."""
+    executor = getattr(args, "executor", "local") or "local"
+    address = getattr(args, "ray_address", None)
+    if executor != "ray":
+        if address is not None:
+            raise BadInputError("only applies with --executor ray", field="--ray-address")
+        return None
+    if address is not None and not address.strip():
+        raise BadInputError("empty Ray address (auto or HOST:PORT)", field="--ray-address")
+    from app import bench_ray
+    bench_ray.require_ray()
+    return bench_ray.RayExecutor(address)
+
+
+def _run_local(jobs: list[Job], config: AppConfig, record, console: Console, total: int,
+               rows: list[Row]) -> None:
+    """The local executor: one job after the other in this process, each row recorded
+    (``record(job, row, doc)``) as soon as it is planned."""
+    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                  TimeElapsedColumn(), TextColumn("{task.fields[status]}"),
+                  console=console) as bar:
+        task = bar.add_task("bench", total=total, completed=len(rows), status="")
+        for job in jobs:
+            bar.update(task, description=f"{job.case.name} {job.label} t{job.trial}")
+            row, doc = plan_job(job, config)
+            record(job, row, doc)
+            solved = sum(r.solved for r in rows)
+            bar.update(task, advance=1,
+                       status=f"solved {solved}/{len(rows)}, last {row.actions} actions "
+                              f"(lb {row.lower_bound}) in {row.plan_time_s:.1f} s")
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     config = config_from(args)
     check_positive(args.trials, "--trials")
+    ray_executor = _executor(args)
     planners = [p.strip() for p in args.planner.split(",") if p.strip()]
     base = planner_options(args, config)  # validates planner names and their options
     # the simulated cell's reach: refused before planning, and buffers only where it reaches
     cases = [checked_case(c, "sim", config) for c in collect_cases(args.cases)]
     budgets = args.budget if args.budget else [None]
-    sweep = len(budgets) > 1
     resume = getattr(args, "resume", None)
     out = Path(resume if resume else args.out)
     rows: list[Row] = read_finished_rows(out / "results.csv") if resume else []
+    kept = len(rows)
     done = {row_key(r.case, r.label, r.trial) for r in rows}
     plans_dir = out / "plans"
-    plans_dir.mkdir(parents=True, exist_ok=True)
     command = "remp-app " + " ".join(getattr(args, "_argv", ["bench"]))
     console = Console(stderr=True)
     total = len(cases) * len(planners) * len(budgets) * args.trials
-    runs = [(case, planner, budget, trial) for case in cases for planner in planners
-            for budget in budgets for trial in range(args.trials)
-            if row_key(case.name, planner_label(planner, budget, sweep), trial) not in done]
+    jobs = benchmark_jobs(cases, planners, budgets, args.trials, base, done)
     if resume:
-        console.print(f"resuming {out}: {len(rows)} rows kept, {len(runs)} to run")
-    _start_results(out / "results.csv", rows)
-    with open(out / "results.csv", "a", newline="") as fh, Progress(
-            TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-            TimeElapsedColumn(), TextColumn("{task.fields[status]}"), console=console) as bar:
+        console.print(f"resuming {out}: {len(rows)} rows kept, {len(jobs)} to run")
+    order: dict[int, int] = {}  # row position -> job index, for the summary's order
+    with contextlib.ExitStack() as stack:
+        if ray_executor is not None:  # joined and checked before results.csv is touched
+            stack.enter_context(ray_executor)
+            ray_executor.check(base.workers)
+        plans_dir.mkdir(parents=True, exist_ok=True)
+        _start_results(out / "results.csv", rows)
+        fh = stack.enter_context(open(out / "results.csv", "a", newline=""))
         writer = csv.DictWriter(fh, fieldnames=COLUMNS)
-        task = bar.add_task("bench", total=total, completed=len(rows), status="")
-        for case, planner, budget, trial in runs:
-            label = planner_label(planner, budget, sweep)
-            options = PlannerOptions(**{**base.__dict__, "seed": base.seed + trial,
-                                        "budget_s": budget})
-            bar.update(task, description=f"{case.name} {label} t{trial}")
-            row = run_one(case, planner, options, trial, config, plans_dir, label)
+
+        def record(job: Job, row: Row, doc: dict | None) -> None:
+            # the plan first: a row in results.csv always has its plan file
+            if doc is not None:
+                write_plan_document(doc, plan_path(plans_dir, row.case, row.label, row.trial))
+            order[len(rows)] = job.index
             rows.append(row)
             writer.writerow(row.as_csv())
             fh.flush()
-            solved = sum(r.solved for r in rows)
-            bar.update(task, advance=1,
-                       status=f"solved {solved}/{len(rows)}, last {row.actions} actions "
-                              f"(lb {row.lower_bound}) in {row.plan_time_s:.1f} s")
+
+        if ray_executor is None:
+            _run_local(jobs, config, record, console, total, rows)
+        else:
+            ray_executor.run(jobs, config, record, console=console, total=total,
+                             already_done=kept)
+    # rows finish in any order on Ray: the summary and plots take the benchmark's order
+    rows[kept:] = [rows[i] for i in sorted(range(kept, len(rows)), key=order.__getitem__)]
     (out / "summary.md").write_text(summary_markdown(rows, command))
     try:
         plot_per_case(rows, out / "per_case.png")

@@ -82,9 +82,15 @@ def plan_to_dict(plan: Plan, case: Case, model: RobotTimeModel) -> dict[str, Any
 
 def write_plan(plan: Plan, case: Case, model: RobotTimeModel, path: str | Path) -> Path:
     """Write the ``remp-plan/1`` JSON of ``plan`` to ``path``."""
+    return write_plan_document(plan_to_dict(plan, case, model), path)
+
+
+def write_plan_document(doc: dict[str, Any], path: str | Path) -> Path:
+    """Write a ``remp-plan/1`` document made by :func:`plan_to_dict` to ``path`` (the one
+    place that fixes the file's layout, wherever the document was computed)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(plan_to_dict(plan, case, model), indent=1) + "\n")
+    path.write_text(json.dumps(doc, indent=1) + "\n")
     return path
 
 
