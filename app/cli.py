@@ -93,6 +93,12 @@ def build_parser() -> argparse.ArgumentParser:
     out.add_argument("--resume", metavar="OUT_DIR",
                      help="go on with the benchmark in OUT_DIR (same cases and options): the "
                      "rows already in its results.csv are kept and not run again")
+    p.add_argument("--executor", choices=("local", "ray"), default="local",
+                   help="local: one row after the other in this process (default); ray: one "
+                   "Ray task per row, each reserving --workers CPUs (the ray extra)")
+    p.add_argument("--ray-address", default=None, metavar="auto|HOST:PORT",
+                   help="with --executor ray: the cluster to join (auto: the one this machine "
+                   "belongs to, see `ray start`); default: a new local Ray instance")
 
     p = sub.add_parser("validate", help="replay a remp-plan/1 plan with true footprints")
     p.add_argument("case")
