@@ -3,7 +3,7 @@
 One Ray task per (case, planner, budget, trial) job, each reserving as many CPUs as its
 planner's ``--workers`` (a planner keeps its own worker processes inside its task). The
 driver (this process) submits no more tasks than the cluster's nodes can run at once, so
-the tasks in flight are the tasks running; it hands every finished task's row and plan to
+the tasks in flight are the tasks running (or starting); it hands every finished task's row and plan to
 ``record`` (which writes ``results.csv`` and ``plans/`` as the local executor does) the
 moment the task finishes, in whatever order they finish.
 
@@ -12,7 +12,8 @@ moment the task finishes, in whatever order they finish.
   says why (:func:`_collect`), never dropped. A task that raises is not retried (the
   planner's own exceptions are already rows, see :func:`app.bench.plan_one`).
 - Ctrl-C cancels the tasks in flight (politely, then by force), leaves every row written
-  so far in place (``--resume`` goes on from them) and raises ``KeyboardInterrupt``.
+  so far in place (``--resume`` goes on from them) and raises ``KeyboardInterrupt``; so
+  does any other error of the driver's (a row that cannot be written, say).
 - Without ``--ray-address`` a new local Ray instance is started on the loopback interface
   and shut down at the end; with ``auto`` or ``HOST:PORT`` the driver joins that cluster
   and leaves it running. A Ray already initialised in this process (a test's
@@ -40,9 +41,11 @@ from planning.errors import BadInputError
 
 #: What to install when Ray is missing (named by the one-line error).
 EXTRA = "pip install -e '.[ray]'"
-#: Ray reads this when it is imported: "0" keeps a local instance on the loopback interface
-#: (every Ray process then binds and connects to localhost, never to the machine's network
-#: address). Set only for a local instance, only if the user has not set it.
+#: Ray reads this when it is imported. Ray's name for it speaks of Windows and macOS, where
+#: it is off by default: "0" is Ray's single-machine mode, in which every Ray process binds
+#: and connects to localhost, never to the machine's network address (on Linux Ray would
+#: otherwise use the address of the interface its default route goes through). Set only
+#: for a local instance, and only when the user has not set it.
 LOOPBACK_ENV = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
 #: Seconds the driver waits on the tasks at a time (how soon Ctrl-C is seen).
 POLL_S = 0.2
@@ -53,9 +56,9 @@ CAPACITY_REFRESH_S = 2.0
 CANCEL_GRACE_S = 3.0
 
 #: What a task runs: a job and the configuration in, the row and the plan document out.
-Task = Callable[[Job, AppConfig], "tuple[Row, dict | None]"]
+Task = Callable[[Job, AppConfig], tuple[Row, dict | None]]
 #: What the driver does with each finished job: ``record(job, row, plan_doc_or_None)``.
-Record = Callable[[Job, Row, "dict | None"], None]
+Record = Callable[[Job, Row, dict | None], None]
 
 
 def require_ray() -> None:
@@ -67,7 +70,11 @@ def require_ray() -> None:
 
 
 def _import_ray(local: bool):
-    """Import Ray; for a local instance first ask it for loopback addresses only."""
+    """Import Ray; for a local instance first ask it for loopback addresses only.
+
+    That is this module's one process-wide change: ``LOOPBACK_ENV`` in ``os.environ``
+    (Ray reads it at import, and the Ray processes it starts inherit it). It is made only
+    before Ray's first import in the process; a Ray imported earlier is left as it is."""
     if local and "ray" not in sys.modules:
         os.environ.setdefault(LOOPBACK_ENV, "0")
     import ray
@@ -229,7 +236,7 @@ def _run(ray, jobs: list[Job], config: AppConfig, record: Record, console: Conso
                     failed += doc is None
                     solved += row.solved
             show()
-        except KeyboardInterrupt:
+        except BaseException:  # Ctrl-C, or recording failed: no task is left running
             bar.update(shown, status=f"cancelling {len(in_flight)} tasks")
             _cancel(ray, list(in_flight))
             raise
