@@ -3,9 +3,9 @@
 One Ray task per (case, planner, budget, trial) job, each reserving as many CPUs as its
 planner's ``--workers`` (a planner keeps its own worker processes inside its task). The
 driver (this process) submits no more tasks than the cluster's nodes can run at once, so
-the tasks in flight are the tasks running (or starting); it hands every finished task's row and plan to
-``record`` (which writes ``results.csv`` and ``plans/`` as the local executor does) the
-moment the task finishes, in whatever order they finish.
+the tasks in flight are the tasks running (or starting); it hands every finished task's
+row and plan to ``record`` (which writes ``results.csv`` and ``plans/`` as the local
+executor does) the moment the task finishes, in whatever order they finish.
 
 - A task whose worker dies (killed, out of memory, its node lost) is run again once by
   Ray (``max_retries=1``); a second death is recorded as a failed row whose ``error``
