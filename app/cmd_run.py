@@ -245,7 +245,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         injector = None
         if inject is not None:
             from app.fault_injection import Injector
-            injector = Injector(inject, robot, args.seed)
+            injector = Injector(inject, robot, args.seed, case.name)
         episode = Episode(robot, case, settings, _observer(args, config), recorder,
                           config.robot_time, on_step=on_step, draw_steps=not args.no_images,
                           verdict=verdict, recovery=config.recovery, injector=injector)

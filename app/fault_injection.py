@@ -10,13 +10,16 @@ Two forms:
 Kinds: ``suction_miss``, ``drop``, ``nudge`` (``sim``), ``suction_miss``, ``nudge``,
 ``protective_stop``, ``disconnect`` (``ur5e-loopback``); what each does is the backend's
 ``inject`` (:mod:`robot.sim.backend`, :mod:`robot.ur.loopback_world`). The decisions are
-drawn from the run's seed, and each fault's own choices (which object a nudge moves,
-where a drop happens) from a generator seeded by the seed and the attempt, so a run is
-reproduced by its command line.
+drawn from the run's seed and the case's name (so that every case of a benchmark meets
+its own faults), and each fault's own choices (which object a nudge moves, where a drop
+happens) from a generator seeded by those and the attempt, so a run is reproduced by its
+command line.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+import zlib
 
 import numpy as np
 
@@ -93,16 +96,18 @@ class Injector:
         spec: the parsed ``--inject``.
         robot: a backend with the :class:`robot.interface.FaultInjection` capability.
         seed: the run's seed.
+        case_name: the case's name, mixed into the seed.
 
     Raises:
         BadInputError: the backend injects nothing, or not a kind the spec names.
     """
 
-    def __init__(self, spec: InjectionSpec, robot, seed: int):
+    def __init__(self, spec: InjectionSpec, robot, seed: int, case_name: str = ""):
         kinds = tuple(getattr(robot, "injectable", ()) or ())
         check_kinds(spec, robot.name, kinds)
-        self.spec, self.robot, self.kinds, self.seed = spec, robot, kinds, int(seed)
-        self._decide = np.random.default_rng([self.seed, SEED_SALT])
+        self.spec, self.robot, self.kinds = spec, robot, kinds
+        self._seed = [int(seed), SEED_SALT, zlib.crc32(case_name.encode())]
+        self._decide = np.random.default_rng(self._seed)
 
     def arm(self, attempt: int) -> str | None:
         """Decide the fault of attempt ``attempt`` (1-based) and arm it on the robot;
@@ -114,5 +119,5 @@ class Injector:
         else:
             kind = self.spec.at.get(int(attempt))
         if kind is not None:
-            self.robot.inject(kind, np.random.default_rng([self.seed, SEED_SALT, int(attempt)]))
+            self.robot.inject(kind, np.random.default_rng([*self._seed, int(attempt)]))
         return kind

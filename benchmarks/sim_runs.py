@@ -80,8 +80,8 @@ def main(argv=None) -> None:
             settings = RunSettings(args.planner, options, args.replan, args.max_actions)
             observer = TruthObserver() if args.perception == "truth" else RgbdObserver()
             robot = create_robot("sim", case, seed=args.seed, time_model=config.robot_time)
-            injector = Injector(parse_inject(args.inject), robot, args.seed) if args.inject \
-                else None
+            injector = Injector(parse_inject(args.inject), robot, args.seed, case.name) \
+                if args.inject else None
             rec = RunRecorder(out / "runs" / case.name)
             t0 = time.monotonic()
             try:

@@ -225,6 +225,9 @@ def test_random_injection_is_seeded():
     assert 8 <= len(faults) <= 30 and set(faults) == {"suction_miss", "drop", "nudge"}
     other = Injector(parse_inject("random:0.3"), Arms(), seed=8)
     assert [other.arm(k) for k in range(1, 61)] != runs[0][0]
+    # every case of a benchmark (one seed) meets its own faults
+    case_b = Injector(parse_inject("random:0.3"), Arms(), seed=7, case_name="case_b")
+    assert [case_b.arm(k) for k in range(1, 61)] != runs[0][0]
 
 
 # -- end to end on the simulator -----------------------------------------------------
