@@ -117,6 +117,16 @@ class AppConfig:
 TRANSIT_SPEED_SHARE = 0.95
 
 
+#: Integers in the configuration (counts, ports, pins) lie below this.
+INT_LIMIT = 2 ** 31
+
+
+def _short(value: Any, limit: int = 40) -> str:
+    """``repr(value)``, cut to ``limit`` characters (a 400-digit number stays one line)."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
 def _coerce(value: Any, default: Any, source: str, name: str, type_hint: str = "") -> Any:
     """``value`` checked against the field's default (its type) or, for optional fields
     (default ``None``), the annotation ``type_hint``; errors name ``source`` and ``name``.
@@ -128,9 +138,9 @@ def _coerce(value: Any, default: Any, source: str, name: str, type_hint: str = "
             raise BadInputError(f"expected true or false, got {value!r}", source=source, field=name)
         return value
     if isinstance(default, int):
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise BadInputError(f"expected a non-negative integer, got {value!r}", source=source,
-                                field=name)
+        if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < INT_LIMIT:
+            raise BadInputError(f"expected an integer from 0 to {INT_LIMIT - 1}, got "
+                                f"{_short(value)}", source=source, field=name)
         return value
     if isinstance(default, float):
         if isinstance(value, bool) or not isinstance(value, (int, float)) \

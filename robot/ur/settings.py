@@ -31,3 +31,17 @@ class UR5eSettings:
     start_timeout_s: float = 5.0
     program_timeout_s: float = 120.0
     calibration: str | None = None
+
+    def __post_init__(self):
+        for name in ("primary_port", "dashboard_port"):
+            port = getattr(self, name)
+            if not 1 <= int(port) <= 65535:
+                raise PortSettingError(name, f"a TCP port is 1 to 65535, got {port}")
+
+
+class PortSettingError(ValueError):
+    """A ``ur5e:`` port out of range (``field``, ``reason``)."""
+
+    def __init__(self, field: str, reason: str):
+        super().__init__(f"{field}: {reason}")
+        self.field, self.reason = field, reason
