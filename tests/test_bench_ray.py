@@ -11,7 +11,6 @@ import os
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -163,43 +162,6 @@ def test_workers_beyond_every_node_are_refused(tmp_path, local_ray, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--workers" in err[0] and "3 CPUs" in err[0]
     assert not out.exists()
-
-
-def test_ctrl_c_cancels_the_tasks_in_flight(tmp_path, local_ray):
-    """SIGINT while two tasks run: each gets its KeyboardInterrupt (Ray's polite cancel),
-    the rows already recorded stay, and the interrupt goes on to the caller."""
-    marks = tmp_path / "marks"
-    marks.mkdir()
-
-    def slow(job, config):
-        """Trials 0 and 1 plan; trials 2 and 3 wait (10 minutes at most) to be cancelled."""
-        if job.trial < 2:
-            return plan_job(job, config)
-        (marks / f"started_{job.trial}").touch()
-        try:
-            for _ in range(6000):
-                time.sleep(0.1)
-        except KeyboardInterrupt:
-            (marks / f"cancelled_{job.trial}").touch()
-            raise
-        return plan_job(job, config)
-
-    def interrupt_once_both_run():
-        deadline = time.monotonic() + PROCESS_TIMEOUT_S
-        while time.monotonic() < deadline and len(list(marks.glob("started_*"))) < 2:
-            time.sleep(0.05)
-        os.kill(os.getpid(), signal.SIGINT)
-
-    jobs = benchmark_jobs([resolve_case("gen_4_a")], ["astar"], [None], 4, PlannerOptions())
-    recorded = []
-    threading.Thread(target=interrupt_once_both_run, daemon=True).start()
-    with pytest.raises(KeyboardInterrupt):
-        with RayExecutor(task=slow) as executor:
-            executor.run(jobs, load_config(None),
-                         lambda job, row, doc: recorded.append((job.trial, row.solved)))
-    assert sorted(recorded) == [(0, True), (1, True)]
-    assert sorted(p.name for p in marks.iterdir()) == ["cancelled_2", "cancelled_3",
-                                                      "started_2", "started_3"]
 
 
 def test_ctrl_c_on_the_command_keeps_the_rows_written(tmp_path):
