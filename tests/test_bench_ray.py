@@ -1,7 +1,7 @@
 """``remp-app bench --executor ray``: on a local Ray instance (``ray.init(num_cpus=2)``)
 the rows, plans and summary equal the local executor's apart from times; ``--resume``
 skips the rows already written; a task whose worker dies is retried once, then recorded
-as a failed row; Ctrl-C cancels the tasks and keeps the rows. Skipped without Ray, except
+as a failed row (Ctrl-C: ``test_bench_ray_interrupt.py``). Skipped without Ray, except
 the checks of what happens without it."""
 from __future__ import annotations
 
@@ -9,9 +9,7 @@ import csv
 import json
 import os
 import signal
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -162,37 +160,6 @@ def test_workers_beyond_every_node_are_refused(tmp_path, local_ray, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--workers" in err[0] and "3 CPUs" in err[0]
     assert not out.exists()
-
-
-def test_ctrl_c_on_the_command_keeps_the_rows_written(tmp_path):
-    """A real ``remp-app bench --executor ray`` (its own local instance) gets SIGINT after
-    its HBFS rows are written, while PMMR tasks that cannot end soon are in flight (at most
-    2 actions, so no complete plan ends a step early, and 10^8 simulations per step): it
-    exits 130 and its results.csv holds exactly the finished rows, ready for --resume."""
-    pytest.importorskip("ray")
-    out = tmp_path / "bench"
-    code = "import sys; from app.cli import main; raise SystemExit(main(sys.argv[1:]))"
-    proc = subprocess.Popen(
-        [sys.executable, "-c", code, "bench", "demo", "--planner", "hbfs,pmmr", "--restarts", "1",
-         "--iterations", "100000000", "--budget", "100000", "--max-actions", "2",
-         "--trials", "2", "--executor", "ray", "--out", str(out)],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=REPO)
-    results = out / "results.csv"
-    deadline = time.monotonic() + PROCESS_TIMEOUT_S
-    while time.monotonic() < deadline and proc.poll() is None:
-        if results.exists() and len(results.read_text().splitlines()) >= 3:
-            break
-        time.sleep(0.1)
-    assert proc.poll() is None, proc.stderr.read().decode()[-2000:]
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=PROCESS_TIMEOUT_S)
-    assert proc.returncode == 130, err.decode()[-2000:]
-    assert "interrupted" in err.decode()
-    rows = read_finished_rows(results)
-    assert sorted((r.label, r.trial) for r in rows) == [("hbfs", 0), ("hbfs", 1)]
-    assert sorted(p.name for p in (out / "plans").iterdir()) == ["demo__hbfs__t0.json",
-                                                                 "demo__hbfs__t1.json"]
-    assert not (out / "summary.md").exists()
 
 
 def test_executor_ray_without_ray_names_the_extra(tmp_path, monkeypatch, capsys):
