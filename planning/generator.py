@@ -93,7 +93,6 @@ Determinism
 from __future__ import annotations
 
 import colorsys
-import math
 from dataclasses import asdict, dataclass, field, replace
 from typing import Sequence
 
@@ -101,11 +100,11 @@ import numpy as np
 import shapely
 
 from planning.actions import Action
-from planning.case import PAPER_WORKSPACE, PICK_PLACE, PUSH, Case, yaw_error
+from planning.case import PAPER_WORKSPACE, PICK_PLACE, PUSH, Case
 from planning.case_io import FORMAT, case_from_dict
 from planning.errors import BadInputError
 from planning.generator_models import ModelMix, draw_model_objects
-from planning.geometry import footprint, footprints_batch, inside_workspace, wrap_angle
+from planning.generator_scene import Scene, far_enough, round_poses
 from planning.lower_bound import action_lower_bound, dependency_graph
 from planning.motion.sweep import path_is_free
 from planning.shapes import FAMILIES, SYMMETRY, area, sample_footprint
@@ -113,8 +112,6 @@ from planning.shapes import FAMILIES, SYMMETRY, area, sample_footprint
 GENERATOR_VERSION = 1
 #: Values of ``GeneratorParams.models``.
 MODEL_SETS = ("prism", "mixed")
-#: Pose coordinates are rounded to this many decimals (1 micrometre / microradian).
-POSE_DECIMALS = 6
 
 
 @dataclass(frozen=True)
@@ -274,56 +271,12 @@ def _draw_objects(rng: np.random.Generator, n: int, ws_area: float,
                     [SYMMETRY[f] for f in families], [None] * n)
 
 
-class _Scene:
-    """Current footprints of every object and the sampling/validity tests on them."""
-
-    def __init__(self, polygons: list[np.ndarray], bounds: Sequence[float],
-                 params: GeneratorParams):
-        self.polygons = polygons
-        self.bounds = tuple(float(v) for v in bounds)
-        x0, x1, y0, y1 = self.bounds
-        w = params.wall_clearance
-        self.inner = (x0 + w, x1 - w, y0 + w, y1 - w)
-        self.params = params
-        self.poses: list[np.ndarray | None] = [None] * len(polygons)
-        self.footprints: list = [None] * len(polygons)
-
-    def set_pose(self, i: int, pose: np.ndarray) -> None:
-        self.poses[i] = np.asarray(pose, dtype=float)
-        self.footprints[i] = footprint(self.polygons[i], pose)
-
-    def others(self, i: int) -> list:
-        return [f for k, f in enumerate(self.footprints) if k != i and f is not None]
-
-    def free_mask(self, i: int, poses: np.ndarray) -> np.ndarray:
-        """Which candidate poses ``(k, 3)`` of object ``i`` are inside and ``clearance``-free."""
-        polys = footprints_batch(self.polygons[i], poses)
-        ok = inside_workspace(polys, self.inner)
-        others = self.others(i)
-        if others and ok.any():
-            tree = shapely.STRtree(others)
-            cand, _ = tree.query(polys, predicate="dwithin", distance=self.params.clearance)
-            ok[np.unique(cand)] = False
-        return ok
-
-    def uniform_poses(self, rng: np.random.Generator, k: int) -> np.ndarray:
-        x0, x1, y0, y1 = self.inner
-        return np.column_stack([rng.uniform(x0, x1, k), rng.uniform(y0, y1, k),
-                                rng.uniform(-np.pi, np.pi, k)])
-
-
-def _round_poses(poses: np.ndarray) -> np.ndarray:
-    out = np.array(poses, dtype=float)
-    out[..., 2] = wrap_angle(out[..., 2])
-    return np.round(out, POSE_DECIMALS) + 0.0
-
-
-def _place_start(rng: np.random.Generator, scene: _Scene, objs: _Objects,
+def _place_start(rng: np.random.Generator, scene: Scene, objs: _Objects,
                  params: GeneratorParams) -> bool:
     order = np.argsort([-area(p) for p in objs.polygons], kind="stable")
     for i in order:
         for _ in range(params.rounds * 3):
-            poses = _round_poses(scene.uniform_poses(rng, params.batch))
+            poses = round_poses(scene.uniform_poses(rng, params.batch))
             ok = np.flatnonzero(scene.free_mask(i, poses))
             if len(ok):
                 scene.set_pose(i, poses[ok[0]])
@@ -333,17 +286,10 @@ def _place_start(rng: np.random.Generator, scene: _Scene, objs: _Objects,
     return True
 
 
-def _far_enough(poses: np.ndarray, ref: np.ndarray, symmetry: int,
-                params: GeneratorParams) -> np.ndarray:
-    d = np.hypot(poses[:, 0] - ref[0], poses[:, 1] - ref[1])
-    turn = yaw_error(poses[:, 2], ref[2], symmetry)
-    return (d >= params.min_move) | (turn >= math.radians(params.min_turn_deg))
-
-
 class _Witness:
     """Builds the goal by moving objects one at a time from the start."""
 
-    def __init__(self, rng: np.random.Generator, scene: _Scene, objs: _Objects,
+    def __init__(self, rng: np.random.Generator, scene: Scene, objs: _Objects,
                  params: GeneratorParams):
         self.rng, self.scene, self.objs, self.params = rng, scene, objs, params
         n = len(objs.polygons)
@@ -384,11 +330,11 @@ class _Witness:
                                          rng.uniform(-np.pi, np.pi, k)])
             else:
                 poses = scene.uniform_poses(rng, k)
-        poses = _round_poses(poses)
+        poses = round_poses(poses)
         sym = self.objs.symmetries[i]
-        ok = _far_enough(poses, cur, sym, p)
+        ok = far_enough(poses, cur, sym, p)
         if final:
-            ok &= _far_enough(poses, self.start[i], sym, p)
+            ok &= far_enough(poses, self.start[i], sym, p)
         if self.objs.push_only[i]:
             ok &= np.hypot(poses[:, 0] - cur[0], poses[:, 1] - cur[1]) <= p.push_reach
         poses = poses[ok]
@@ -418,14 +364,14 @@ class _Witness:
                 for target in cands[:self.params.path_checks]:
                     path = self._push_path(i, target)
                     if path is not None:
-                        self._commit(Action.push(i, path), final)
+                        self.commit(Action.push(i, path), final)
                         return True
             else:
-                self._commit(Action.pick_place(i, self.scene.poses[i], cands[0]), final)
+                self.commit(Action.pick_place(i, self.scene.poses[i], cands[0]), final)
                 return True
         return False
 
-    def _commit(self, action: Action, final: bool) -> None:
+    def commit(self, action: Action, final: bool) -> None:
         self.actions.append(action)
         self.scene.set_pose(action.obj, action.to_pose)
         self.moved[action.obj] = True
@@ -547,7 +493,7 @@ def generate_case_with_witness(n_objects: int, seed: int,
         objs = _draw_objects(rng, n, ws_area, params)
         if objs is None:
             continue
-        scene = _Scene(objs.polygons, ws, params)
+        scene = Scene(objs.polygons, ws, params)
         if not _place_start(rng, scene, objs, params):
             continue
         witness = _Witness(rng, scene, objs, params)
