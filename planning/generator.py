@@ -82,13 +82,36 @@ Non-triviality filter (``n >= 2``)
     when fewer than half of the objects have a goal overlapping another
     object's start.
 
+Difficulty (``difficulty``, default ``"normal"``)
+    ``"normal"`` is everything above. ``"hard"`` (``hard``, :class:`HardParams`) changes
+    three things and keeps the rest (start placement, clearances, witness, filter):
+
+    - objects: drawn as above (either model set; the ``max_fill`` redraw is skipped), then
+      scaled to a fill drawn uniformly from ``hard.fill_range`` (0.21-0.35, the paper's
+      real-robot cases), each at least ``min_side`` wide and at most
+      ``hard.max_diameter`` (0.32 m) long. The ``hard.push_share`` (40 %) heaviest are
+      push-only (:mod:`planning.generator_density`);
+    - goal: planned dependency cycles, each closed by a buffer move, with push-only
+      objects swapped by the planners' push motion through the crowd
+      (:mod:`planning.generator_hard`);
+    - filter: also a minimum feedback vertex set of at least
+      ``max(1, floor(0.15 n))``; hard cases need ``n >= 2``.
+
+Workspace
+    ``workspace`` is a rectangle ``(x_min, x_max, y_min, y_max)`` (default the paper's) or
+    ``"mixed"``. ``"mixed"`` draws one table of :data:`planning.workspaces.WORKSPACES` per
+    case, uniformly among those large enough for ``n`` objects (all of them for hard
+    cases), from ``default_rng(SeedSequence(seed, spawn_key=(2,)))``. The table is
+    recorded in ``meta.generator.workspace`` and ``workspace_name``.
+
 Determinism
     Attempt ``a`` of ``generate_case(n, seed)`` draws from
     ``numpy.random.default_rng(SeedSequence(seed, spawn_key=(0, a)))``; case ``k``
     of ``generate_cases(n, count, seed)`` is ``generate_case(n, seed_k)`` with
     ``seed_k`` the first 63-bit word of ``SeedSequence(seed, spawn_key=(1, k))``.
     ``meta.generator`` records ``seed``, ``attempt`` and every parameter, so a
-    case can be regenerated from its own file.
+    case can be regenerated from its own file. ``meta.difficulty`` is ``normal`` or
+    ``hard``; hard cases also record ``meta.generator.target_fill``, the drawn fill.
 """
 from __future__ import annotations
 
@@ -100,14 +123,19 @@ import numpy as np
 import shapely
 
 from planning.actions import Action
-from planning.case import PAPER_WORKSPACE, PICK_PLACE, PUSH, Case
+from planning.case import PAPER_WORKSPACE, PICK_PLACE, PUSH, Case, ObjectModel, ObjectSpec
 from planning.case_io import FORMAT, case_from_dict
 from planning.errors import BadInputError
+from planning.generator_density import density_scales, heaviest
+from planning.generator_hard import DIFFICULTIES, HardParams, HardSchedule
 from planning.generator_models import ModelMix, draw_model_objects
 from planning.generator_scene import Scene, far_enough, round_poses
 from planning.lower_bound import action_lower_bound, dependency_graph
 from planning.motion.sweep import path_is_free
-from planning.shapes import FAMILIES, SYMMETRY, area, sample_footprint
+from planning.object_models import solid_volume
+from planning.shapes import (FAMILIES, SYMMETRY, VERTEX_DECIMALS, area, diameter, min_width,
+                             sample_footprint)
+from planning.workspaces import MIXED, NORMAL_AREA_PER_OBJECT, draw_workspace
 
 GENERATOR_VERSION = 1
 #: Values of ``GeneratorParams.models``.
@@ -144,6 +172,8 @@ class GeneratorParams:
         rounds: sampling rounds per move (and per start placement) before giving up.
         path_checks: swept-path checks per push move and round.
         max_attempts: candidates tried before :func:`generate_case` gives up.
+        difficulty: ``"normal"`` or ``"hard"`` (module docstring).
+        hard: the parameters of hard cases (:class:`planning.generator_hard.HardParams`).
         models: ``"prism"`` (the shape families above, extruded; no ``model`` key) or
             ``"mixed"`` (cylinders, boxes and bowls with their ``model``, drawn by
             ``model_mix`` instead of the families, diameters and heights above).
@@ -177,8 +207,13 @@ class GeneratorParams:
     max_attempts: int = 200
     models: str = "prism"
     model_mix: ModelMix = ModelMix()
+    difficulty: str = "normal"
+    hard: HardParams = HardParams()
 
     def __post_init__(self):
+        if self.difficulty not in DIFFICULTIES:
+            raise BadInputError(f"needs one of {', '.join(DIFFICULTIES)}, got {self.difficulty!r}",
+                                field="difficulty")
         if self.models not in MODEL_SETS:
             raise BadInputError(f"needs one of {', '.join(MODEL_SETS)}, got {self.models!r}",
                                 field="models")
@@ -206,6 +241,7 @@ class _Objects:
     diameters: np.ndarray = field(default_factory=lambda: np.zeros(0))
     symmetries: list[int] = field(default_factory=list)
     models: list[dict | None] = field(default_factory=list)
+    target_fill: float | None = None
 
 
 def is_push_only(poly_area: float, height: float, largest_dimension: float,
@@ -239,7 +275,7 @@ def _draw_model_objects(rng: np.random.Generator, n: int, ws_area: float,
                         params: GeneratorParams) -> _Objects | None:
     drawn = draw_model_objects(rng, n, params.model_mix, params.min_side)
     areas = np.array([area(d.polygon) for d in drawn])
-    if areas.sum() > params.max_fill * ws_area:
+    if params.difficulty == "normal" and areas.sum() > params.max_fill * ws_area:
         return None
     push_only = np.array([is_push_only(ar, d.height, d.diameter, params, d.volume)
                           for ar, d in zip(areas, drawn)])
@@ -262,13 +298,43 @@ def _draw_objects(rng: np.random.Generator, n: int, ws_area: float,
     polygons = [sample_footprint(rng, f, d, params.min_side) for f, d in zip(families, diameters)]
     heights = np.round(rng.uniform(*params.height_range, size=n), 4)
     areas = np.array([area(p) for p in polygons])
-    if areas.sum() > params.max_fill * ws_area:
+    if params.difficulty == "normal" and areas.sum() > params.max_fill * ws_area:
         return None
     push_only = np.array([is_push_only(ar, h, d, params)
                           for ar, h, d in zip(areas, heights, diameters)])
     colors = _random_colors(rng, n)
     return _Objects(families, polygons, heights, push_only, colors, diameters,
                     [SYMMETRY[f] for f in families], [None] * n)
+
+
+def _mass(objs: _Objects, k: int, params: GeneratorParams) -> float:
+    """Mass estimate (kg) of object ``k``: ``density`` times the solid's volume."""
+    poly, height, model = objs.polygons[k], float(objs.heights[k]), objs.models[k]
+    if model is None:
+        return params.density * area(poly) * height
+    spec = ObjectSpec(objs.families[k], (PICK_PLACE,), poly, height,
+                      model=ObjectModel(model["type"]))
+    return params.density * solid_volume(spec)
+
+
+def _fit_to_table(rng: np.random.Generator, objs: _Objects, ws_area: float,
+                  params: GeneratorParams) -> _Objects | None:
+    """A hard case's objects: scaled to a fill drawn from ``hard.fill_range``, the heaviest
+    push-only (:mod:`planning.generator_density`); ``None`` when the fill is out of reach."""
+    hard = params.hard
+    fill = float(rng.uniform(*hard.fill_range))
+    polys = objs.polygons
+    scales = density_scales(np.array([area(p) for p in polys]),
+                            np.array([diameter(p) for p in polys]),
+                            np.array([min_width(p) for p in polys]), fill * ws_area,
+                            params.min_side, hard.max_diameter)
+    if scales is None:
+        return None
+    polys = [np.round(p * f, VERTEX_DECIMALS) + 0.0 for p, f in zip(polys, scales)]
+    out = replace(objs, polygons=polys, diameters=np.array([diameter(p) for p in polys]),
+                  target_fill=round(fill, 4))
+    masses = np.array([_mass(out, k, params) for k in range(len(polys))])
+    return replace(out, push_only=heaviest(masses, hard.push_share))
 
 
 def _place_start(rng: np.random.Generator, scene: Scene, objs: _Objects,
@@ -398,18 +464,23 @@ class _Witness:
         return bool(self.final.all())
 
 
-def _derived_seed(seed: int, k: int) -> int:
+def case_seed(seed: int, k: int) -> int:
     """The 63-bit seed of case ``k`` of :func:`generate_cases` with root ``seed``."""
     word = np.random.SeedSequence(seed, spawn_key=(1, k)).generate_state(1, np.uint64)[0]
     return int(word >> np.uint64(1))
 
 
-def _check_args(n_objects, seed, workspace) -> tuple[float, float, float, float]:
+def _check_args(n_objects, seed, workspace) -> tuple[float, float, float, float] | str:
     if isinstance(n_objects, bool) or not isinstance(n_objects, (int, np.integer)) \
             or not 1 <= n_objects <= 32:
         raise BadInputError(f"needs an integer in 1..32, got {n_objects!r}", field="n_objects")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise BadInputError(f"needs a non-negative integer, got {seed!r}", field="seed")
+    if isinstance(workspace, str):
+        if workspace != MIXED:
+            raise BadInputError(f"needs (x_min, x_max, y_min, y_max) or {MIXED!r}, got "
+                                f"{workspace!r}", field="workspace")
+        return MIXED
     ws = tuple(float(v) for v in workspace)
     if len(ws) != 4 or not (ws[0] < ws[1] and ws[2] < ws[3]):
         raise BadInputError(f"needs (x_min, x_max, y_min, y_max) with min < max, got {workspace!r}",
@@ -429,7 +500,8 @@ def nontrivial(case: Case) -> bool:
 
 
 def _build_case(name: str, ws, objs: _Objects, start: np.ndarray, goal: np.ndarray,
-                witness: list[Action], meta_gen: dict, light_can_push: bool) -> Case:
+                witness: list[Action], meta_gen: dict, light_can_push: bool,
+                difficulty: str) -> Case:
     names = [f"{f}{k}" for k, f in enumerate(objs.families)]
     objects = []
     for k, name_k in enumerate(names):
@@ -450,6 +522,7 @@ def _build_case(name: str, ws, objs: _Objects, start: np.ndarray, goal: np.ndarr
         objects.append(entry)
     meta = {
         "source": "planning.generator",
+        "difficulty": difficulty,
         "generator": meta_gen,
         "witness_actions": len(witness),
         "witness": [{"object": names[a.obj], "kind": a.kind,
@@ -462,15 +535,16 @@ def _build_case(name: str, ws, objs: _Objects, start: np.ndarray, goal: np.ndarr
 
 
 def generate_case_with_witness(n_objects: int, seed: int,
-                               workspace: Sequence[float] = PAPER_WORKSPACE,
+                               workspace: Sequence[float] | str = PAPER_WORKSPACE,
                                name: str | None = None,
                                params: GeneratorParams | None = None) -> tuple[Case, list[Action]]:
     """A feasible, non-trivial random case and the witness plan that built its goal.
 
     Args:
-        n_objects: number of objects, 1..32.
+        n_objects: number of objects, 1..32 (2..32 for hard cases).
         seed: non-negative integer; the result is a pure function of the arguments.
-        workspace: ``(x_min, x_max, y_min, y_max)`` in metres.
+        workspace: ``(x_min, x_max, y_min, y_max)`` in metres, or ``"mixed"`` (one of
+            :data:`planning.workspaces.WORKSPACES`, drawn from ``seed``).
         name: case name (default ``gen_<n>_<seed>``).
         params: the distribution (default :class:`GeneratorParams`).
 
@@ -486,55 +560,74 @@ def generate_case_with_witness(n_objects: int, seed: int,
     params = params or GeneratorParams()
     ws = _check_args(n_objects, seed, workspace)
     n = int(n_objects)
+    hard = params.difficulty == "hard"
+    if hard and n < 2:
+        raise BadInputError(f"hard cases need at least 2 objects (a dependency cycle), got {n}",
+                            field="n_objects")
+    ws_name = None
+    if ws == MIXED:
+        ws_rng = np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(2,)))
+        ws_name, ws = draw_workspace(ws_rng, n,
+                                     0.0 if hard else NORMAL_AREA_PER_OBJECT[params.models])
     ws_area = (ws[1] - ws[0]) * (ws[3] - ws[2])
     name = name or f"gen_{n}_{seed}"
     for attempt in range(params.max_attempts):
         rng = np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(0, attempt)))
         objs = _draw_objects(rng, n, ws_area, params)
+        if objs is not None and hard:
+            objs = _fit_to_table(rng, objs, ws_area, params)
         if objs is None:
             continue
         scene = Scene(objs.polygons, ws, params)
         if not _place_start(rng, scene, objs, params):
             continue
         witness = _Witness(rng, scene, objs, params)
-        if not witness.run():
+        if not (HardSchedule(witness, params.hard).run() if hard else witness.run()):
             continue
         goal = np.array(scene.poses)
         meta_gen = {"version": GENERATOR_VERSION, "n_objects": n, "seed": int(seed),
                     "attempt": attempt, "workspace": list(ws),
                     "params": _params_to_meta(params)}
+        if ws_name is not None:
+            meta_gen["workspace_name"] = ws_name
+        if hard:
+            meta_gen["target_fill"] = objs.target_fill
         case = _build_case(name, ws, objs, witness.start, goal, witness.actions, meta_gen,
-                           params.light_can_push)
+                           params.light_can_push, params.difficulty)
         if not nontrivial(case):
             continue
-        bound = action_lower_bound(case).actions
-        return replace(case, meta={**case.meta, "lower_bound_actions": bound}), witness.actions
-    raise BadInputError(f"no feasible non-trivial case of {n} objects after "
+        bound = action_lower_bound(case)
+        if hard and bound.mfvs < params.hard.min_mfvs(n):
+            continue
+        return (replace(case, meta={**case.meta, "lower_bound_actions": bound.actions}),
+                witness.actions)
+    raise BadInputError(f"no feasible non-trivial {params.difficulty} case of {n} objects after "
                         f"{params.max_attempts} attempts; use fewer objects or a larger workspace",
                         field="n_objects")
 
 
-def generate_case(n_objects: int, seed: int, workspace: Sequence[float] = PAPER_WORKSPACE,
+def generate_case(n_objects: int, seed: int,
+                  workspace: Sequence[float] | str = PAPER_WORKSPACE,
                   name: str | None = None, params: GeneratorParams | None = None) -> Case:
     """A feasible, non-trivial random case (see :func:`generate_case_with_witness`)."""
     return generate_case_with_witness(n_objects, seed, workspace, name, params)[0]
 
 
 def generate_cases(n_objects: int, count: int, seed: int,
-                   workspace: Sequence[float] = PAPER_WORKSPACE,
+                   workspace: Sequence[float] | str = PAPER_WORKSPACE,
                    params: GeneratorParams | None = None,
                    prefix: str | None = None) -> list[Case]:
     """``count`` cases; case ``k`` is ``generate_case(n_objects, seed_k)`` named ``<prefix>_<k>``.
 
     ``seed_k`` is derived from ``(seed, k)`` by ``numpy.random.SeedSequence`` (module
-    docstring), so case ``k`` does not depend on ``count``. ``prefix`` defaults to
-    ``gen_<n>_s<seed>``.
+    docstring), so case ``k`` does not depend on ``count`` (with ``workspace="mixed"``
+    neither does its table). ``prefix`` defaults to ``gen_<n>_s<seed>``.
     """
     if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 0:
         raise BadInputError(f"needs a non-negative integer, got {count!r}", field="count")
     _check_args(n_objects, seed, workspace)
     prefix = prefix or f"gen_{int(n_objects)}_s{int(seed)}"
-    return [generate_case(n_objects, _derived_seed(int(seed), k), workspace,
+    return [generate_case(n_objects, case_seed(int(seed), k), workspace,
                           name=f"{prefix}_{k:03d}", params=params) for k in range(count)]
 
 
@@ -545,10 +638,13 @@ def _lists(mapping: dict) -> dict:
 
 def _params_to_meta(params: GeneratorParams) -> dict:
     """The parameters as plain YAML values; ``models`` and ``model_mix`` only when the
-    objects are not prisms (so prism cases are written as before the models existed)."""
+    objects are not prisms, ``difficulty`` and ``hard`` only for hard cases (so normal prism
+    cases record the parameters they recorded before models and difficulties existed)."""
     out = _lists(asdict(params))
     if params.models == "prism":
         del out["models"], out["model_mix"]
+    if params.difficulty == "normal":
+        del out["difficulty"], out["hard"]
     return out
 
 
@@ -556,11 +652,17 @@ def params_from_meta(meta: dict) -> GeneratorParams:
     """The :class:`GeneratorParams` recorded in a generated case's ``meta.generator.params``."""
     raw = dict(meta["generator"]["params"])
     mix = raw.pop("model_mix", None)
-    params = {k: tuple(v) if isinstance(v, list) else v for k, v in raw.items()}
+    hard = raw.pop("hard", None)
+    params = _tuples(raw)
     if mix is not None:
-        params["model_mix"] = ModelMix(**{k: tuple(v) if isinstance(v, list) else v
-                                          for k, v in mix.items()})
+        params["model_mix"] = ModelMix(**_tuples(mix))
+    if hard is not None:
+        params["hard"] = HardParams(**_tuples(hard))
     return GeneratorParams(**params)
+
+
+def _tuples(mapping: dict) -> dict:
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in mapping.items()}
 
 
 def witness_from_meta(case: Case) -> list[Action]:

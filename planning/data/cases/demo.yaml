@@ -98,6 +98,7 @@ objects:
   goal: [-0.037672, -0.326544, -0.7311559999999999]
 meta:
   source: planning.generator
+  difficulty: normal
   generator:
     version: 1
     n_objects: 5

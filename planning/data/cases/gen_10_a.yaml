@@ -174,6 +174,7 @@ objects:
   goal: [-0.270182, -0.520799, 1.9055270000000002]
 meta:
   source: planning.generator
+  difficulty: normal
   generator:
     version: 1
     n_objects: 10

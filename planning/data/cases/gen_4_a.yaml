@@ -77,6 +77,7 @@ objects:
   goal: [-0.103673, -0.618149, -1.963377]
 meta:
   source: planning.generator
+  difficulty: normal
   generator:
     version: 1
     n_objects: 4

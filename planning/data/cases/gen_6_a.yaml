@@ -110,6 +110,7 @@ objects:
   goal: [0.331577, -0.623671, -1.53195]
 meta:
   source: planning.generator
+  difficulty: normal
   generator:
     version: 1
     n_objects: 6

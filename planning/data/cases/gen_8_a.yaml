@@ -159,6 +159,7 @@ objects:
   goal: [0.206867, -0.3337, -2.560831]
 meta:
   source: planning.generator
+  difficulty: normal
   generator:
     version: 1
     n_objects: 8
