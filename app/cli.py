@@ -123,11 +123,15 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--objects", type=int, required=True)
     c.add_argument("--count", type=int, required=True)
     c.add_argument("--seed", type=int, default=0)
-    c.add_argument("--workspace", type=float, nargs=4, metavar=("X0", "X1", "Y0", "Y1"),
-                   default=None, help="workspace bounds in metres (default: the paper's)")
+    c.add_argument("--workspace", nargs="+", metavar="X0 X1 Y0 Y1 | mixed", default=None,
+                   help="workspace bounds in metres (default: the paper's), or mixed: one of "
+                        "six tables drawn per case (docs/case-generator.md)")
     c.add_argument("--models", choices=("prism", "mixed"), default="prism",
                    help="prism: extruded polygons (default); mixed: cylinders, boxes and bowls "
                         "with their `model` (docs/object-models.md)")
+    c.add_argument("--difficulty", default="normal", metavar="{normal,hard}",
+                   help="normal (default) or hard: dependency cycles that force buffer moves, "
+                        "push-only swaps, the fill of the paper's real-robot cases")
     c.add_argument("--out", required=True, help="output directory")
     from app.cmd_from_frames import add_parser as add_from_frames_parser
     add_from_frames_parser(csub)

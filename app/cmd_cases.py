@@ -41,19 +41,42 @@ def cmd_show(args: argparse.Namespace) -> int:
     return 0
 
 
+def _workspace_arg(values: list[str]) -> tuple[float, float, float, float] | str:
+    """``--workspace``: four bounds in metres, or the word ``mixed``."""
+    from planning.workspaces import MIXED
+    if values == [MIXED]:
+        return MIXED
+    try:
+        bounds = tuple(float(v) for v in values)
+    except ValueError:
+        bounds = ()
+    if len(bounds) != 4:
+        raise BadInputError(f"needs X0 X1 Y0 Y1 (metres) or {MIXED}, got {' '.join(values)!r}",
+                            field="--workspace")
+    x0, x1, y0, y1 = bounds
+    if not (x0 < x1 and y0 < y1):
+        raise BadInputError("needs X0 < X1 and Y0 < Y1", field="--workspace")
+    return bounds
+
+
 def cmd_generate(args: argparse.Namespace) -> int:
-    from planning.generator import generate_cases
+    from planning.generator import GeneratorParams, generate_cases
+    from planning.generator_hard import DIFFICULTIES
     if args.objects < 1 or args.count < 1:
         raise BadInputError("must be at least 1", field="--objects" if args.objects < 1 else "--count")
+    difficulty = getattr(args, "difficulty", "normal")
+    if difficulty not in DIFFICULTIES:
+        raise BadInputError(f"needs one of {', '.join(DIFFICULTIES)}, got {difficulty!r}",
+                            field="--difficulty")
+    if difficulty == "hard" and args.objects < 2:
+        raise BadInputError("hard cases need at least 2 objects (a dependency cycle)",
+                            field="--objects")
     kwargs = {}
     if args.workspace is not None:
-        x0, x1, y0, y1 = args.workspace
-        if not (x0 < x1 and y0 < y1):
-            raise BadInputError("needs X0 < X1 and Y0 < Y1", field="--workspace")
-        kwargs["workspace"] = tuple(args.workspace)
-    if getattr(args, "models", "prism") != "prism":
-        from planning.generator import GeneratorParams
-        kwargs["params"] = GeneratorParams(models=args.models)
+        kwargs["workspace"] = _workspace_arg(args.workspace)
+    models = getattr(args, "models", "prism")
+    if models != "prism" or difficulty != "normal":
+        kwargs["params"] = GeneratorParams(models=models, difficulty=difficulty)
     cases = generate_cases(args.objects, args.count, args.seed, **kwargs)
     for case in cases:
         dst = save_case(case, Path(args.out) / f"{case.name}.yaml")

@@ -138,6 +138,43 @@ def test_cases_generate_and_show(tmp_path):
     assert main(["cases", "generate", "--objects", "0", "--count", "1", "--out", str(out)]) == 2
 
 
+def test_cases_generate_hard_on_mixed_workspaces(tmp_path, capsys):
+    out = tmp_path / "hard"
+    assert main(["cases", "generate", "--objects", "5", "--count", "3", "--seed", "2",
+                 "--difficulty", "hard", "--workspace", "mixed", "--out", str(out)]) == 0
+    files = sorted(out.glob("*.yaml"))
+    assert len(files) == 3
+    for f in files:
+        case = load_case(f)
+        assert case.n == 5 and case.meta["difficulty"] == "hard"
+        assert case.meta["lower_bound_actions"] > case.n          # a cycle: a buffer move
+        assert case.meta["generator"]["workspace_name"]
+        assert case.workspace.bounds == tuple(case.meta["generator"]["workspace"])
+    assert main(["cases", "validate", *map(str, files)]) == 0
+    normal = tmp_path / "normal"
+    assert main(["cases", "generate", "--objects", "4", "--count", "1", "--difficulty", "normal",
+                 "--workspace", "-0.3", "0.3", "-0.7", "-0.3", "--out", str(normal)]) == 0
+    case = load_case(next(normal.glob("*.yaml")))
+    assert case.meta["difficulty"] == "normal" and case.workspace.bounds == (-0.3, 0.3, -0.7, -0.3)
+
+
+@pytest.mark.parametrize("flags, named", [
+    (["--difficulty", "brutal"], "--difficulty"),
+    (["--difficulty", "HARD"], "--difficulty"),
+    (["--workspace", "round"], "--workspace"),
+    (["--workspace", "0", "1", "0"], "--workspace"),
+    (["--workspace", "1", "0", "0", "1"], "--workspace"),
+    (["--difficulty", "hard", "--objects", "1"], "--objects"),
+])
+def test_cases_generate_bad_difficulty_or_workspace_is_one_line_exit_2(tmp_path, capsys, flags,
+                                                                         named):
+    argv = ["cases", "generate", "--objects", "4", "--count", "1", "--out", str(tmp_path / "o")]
+    assert main(argv + flags) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and f"field '{named}'" in err
+    assert not (tmp_path / "o").exists()
+
+
 def test_planner_specific_flags(small_yaml, tmp_path, capsys):
     assert main(["plan", str(small_yaml), "--iterations", "50"]) == 2
     assert "--iterations" in capsys.readouterr().err
