@@ -123,9 +123,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--objects", type=int, required=True)
     c.add_argument("--count", type=int, required=True)
     c.add_argument("--seed", type=int, default=0)
-    c.add_argument("--workspace", nargs="+", metavar="X0 X1 Y0 Y1 | mixed", default=None,
-                   help="workspace bounds in metres (default: the paper's), or mixed: one of "
-                        "six tables drawn per case (docs/case-generator.md)")
+    c.add_argument("--workspace", nargs="+", metavar="WS", default=None,
+                   help="four bounds X0 X1 Y0 Y1 in metres (default: the paper's table), or "
+                        "mixed: one of six tables drawn per case (docs/case-generator.md)")
     c.add_argument("--models", choices=("prism", "mixed"), default="prism",
                    help="prism: extruded polygons (default); mixed: cylinders, boxes and bowls "
                         "with their `model` (docs/object-models.md)")
