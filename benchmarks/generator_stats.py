@@ -3,12 +3,15 @@
 Usage::
 
     python benchmarks/generator_stats.py [--sizes 4 6 8 10 12 15 20] [--count 20] [--seed 0]
-        [--difficulties normal hard] [--workspace paper|mixed] [--out FILE.md]
+        [--difficulties normal hard] [--workspace paper|mixed] [--paper DIR] [--out FILE.md]
 
 For every difficulty and size, generates the ``count`` cases that ``remp-app cases generate
 --objects N --count COUNT --seed SEED --difficulty D`` would write (case ``k`` is
 ``generate_case(N, case_seed(SEED, k))``). Each case is timed on its own. Prints one
-markdown table and writes it to ``--out`` when given. Columns:
+markdown table and writes it to ``--out`` when given. With ``--paper DIR`` (the folder of
+the paper's ``.txt`` cases, e.g. ``../shared/cases/paper``) it first adds two rows, for its
+15 real-robot cases (``real_case_*``) and its 25 simulated ones (``case_*``), 4-8 objects
+each. Columns:
 
 - ``bound``: :func:`planning.lower_bound.action_lower_bound` on the start: mean and
   ``[min-median-max]``.
@@ -37,6 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from planning.case import PAPER_WORKSPACE
+from planning.case_io import import_paper_case
 from planning.dependency_cycles import count_simple_cycles
 from planning.errors import BadInputError
 from planning.generator import GeneratorParams, case_seed, generate_case
@@ -49,8 +53,8 @@ HEADER = ("| difficulty | objects | bound mean [min-med-max] | MFVS mean (value:
           "witness | time mean / max |\n|---|---|---|---|---|---|---|---|---|---|")
 
 
-def case_row(case, seconds: float) -> dict:
-    """The measured quantities of one generated case."""
+def case_row(case, seconds: float | None) -> dict:
+    """The measured quantities of one case (``seconds``: its generation time, if generated)."""
     bound = action_lower_bound(case)
     adj = dependency_graph(case, case.start)
     cycles, exact = count_simple_cycles(adj)
@@ -60,18 +64,22 @@ def case_row(case, seconds: float) -> dict:
     return {"bound": bound.actions, "mfvs": bound.mfvs, "bound_exact": bound.exact,
             "cycles": cycles, "cycles_exact": exact,
             "push_on_cycle": sum(case.objects[v].push_only for v in on_cycle),
-            "fill": fill, "witness": case.meta["witness_actions"], "seconds": seconds}
+            "fill": fill, "witness": case.meta.get("witness_actions"), "seconds": seconds}
 
 
-def summary(difficulty: str, n: int, rows: list[dict], failed: int) -> str:
-    """One markdown table row (``failed``: seeds that gave no case)."""
+def summary(difficulty: str, n, rows: list[dict], failed: int = 0) -> str:
+    """One markdown table row (``failed``: seeds that gave no case; a row without times
+    shows ``-`` for them)."""
     if not rows:
         return f"| {difficulty} | {n} | no case ({failed} failed) |" + " |" * 7
     b = [r["bound"] for r in rows]
     m = Counter(r["mfvs"] for r in rows)
     c = [r["cycles"] for r in rows]
     f = [r["fill"] for r in rows]
-    t = [r["seconds"] for r in rows]
+    t = [r["seconds"] for r in rows if r["seconds"] is not None]
+    timing = f"{np.mean(t):.2f} / {max(t):.2f} s" if t else "-"
+    w = [r["witness"] for r in rows if r["witness"] is not None]
+    witness = f"{np.mean(w):.1f}" if w else "-"
     capped = "" if all(r["cycles_exact"] for r in rows) else " (capped)"
     inexact = "" if all(r["bound_exact"] for r in rows) else " (some bounds not exact)"
     objects = f"{n} ({failed} of {failed + len(rows)} failed)" if failed else f"{n}"
@@ -82,7 +90,7 @@ def summary(difficulty: str, n: int, rows: list[dict], failed: int) -> str:
             f"{np.mean([x > 0 for x in c]):.0%} | "
             f"{np.mean([r['push_on_cycle'] for r in rows]):.2f} | "
             f"{np.mean(f):.3f} [{min(f):.3f}-{max(f):.3f}] | "
-            f"{np.mean([r['witness'] for r in rows]):.1f} | {np.mean(t):.2f} / {max(t):.2f} s |")
+            f"{witness} | {timing} |")
 
 
 def main() -> int:
@@ -90,13 +98,20 @@ def main() -> int:
     parser.add_argument("--sizes", type=int, nargs="+", default=[4, 6, 8, 10, 12, 15, 20])
     parser.add_argument("--count", type=int, default=20)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--difficulties", nargs="+", default=["normal", "hard"])
+    parser.add_argument("--difficulties", nargs="*", default=["normal", "hard"])
     parser.add_argument("--workspace", choices=("paper", MIXED), default="paper")
+    parser.add_argument("--paper", default=None, help="folder of the paper's .txt cases")
     parser.add_argument("--out", default=None, help="markdown file for the table")
     args = parser.parse_args()
     workspace = PAPER_WORKSPACE if args.workspace == "paper" else MIXED
     lines = [HEADER]
     print(HEADER, flush=True)
+    if args.paper:
+        for label, pattern in (("paper real", "real_case_*.txt"), ("paper sim", "case_*.txt")):
+            files = sorted(Path(args.paper).glob(pattern))
+            rows = [case_row(import_paper_case(f), None) for f in files]
+            lines.append(summary(f"{label} ({len(rows)})", "4-8", rows))
+            print(lines[-1], flush=True)
     for difficulty in args.difficulties:
         params = GeneratorParams(difficulty=difficulty)
         for n in args.sizes:

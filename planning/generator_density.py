@@ -2,8 +2,9 @@
 
 *Fill* (or density) is the total footprint area over the workspace area. The paper's 15
 real-robot cases have fills 0.106-0.353 (mean 0.253; 14 of 15 at 0.209 or more), its 25
-simulated cases 0.078-0.218 (mean 0.145); the normal generator gives 0.07 at 4 objects on the
-paper's table and 0.3 at 20, since its objects do not depend on the table.
+simulated cases 0.078-0.218 (mean 0.145). The normal generator's objects do not depend on
+the table: on the paper's table they fill 0.11 on average at 4 objects and 0.31 at 20
+(docs/case-generator.md).
 
 :func:`density_scales` finds one scale factor per object, ``f_i = clip(s, lo_i, hi_i)``
 with a common ``s``. The bounds keep every object at least ``min_side`` wide
