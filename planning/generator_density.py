@@ -14,9 +14,9 @@ with a common ``s``. The bounds keep every object at least ``min_side`` wide
 origin (the suction point), which therefore stays inside them.
 
 :func:`heaviest` chooses the push-only objects of a hard case: the ``floor(share * n + 0.5)``
-heaviest. In the paper's real cases the push-only objects were the largest ones, and a size
-rule on scaled objects would make almost every object push-only at 4 objects and almost none
-at 20.
+heaviest. In each of the paper's 15 real cases the largest object is push-only (and in three
+of them an 11 cm one too). A size rule on scaled objects would make almost every object
+push-only at 4 objects and almost none at 20.
 """
 from __future__ import annotations
 

@@ -68,6 +68,7 @@ import numpy as np
 
 from planning.actions import Action
 from planning.case import PICK_PLACE, PUSH, Case, ObjectSpec, Workspace
+from planning.errors import BadInputError
 from planning.generator_scene import far_enough, round_poses
 from planning.geometry import footprints_batch, overlaps_elementwise
 from planning.motion.push_planner import PushMotion
@@ -128,6 +129,19 @@ class HardParams:
     push_targets: int = 4
     buffer_gap: float = 0.6
     min_mfvs_share: float = 0.15
+
+    def __post_init__(self):
+        lo, hi = self.fill_range
+        if not 0.0 < lo <= hi < 1.0:
+            raise BadInputError(f"needs 0 < min <= max < 1, got {self.fill_range}",
+                                field="hard.fill_range")
+        if not 0.0 <= self.push_share <= 1.0:
+            raise BadInputError(f"needs a share in 0..1, got {self.push_share}",
+                                field="hard.push_share")
+        if len(self.cycle_sizes) != len(self.cycle_size_weights) or min(self.cycle_sizes) < 2 \
+                or min(self.cycle_size_weights) < 0 or sum(self.cycle_size_weights) <= 0:
+            raise BadInputError("needs sizes >= 2 with as many non-negative weights",
+                                field="hard.cycle_sizes")
 
     def min_mfvs(self, n: int) -> int:
         """Smallest minimum feedback vertex set a hard case of ``n`` objects may have."""

@@ -151,6 +151,10 @@ def test_bad_hard_arguments():
         generate_case(1, 0, params=HARD)
     with pytest.raises(BadInputError, match="difficulty"):
         GeneratorParams(difficulty="brutal")
+    with pytest.raises(BadInputError, match="fill_range"):
+        HardParams(fill_range=(0.4, 0.2))
+    with pytest.raises(BadInputError, match="cycle_sizes"):
+        HardParams(cycle_sizes=(1, 2), cycle_size_weights=(1.0, 1.0))
 
 
 def test_density_scales():
