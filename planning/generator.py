@@ -88,20 +88,23 @@ Difficulty (``difficulty``, default ``"normal"``)
 
     - objects: drawn as above (either model set; the ``max_fill`` redraw is skipped), then
       scaled to a fill drawn uniformly from ``hard.fill_range`` (0.21-0.35, the paper's
-      real-robot cases), each at least ``min_side`` wide and at most
+      real-robot cases), each at least ``hard.min_width`` (5 cm) wide and at most
       ``hard.max_diameter`` (0.32 m) long. The ``hard.push_share`` (40 %) heaviest are
       push-only (:mod:`planning.generator_density`);
     - goal: planned dependency cycles, each closed by a buffer move, with push-only
       objects swapped by the planners' push motion through the crowd
       (:mod:`planning.generator_hard`);
-    - filter: also a minimum feedback vertex set of at least
-      ``max(1, floor(0.15 n))``; hard cases need ``n >= 2``.
+    - filter: also a minimum feedback vertex set of at least ``max(1, floor(0.15 n))`` in
+      the *robust* dependency graph (the edges no placement within the goal tolerance
+      avoids, :mod:`planning.robust_dependency`), with a push-only object on one of its
+      cycles; hard cases need ``n >= 2``. That graph's bound is recorded as
+      ``meta.robust_lower_bound_actions``.
 
 Workspace
     ``workspace`` is a rectangle ``(x_min, x_max, y_min, y_max)`` (default the paper's) or
     ``"mixed"``. ``"mixed"`` draws one table of :data:`planning.workspaces.WORKSPACES` per
-    case, uniformly among those large enough for ``n`` objects (all of them for hard
-    cases), from ``default_rng(SeedSequence(seed, spawn_key=(2,)))``. The table is
+    case, uniformly among those large enough for ``n`` objects
+    (:func:`planning.workspaces.eligible_workspaces`), from ``default_rng(SeedSequence(seed, spawn_key=(2,)))``. The table is
     recorded in ``meta.generator.workspace`` and ``workspace_name``.
 
 Determinism
@@ -127,7 +130,7 @@ from planning.case import PAPER_WORKSPACE, PICK_PLACE, PUSH, Case, ObjectModel, 
 from planning.case_io import FORMAT, case_from_dict
 from planning.errors import BadInputError
 from planning.generator_density import density_scales, heaviest
-from planning.generator_hard import DIFFICULTIES, HardParams, HardSchedule
+from planning.generator_hard import DIFFICULTIES, HardParams, HardSchedule, judge
 from planning.generator_models import ModelMix, draw_model_objects
 from planning.generator_scene import Scene, far_enough, round_poses
 from planning.lower_bound import action_lower_bound, dependency_graph
@@ -135,7 +138,8 @@ from planning.motion.sweep import path_is_free
 from planning.object_models import solid_volume
 from planning.shapes import (FAMILIES, SYMMETRY, VERTEX_DECIMALS, area, diameter, min_width,
                              sample_footprint)
-from planning.workspaces import MIXED, NORMAL_AREA_PER_OBJECT, draw_workspace
+from planning.workspaces import (HARD_AREA_PER_OBJECT, MIXED, NORMAL_AREA_PER_OBJECT,
+                                 draw_workspace)
 
 GENERATOR_VERSION = 1
 #: Values of ``GeneratorParams.models``.
@@ -327,7 +331,7 @@ def _fit_to_table(rng: np.random.Generator, objs: _Objects, ws_area: float,
     scales = density_scales(np.array([area(p) for p in polys]),
                             np.array([diameter(p) for p in polys]),
                             np.array([min_width(p) for p in polys]), fill * ws_area,
-                            params.min_side, hard.max_diameter)
+                            max(params.min_side, hard.min_width), hard.max_diameter)
     if scales is None:
         return None
     polys = [np.round(p * f, VERTEX_DECIMALS) + 0.0 for p, f in zip(polys, scales)]
@@ -376,7 +380,9 @@ class _Witness:
                 w[j] = self.params.cycle_anchor_weight
         return w
 
-    def _candidates(self, i: int, final: bool) -> np.ndarray:
+    def candidates(self, i: int, final: bool) -> np.ndarray:
+        """Free candidate target poses ``(k, 3)`` for a move of object ``i`` (placement rules
+        of the module docstring), best first."""
         rng, p, scene = self.rng, self.params, self.scene
         k = p.batch
         cur = scene.poses[i]
@@ -423,7 +429,7 @@ class _Witness:
     def move(self, i: int, final: bool) -> bool:
         """Try to move object ``i``; on success record the action and return True."""
         for _ in range(self.params.rounds):
-            cands = self._candidates(i, final)
+            cands = self.candidates(i, final)
             if not len(cands):
                 continue
             if self.objs.push_only[i]:
@@ -567,8 +573,8 @@ def generate_case_with_witness(n_objects: int, seed: int,
     ws_name = None
     if ws == MIXED:
         ws_rng = np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(2,)))
-        ws_name, ws = draw_workspace(ws_rng, n,
-                                     0.0 if hard else NORMAL_AREA_PER_OBJECT[params.models])
+        per_object = HARD_AREA_PER_OBJECT if hard else NORMAL_AREA_PER_OBJECT[params.models]
+        ws_name, ws = draw_workspace(ws_rng, n, per_object)
     ws_area = (ws[1] - ws[0]) * (ws[3] - ws[2])
     name = name or f"gen_{n}_{seed}"
     for attempt in range(params.max_attempts):
@@ -596,11 +602,13 @@ def generate_case_with_witness(n_objects: int, seed: int,
                            params.light_can_push, params.difficulty)
         if not nontrivial(case):
             continue
-        bound = action_lower_bound(case)
-        if hard and bound.mfvs < params.hard.min_mfvs(n):
-            continue
-        return (replace(case, meta={**case.meta, "lower_bound_actions": bound.actions}),
-                witness.actions)
+        meta = {**case.meta, "lower_bound_actions": action_lower_bound(case).actions}
+        if hard:
+            verdict = judge(case, params.hard)
+            if not verdict.ok:
+                continue
+            meta["robust_lower_bound_actions"] = verdict.robust_bound.actions
+        return replace(case, meta=meta), witness.actions
     raise BadInputError(f"no feasible non-trivial {params.difficulty} case of {n} objects after "
                         f"{params.max_attempts} attempts; use fewer objects or a larger workspace",
                         field="n_objects")

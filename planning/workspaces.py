@@ -15,8 +15,8 @@ allows for ``n`` objects. A table is allowed when its area is at least ``n *
 min_area_per_object``. The generator's normal difficulty passes
 ``NORMAL_AREA_PER_OBJECT[models]``: normal objects are not scaled to the table, and their
 total footprint must stay under ``GeneratorParams.max_fill`` (35 %; the mean footprint is
-about 0.0105 m^2 for both model sets). Hard cases scale their objects to
-the table and pass 0, so every table is allowed.
+about 0.0105 m^2 for both model sets). Hard cases scale their objects to the table, but keep
+them at least 5 cm wide (``HardParams.min_width``), so they pass ``HARD_AREA_PER_OBJECT``.
 """
 from __future__ import annotations
 
@@ -42,11 +42,16 @@ MAX_CORNER_RADIUS = 0.855
 #: Smallest distance (m) from the base axis to the added tables (the reach check's minimum
 #: radius is 0.20 m).
 MIN_NEAR_RADIUS = 0.22
+#: Slack (m^2) of the area comparison (the tables' areas carry float round-off).
+AREA_TOL = 1e-9
 #: Table area (m^2) per object that the normal difficulty needs, by ``GeneratorParams.models``
 #: (module docstring). Measured: normal prism cases of 15 objects on the 0.30 m^2 square and
 #: of 10 on the 0.20 m^2 table, and mixed-model ones of 12 on the square and 8 on the small
 #: table, generate for seeds 0-3; mixed-model ones of 15 on the square do not.
 NORMAL_AREA_PER_OBJECT = {"prism": 0.02, "mixed": 0.025}
+#: Table area (m^2) per object that hard cases need. Measured: hard cases of 16 objects on the
+#: 0.20 m^2 table generate for seeds 0-2 (in 1-3 s); of 20 objects they do not (200 attempts).
+HARD_AREA_PER_OBJECT = 0.0125
 
 
 def workspace_area(bounds) -> float:
@@ -68,7 +73,7 @@ def eligible_workspaces(n_objects: int, min_area_per_object: float) -> list[str]
     """Names of the tables of area at least ``n_objects * min_area_per_object`` (m^2), in
     ``WORKSPACES`` order; the largest table when none is large enough."""
     names = [k for k, b in WORKSPACES.items()
-             if workspace_area(b) >= n_objects * min_area_per_object]
+             if workspace_area(b) >= n_objects * min_area_per_object - AREA_TOL]
     return names or [max(WORKSPACES, key=lambda k: workspace_area(WORKSPACES[k]))]
 
 

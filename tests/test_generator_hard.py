@@ -14,9 +14,10 @@ from planning.generator import (GeneratorParams, generate_case, generate_case_wi
 from planning.generator_density import density_scales, heaviest
 from planning.generator_hard import HardParams, plan_cycles
 from planning.geometry import any_collision, inflate, inside_workspace
-from planning.lower_bound import action_lower_bound, dependency_graph, strongly_connected_components
+from planning.lower_bound import action_lower_bound, strongly_connected_components
 from planning.motion.sweep import path_is_free
 from planning.object_models import solid_volume
+from planning.robust_dependency import robust_dependency_graph, robust_lower_bound
 from planning.shapes import area, diameter, min_width
 from planning.validator import validate_actions
 
@@ -69,29 +70,33 @@ def test_every_hard_case_has_a_cycle_that_forces_buffer_moves(hard_cases):
     hard = HardParams()
     for case, witness in hard_cases:
         bound = action_lower_bound(case)
-        assert bound.mfvs >= hard.min_mfvs(case.n) >= 1
         assert case.meta["lower_bound_actions"] == bound.actions == case.n + bound.mfvs
-        assert count_simple_cycles(dependency_graph(case, case.start))[0] >= 1
+        robust = robust_lower_bound(case)    # cycles no placement within tolerance dodges
+        assert robust.mfvs >= hard.min_mfvs(case.n) >= 1
+        assert case.meta["robust_lower_bound_actions"] == robust.actions <= bound.actions
+        assert count_simple_cycles(robust_dependency_graph(case))[0] >= 1
         assert len(witness) >= bound.actions
 
 
-def test_push_only_objects_take_part_in_the_cycles(hard_cases):
-    on_cycle = 0
+def test_a_push_only_object_is_on_a_robust_cycle(hard_cases):
     for case, _ in hard_cases:
-        adj = dependency_graph(case, case.start)
-        on_cycle += sum(case.objects[v].push_only for comp in strongly_connected_components(adj)
-                        if len(comp) > 1 for v in comp)
-    assert on_cycle >= len(hard_cases)
+        adj = robust_dependency_graph(case)
+        assert any(case.objects[v].push_only for comp in strongly_connected_components(adj)
+                   if len(comp) > 1 for v in comp), case.name
 
 
 def test_hard_cases_need_more_actions_than_normal_ones():
-    normal, hard = [], []
+    normal, hard, normal_robust, hard_robust = [], [], [], []
     for n in (6, 8):
         for seed in range(4):
-            normal.append(generate_case(n, seed).meta["lower_bound_actions"] - n)
-            hard.append(generate_case(n, seed, params=HARD).meta["lower_bound_actions"] - n)
-    assert min(hard) >= 1
+            a, b = generate_case(n, seed), generate_case(n, seed, params=HARD)
+            normal.append(a.meta["lower_bound_actions"] - n)
+            hard.append(b.meta["lower_bound_actions"] - n)
+            normal_robust.append(robust_lower_bound(a).mfvs)
+            hard_robust.append(b.meta["robust_lower_bound_actions"] - n)
+    assert min(hard) >= 1 and min(hard_robust) >= 1
     assert np.mean(hard) > np.mean(normal) + 0.5
+    assert np.mean(hard_robust) > np.mean(normal_robust) + 1.0
 
 
 def test_hard_objects_fill_the_table_like_the_papers_real_cases(hard_cases):
@@ -103,7 +108,7 @@ def test_hard_objects_fill_the_table_like_the_papers_real_cases(hard_cases):
         assert fill(case) == pytest.approx(target, abs=2e-3)
         for o in case.objects:
             assert diameter(o.polygon) <= hard.max_diameter + 1e-4
-            assert min_width(o.polygon) >= HARD.min_side - 1e-4
+            assert min_width(o.polygon) >= hard.min_width - 1e-4
 
 
 def test_the_heaviest_objects_are_push_only(hard_cases):
@@ -136,7 +141,7 @@ def test_hard_is_deterministic():
 def test_twenty_objects_and_mixed_models():
     case, witness = generate_case_with_witness(20, 3, params=HARD)
     assert case.n == 20 and case.is_solved(replay_with_margin(case, witness))
-    assert action_lower_bound(case).mfvs >= HardParams().min_mfvs(20) == 3
+    assert robust_lower_bound(case).mfvs >= HardParams().min_mfvs(20) == 3
     mixed = GeneratorParams(difficulty="hard", models="mixed")
     case, witness = generate_case_with_witness(6, 2, params=mixed)
     assert {o.model_type for o in case.objects} == {"cylinder", "box", "bowl"}

@@ -10,7 +10,8 @@ from planning.case import PAPER_WORKSPACE
 from planning.cost import RobotTimeModel
 from planning.errors import BadInputError
 from planning.generator import GeneratorParams, generate_case, generate_cases, params_from_meta
-from planning.workspaces import (MAX_CORNER_RADIUS, MIN_NEAR_RADIUS, NORMAL_AREA_PER_OBJECT,
+from planning.workspaces import (HARD_AREA_PER_OBJECT, MAX_CORNER_RADIUS, MIN_NEAR_RADIUS,
+                                 NORMAL_AREA_PER_OBJECT,
                                  WORKSPACES, corner_radii, draw_workspace, eligible_workspaces,
                                  workspace_area)
 from robot.reach import check_case_reach
@@ -51,13 +52,15 @@ def test_eligibility_and_draw():
     assert set(big) == {"paper", "large_behind"}
     assert eligible_workspaces(40, 0.02) == ["large_behind"]     # none large enough: the largest
     assert eligible_workspaces(20, 0.0) == list(WORKSPACES)
+    assert "small" in eligible_workspaces(16, HARD_AREA_PER_OBJECT)
+    assert set(eligible_workspaces(20, HARD_AREA_PER_OBJECT)) == set(WORKSPACES) - {"small"}
     draws = Counter(draw_workspace(np.random.default_rng(s), 6, 0.0)[0] for s in range(300))
     assert set(draws) == set(WORKSPACES)
     assert min(draws.values()) > 20
 
 
 def test_mixed_workspaces_are_drawn_per_case_and_recorded():
-    cases = generate_cases(5, 6, seed=2, workspace="mixed", params=HARD)
+    cases = generate_cases(4, 4, seed=1, workspace="mixed", params=HARD)
     names = [c.meta["generator"]["workspace_name"] for c in cases]
     assert len(set(names)) >= 3
     for case, name in zip(cases, names):
@@ -65,7 +68,7 @@ def test_mixed_workspaces_are_drawn_per_case_and_recorded():
         assert tuple(case.meta["generator"]["workspace"]) == WORKSPACES[name]
     # case k keeps its table whatever the count
     assert [c.meta["generator"]["workspace_name"]
-            for c in generate_cases(5, 2, seed=2, workspace="mixed", params=HARD)] == names[:2]
+            for c in generate_cases(4, 2, seed=1, workspace="mixed", params=HARD)] == names[:2]
     # regenerated from its file
     g = cases[0].meta["generator"]
     again = generate_case(g["n_objects"], g["seed"], "mixed", name=cases[0].name,
