@@ -16,7 +16,11 @@ each. Columns:
 - ``bound``: :func:`planning.lower_bound.action_lower_bound` on the start: mean and
   ``[min-median-max]``.
 - ``MFVS``: the bound minus the objects off goal (all of them, in generated cases), that is,
-  the buffer moves any plan needs: mean, then ``value:count`` for each value.
+  the buffer moves any plan needs if it places every object exactly at its goal: mean, then
+  ``value:count`` for each value.
+- ``robust MFVS``: the same on the robust dependency graph
+  (:func:`planning.robust_dependency.robust_lower_bound`), the buffer moves that no
+  placement within the goal tolerance avoids.
 - ``cycles``: elementary cycles of the start's dependency graph
   (:func:`planning.dependency_cycles.count_simple_cycles`): mean ``[median, max]``; ``with``
   is the share of cases with at least one.
@@ -45,23 +49,27 @@ from planning.dependency_cycles import count_simple_cycles
 from planning.errors import BadInputError
 from planning.generator import GeneratorParams, case_seed, generate_case
 from planning.lower_bound import action_lower_bound, dependency_graph, strongly_connected_components
+from planning.robust_dependency import robust_lower_bound
 from planning.shapes import area
 from planning.workspaces import MIXED
 
 HEADER = ("| difficulty | objects | bound mean [min-med-max] | MFVS mean (value:count) | "
-          "cycles mean [median, max] | with a cycle | push on cycle | fill mean [min-max] | "
-          "witness | time mean / max |\n|---|---|---|---|---|---|---|---|---|---|")
+          "robust MFVS mean (value:count) | cycles mean [median, max] | with a cycle | "
+          "push on cycle | fill mean [min-max] | witness | time mean / max |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def case_row(case, seconds: float | None) -> dict:
     """The measured quantities of one case (``seconds``: its generation time, if generated)."""
     bound = action_lower_bound(case)
+    robust = robust_lower_bound(case)
     adj = dependency_graph(case, case.start)
     cycles, exact = count_simple_cycles(adj)
     on_cycle = [v for comp in strongly_connected_components(adj) if len(comp) > 1 for v in comp]
     x0, x1, y0, y1 = case.workspace.bounds
     fill = sum(area(o.polygon) for o in case.objects) / ((x1 - x0) * (y1 - y0))
     return {"bound": bound.actions, "mfvs": bound.mfvs, "bound_exact": bound.exact,
+            "robust_mfvs": robust.mfvs,
             "cycles": cycles, "cycles_exact": exact,
             "push_on_cycle": sum(case.objects[v].push_only for v in on_cycle),
             "fill": fill, "witness": case.meta.get("witness_actions"), "seconds": seconds}
@@ -71,9 +79,10 @@ def summary(difficulty: str, n, rows: list[dict], failed: int = 0) -> str:
     """One markdown table row (``failed``: seeds that gave no case; a row without times
     shows ``-`` for them)."""
     if not rows:
-        return f"| {difficulty} | {n} | no case ({failed} failed) |" + " |" * 7
+        return f"| {difficulty} | {n} | no case ({failed} failed) |" + " |" * 8
     b = [r["bound"] for r in rows]
     m = Counter(r["mfvs"] for r in rows)
+    rm = Counter(r["robust_mfvs"] for r in rows)
     c = [r["cycles"] for r in rows]
     f = [r["fill"] for r in rows]
     t = [r["seconds"] for r in rows if r["seconds"] is not None]
@@ -86,6 +95,8 @@ def summary(difficulty: str, n, rows: list[dict], failed: int = 0) -> str:
     return (f"| {difficulty} | {objects} | {np.mean(b):.2f} "
             f"[{min(b)}-{statistics.median(b):g}-{max(b)}]{inexact} | {np.mean([r['mfvs'] for r in rows]):.2f} "
             f"({' '.join(f'{k}:{m[k]}' for k in sorted(m))}) | "
+            f"{np.mean([r['robust_mfvs'] for r in rows]):.2f} "
+            f"({' '.join(f'{k}:{rm[k]}' for k in sorted(rm))}) | "
             f"{np.mean(c):.1f} [{statistics.median(c):g}, {max(c)}]{capped} | "
             f"{np.mean([x > 0 for x in c]):.0%} | "
             f"{np.mean([r['push_on_cycle'] for r in rows]):.2f} | "
