@@ -382,7 +382,7 @@ class _Witness:
 
     def candidates(self, i: int, final: bool) -> np.ndarray:
         """Free candidate target poses ``(k, 3)`` for a move of object ``i`` (placement rules
-        of the module docstring), best first."""
+        of the module docstring), in the order drawn."""
         rng, p, scene = self.rng, self.params, self.scene
         k = p.batch
         cur = scene.poses[i]
