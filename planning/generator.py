@@ -82,18 +82,43 @@ Non-triviality filter (``n >= 2``)
     when fewer than half of the objects have a goal overlapping another
     object's start.
 
+Difficulty (``difficulty``, default ``"normal"``)
+    ``"normal"`` is everything above. ``"hard"`` (``hard``, :class:`HardParams`) changes
+    three things and keeps the rest (start placement, clearances, witness, filter):
+
+    - objects: drawn as above (either model set; the ``max_fill`` redraw is skipped), then
+      scaled to a fill drawn uniformly from ``hard.fill_range`` (0.21-0.35, the paper's
+      real-robot cases), each at least ``hard.min_width`` (5 cm) wide and at most
+      ``hard.max_diameter`` (0.32 m) long. The ``hard.push_share`` (40 %) heaviest are
+      push-only (:mod:`planning.generator_density`);
+    - goal: planned dependency cycles, each closed by a buffer move, with push-only
+      objects swapped by the planners' push motion through the crowd
+      (:mod:`planning.generator_hard`);
+    - filter: also a minimum feedback vertex set of at least ``max(1, floor(0.15 n))`` in
+      the *robust* dependency graph (the edges no placement within the goal tolerance
+      avoids, :mod:`planning.robust_dependency`), with a push-only object on one of its
+      cycles; hard cases need ``n >= 2``. That graph's bound is recorded as
+      ``meta.robust_lower_bound_actions``.
+
+Workspace
+    ``workspace`` is a rectangle ``(x_min, x_max, y_min, y_max)`` (default the paper's) or
+    ``"mixed"``. ``"mixed"`` draws one table of :data:`planning.workspaces.WORKSPACES` per
+    case, uniformly among those large enough for ``n`` objects
+    (:func:`planning.workspaces.eligible_workspaces`), from ``default_rng(SeedSequence(seed, spawn_key=(2,)))``. The table is
+    recorded in ``meta.generator.workspace`` and ``workspace_name``.
+
 Determinism
     Attempt ``a`` of ``generate_case(n, seed)`` draws from
     ``numpy.random.default_rng(SeedSequence(seed, spawn_key=(0, a)))``; case ``k``
     of ``generate_cases(n, count, seed)`` is ``generate_case(n, seed_k)`` with
     ``seed_k`` the first 63-bit word of ``SeedSequence(seed, spawn_key=(1, k))``.
     ``meta.generator`` records ``seed``, ``attempt`` and every parameter, so a
-    case can be regenerated from its own file.
+    case can be regenerated from its own file. ``meta.difficulty`` is ``normal`` or
+    ``hard``; hard cases also record ``meta.generator.target_fill``, the drawn fill.
 """
 from __future__ import annotations
 
 import colorsys
-import math
 from dataclasses import asdict, dataclass, field, replace
 from typing import Sequence
 
@@ -101,20 +126,24 @@ import numpy as np
 import shapely
 
 from planning.actions import Action
-from planning.case import PAPER_WORKSPACE, PICK_PLACE, PUSH, Case, yaw_error
+from planning.case import PAPER_WORKSPACE, PICK_PLACE, PUSH, Case, ObjectModel, ObjectSpec
 from planning.case_io import FORMAT, case_from_dict
 from planning.errors import BadInputError
+from planning.generator_density import density_scales, heaviest
+from planning.generator_hard import DIFFICULTIES, HardParams, HardSchedule, judge
 from planning.generator_models import ModelMix, draw_model_objects
-from planning.geometry import footprint, footprints_batch, inside_workspace, wrap_angle
+from planning.generator_scene import Scene, far_enough, round_poses
 from planning.lower_bound import action_lower_bound, dependency_graph
 from planning.motion.sweep import path_is_free
-from planning.shapes import FAMILIES, SYMMETRY, area, sample_footprint
+from planning.object_models import solid_volume
+from planning.shapes import (FAMILIES, SYMMETRY, VERTEX_DECIMALS, area, diameter, min_width,
+                             sample_footprint)
+from planning.workspaces import (HARD_AREA_PER_OBJECT, MIXED, NORMAL_AREA_PER_OBJECT,
+                                 draw_workspace)
 
 GENERATOR_VERSION = 1
 #: Values of ``GeneratorParams.models``.
 MODEL_SETS = ("prism", "mixed")
-#: Pose coordinates are rounded to this many decimals (1 micrometre / microradian).
-POSE_DECIMALS = 6
 
 
 @dataclass(frozen=True)
@@ -147,6 +176,8 @@ class GeneratorParams:
         rounds: sampling rounds per move (and per start placement) before giving up.
         path_checks: swept-path checks per push move and round.
         max_attempts: candidates tried before :func:`generate_case` gives up.
+        difficulty: ``"normal"`` or ``"hard"`` (module docstring).
+        hard: the parameters of hard cases (:class:`planning.generator_hard.HardParams`).
         models: ``"prism"`` (the shape families above, extruded; no ``model`` key) or
             ``"mixed"`` (cylinders, boxes and bowls with their ``model``, drawn by
             ``model_mix`` instead of the families, diameters and heights above).
@@ -180,8 +211,13 @@ class GeneratorParams:
     max_attempts: int = 200
     models: str = "prism"
     model_mix: ModelMix = ModelMix()
+    difficulty: str = "normal"
+    hard: HardParams = HardParams()
 
     def __post_init__(self):
+        if self.difficulty not in DIFFICULTIES:
+            raise BadInputError(f"needs one of {', '.join(DIFFICULTIES)}, got {self.difficulty!r}",
+                                field="difficulty")
         if self.models not in MODEL_SETS:
             raise BadInputError(f"needs one of {', '.join(MODEL_SETS)}, got {self.models!r}",
                                 field="models")
@@ -209,6 +245,7 @@ class _Objects:
     diameters: np.ndarray = field(default_factory=lambda: np.zeros(0))
     symmetries: list[int] = field(default_factory=list)
     models: list[dict | None] = field(default_factory=list)
+    target_fill: float | None = None
 
 
 def is_push_only(poly_area: float, height: float, largest_dimension: float,
@@ -242,7 +279,7 @@ def _draw_model_objects(rng: np.random.Generator, n: int, ws_area: float,
                         params: GeneratorParams) -> _Objects | None:
     drawn = draw_model_objects(rng, n, params.model_mix, params.min_side)
     areas = np.array([area(d.polygon) for d in drawn])
-    if areas.sum() > params.max_fill * ws_area:
+    if params.difficulty == "normal" and areas.sum() > params.max_fill * ws_area:
         return None
     push_only = np.array([is_push_only(ar, d.height, d.diameter, params, d.volume)
                           for ar, d in zip(areas, drawn)])
@@ -265,7 +302,7 @@ def _draw_objects(rng: np.random.Generator, n: int, ws_area: float,
     polygons = [sample_footprint(rng, f, d, params.min_side) for f, d in zip(families, diameters)]
     heights = np.round(rng.uniform(*params.height_range, size=n), 4)
     areas = np.array([area(p) for p in polygons])
-    if areas.sum() > params.max_fill * ws_area:
+    if params.difficulty == "normal" and areas.sum() > params.max_fill * ws_area:
         return None
     push_only = np.array([is_push_only(ar, h, d, params)
                           for ar, h, d in zip(areas, heights, diameters)])
@@ -274,56 +311,42 @@ def _draw_objects(rng: np.random.Generator, n: int, ws_area: float,
                     [SYMMETRY[f] for f in families], [None] * n)
 
 
-class _Scene:
-    """Current footprints of every object and the sampling/validity tests on them."""
-
-    def __init__(self, polygons: list[np.ndarray], bounds: Sequence[float],
-                 params: GeneratorParams):
-        self.polygons = polygons
-        self.bounds = tuple(float(v) for v in bounds)
-        x0, x1, y0, y1 = self.bounds
-        w = params.wall_clearance
-        self.inner = (x0 + w, x1 - w, y0 + w, y1 - w)
-        self.params = params
-        self.poses: list[np.ndarray | None] = [None] * len(polygons)
-        self.footprints: list = [None] * len(polygons)
-
-    def set_pose(self, i: int, pose: np.ndarray) -> None:
-        self.poses[i] = np.asarray(pose, dtype=float)
-        self.footprints[i] = footprint(self.polygons[i], pose)
-
-    def others(self, i: int) -> list:
-        return [f for k, f in enumerate(self.footprints) if k != i and f is not None]
-
-    def free_mask(self, i: int, poses: np.ndarray) -> np.ndarray:
-        """Which candidate poses ``(k, 3)`` of object ``i`` are inside and ``clearance``-free."""
-        polys = footprints_batch(self.polygons[i], poses)
-        ok = inside_workspace(polys, self.inner)
-        others = self.others(i)
-        if others and ok.any():
-            tree = shapely.STRtree(others)
-            cand, _ = tree.query(polys, predicate="dwithin", distance=self.params.clearance)
-            ok[np.unique(cand)] = False
-        return ok
-
-    def uniform_poses(self, rng: np.random.Generator, k: int) -> np.ndarray:
-        x0, x1, y0, y1 = self.inner
-        return np.column_stack([rng.uniform(x0, x1, k), rng.uniform(y0, y1, k),
-                                rng.uniform(-np.pi, np.pi, k)])
+def _mass(objs: _Objects, k: int, params: GeneratorParams) -> float:
+    """Mass estimate (kg) of object ``k``: ``density`` times the solid's volume."""
+    poly, height, model = objs.polygons[k], float(objs.heights[k]), objs.models[k]
+    if model is None:
+        return params.density * area(poly) * height
+    spec = ObjectSpec(objs.families[k], (PICK_PLACE,), poly, height,
+                      model=ObjectModel(model["type"]))
+    return params.density * solid_volume(spec)
 
 
-def _round_poses(poses: np.ndarray) -> np.ndarray:
-    out = np.array(poses, dtype=float)
-    out[..., 2] = wrap_angle(out[..., 2])
-    return np.round(out, POSE_DECIMALS) + 0.0
+def _fit_to_table(rng: np.random.Generator, objs: _Objects, ws_area: float,
+                  params: GeneratorParams) -> _Objects | None:
+    """A hard case's objects: scaled to a fill drawn from ``hard.fill_range``, the heaviest
+    push-only (:mod:`planning.generator_density`); ``None`` when the fill is out of reach."""
+    hard = params.hard
+    fill = float(rng.uniform(*hard.fill_range))
+    polys = objs.polygons
+    scales = density_scales(np.array([area(p) for p in polys]),
+                            np.array([diameter(p) for p in polys]),
+                            np.array([min_width(p) for p in polys]), fill * ws_area,
+                            max(params.min_side, hard.min_width), hard.max_diameter)
+    if scales is None:
+        return None
+    polys = [np.round(p * f, VERTEX_DECIMALS) + 0.0 for p, f in zip(polys, scales)]
+    out = replace(objs, polygons=polys, diameters=np.array([diameter(p) for p in polys]),
+                  target_fill=round(fill, 4))
+    masses = np.array([_mass(out, k, params) for k in range(len(polys))])
+    return replace(out, push_only=heaviest(masses, hard.push_share))
 
 
-def _place_start(rng: np.random.Generator, scene: _Scene, objs: _Objects,
+def _place_start(rng: np.random.Generator, scene: Scene, objs: _Objects,
                  params: GeneratorParams) -> bool:
     order = np.argsort([-area(p) for p in objs.polygons], kind="stable")
     for i in order:
         for _ in range(params.rounds * 3):
-            poses = _round_poses(scene.uniform_poses(rng, params.batch))
+            poses = round_poses(scene.uniform_poses(rng, params.batch))
             ok = np.flatnonzero(scene.free_mask(i, poses))
             if len(ok):
                 scene.set_pose(i, poses[ok[0]])
@@ -333,17 +356,10 @@ def _place_start(rng: np.random.Generator, scene: _Scene, objs: _Objects,
     return True
 
 
-def _far_enough(poses: np.ndarray, ref: np.ndarray, symmetry: int,
-                params: GeneratorParams) -> np.ndarray:
-    d = np.hypot(poses[:, 0] - ref[0], poses[:, 1] - ref[1])
-    turn = yaw_error(poses[:, 2], ref[2], symmetry)
-    return (d >= params.min_move) | (turn >= math.radians(params.min_turn_deg))
-
-
 class _Witness:
     """Builds the goal by moving objects one at a time from the start."""
 
-    def __init__(self, rng: np.random.Generator, scene: _Scene, objs: _Objects,
+    def __init__(self, rng: np.random.Generator, scene: Scene, objs: _Objects,
                  params: GeneratorParams):
         self.rng, self.scene, self.objs, self.params = rng, scene, objs, params
         n = len(objs.polygons)
@@ -364,7 +380,9 @@ class _Witness:
                 w[j] = self.params.cycle_anchor_weight
         return w
 
-    def _candidates(self, i: int, final: bool) -> np.ndarray:
+    def candidates(self, i: int, final: bool) -> np.ndarray:
+        """Free candidate target poses ``(k, 3)`` for a move of object ``i`` (placement rules
+        of the module docstring), in the order drawn."""
         rng, p, scene = self.rng, self.params, self.scene
         k = p.batch
         cur = scene.poses[i]
@@ -384,11 +402,11 @@ class _Witness:
                                          rng.uniform(-np.pi, np.pi, k)])
             else:
                 poses = scene.uniform_poses(rng, k)
-        poses = _round_poses(poses)
+        poses = round_poses(poses)
         sym = self.objs.symmetries[i]
-        ok = _far_enough(poses, cur, sym, p)
+        ok = far_enough(poses, cur, sym, p)
         if final:
-            ok &= _far_enough(poses, self.start[i], sym, p)
+            ok &= far_enough(poses, self.start[i], sym, p)
         if self.objs.push_only[i]:
             ok &= np.hypot(poses[:, 0] - cur[0], poses[:, 1] - cur[1]) <= p.push_reach
         poses = poses[ok]
@@ -411,21 +429,21 @@ class _Witness:
     def move(self, i: int, final: bool) -> bool:
         """Try to move object ``i``; on success record the action and return True."""
         for _ in range(self.params.rounds):
-            cands = self._candidates(i, final)
+            cands = self.candidates(i, final)
             if not len(cands):
                 continue
             if self.objs.push_only[i]:
                 for target in cands[:self.params.path_checks]:
                     path = self._push_path(i, target)
                     if path is not None:
-                        self._commit(Action.push(i, path), final)
+                        self.commit(Action.push(i, path), final)
                         return True
             else:
-                self._commit(Action.pick_place(i, self.scene.poses[i], cands[0]), final)
+                self.commit(Action.pick_place(i, self.scene.poses[i], cands[0]), final)
                 return True
         return False
 
-    def _commit(self, action: Action, final: bool) -> None:
+    def commit(self, action: Action, final: bool) -> None:
         self.actions.append(action)
         self.scene.set_pose(action.obj, action.to_pose)
         self.moved[action.obj] = True
@@ -452,18 +470,23 @@ class _Witness:
         return bool(self.final.all())
 
 
-def _derived_seed(seed: int, k: int) -> int:
+def case_seed(seed: int, k: int) -> int:
     """The 63-bit seed of case ``k`` of :func:`generate_cases` with root ``seed``."""
     word = np.random.SeedSequence(seed, spawn_key=(1, k)).generate_state(1, np.uint64)[0]
     return int(word >> np.uint64(1))
 
 
-def _check_args(n_objects, seed, workspace) -> tuple[float, float, float, float]:
+def _check_args(n_objects, seed, workspace) -> tuple[float, float, float, float] | str:
     if isinstance(n_objects, bool) or not isinstance(n_objects, (int, np.integer)) \
             or not 1 <= n_objects <= 32:
         raise BadInputError(f"needs an integer in 1..32, got {n_objects!r}", field="n_objects")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise BadInputError(f"needs a non-negative integer, got {seed!r}", field="seed")
+    if isinstance(workspace, str):
+        if workspace != MIXED:
+            raise BadInputError(f"needs (x_min, x_max, y_min, y_max) or {MIXED!r}, got "
+                                f"{workspace!r}", field="workspace")
+        return MIXED
     ws = tuple(float(v) for v in workspace)
     if len(ws) != 4 or not (ws[0] < ws[1] and ws[2] < ws[3]):
         raise BadInputError(f"needs (x_min, x_max, y_min, y_max) with min < max, got {workspace!r}",
@@ -483,7 +506,8 @@ def nontrivial(case: Case) -> bool:
 
 
 def _build_case(name: str, ws, objs: _Objects, start: np.ndarray, goal: np.ndarray,
-                witness: list[Action], meta_gen: dict, light_can_push: bool) -> Case:
+                witness: list[Action], meta_gen: dict, light_can_push: bool,
+                difficulty: str) -> Case:
     names = [f"{f}{k}" for k, f in enumerate(objs.families)]
     objects = []
     for k, name_k in enumerate(names):
@@ -504,6 +528,7 @@ def _build_case(name: str, ws, objs: _Objects, start: np.ndarray, goal: np.ndarr
         objects.append(entry)
     meta = {
         "source": "planning.generator",
+        "difficulty": difficulty,
         "generator": meta_gen,
         "witness_actions": len(witness),
         "witness": [{"object": names[a.obj], "kind": a.kind,
@@ -516,15 +541,16 @@ def _build_case(name: str, ws, objs: _Objects, start: np.ndarray, goal: np.ndarr
 
 
 def generate_case_with_witness(n_objects: int, seed: int,
-                               workspace: Sequence[float] = PAPER_WORKSPACE,
+                               workspace: Sequence[float] | str = PAPER_WORKSPACE,
                                name: str | None = None,
                                params: GeneratorParams | None = None) -> tuple[Case, list[Action]]:
     """A feasible, non-trivial random case and the witness plan that built its goal.
 
     Args:
-        n_objects: number of objects, 1..32.
+        n_objects: number of objects, 1..32 (2..32 for hard cases).
         seed: non-negative integer; the result is a pure function of the arguments.
-        workspace: ``(x_min, x_max, y_min, y_max)`` in metres.
+        workspace: ``(x_min, x_max, y_min, y_max)`` in metres, or ``"mixed"`` (one of
+            :data:`planning.workspaces.WORKSPACES`, drawn from ``seed``).
         name: case name (default ``gen_<n>_<seed>``).
         params: the distribution (default :class:`GeneratorParams`).
 
@@ -540,55 +566,76 @@ def generate_case_with_witness(n_objects: int, seed: int,
     params = params or GeneratorParams()
     ws = _check_args(n_objects, seed, workspace)
     n = int(n_objects)
+    hard = params.difficulty == "hard"
+    if hard and n < 2:
+        raise BadInputError(f"hard cases need at least 2 objects (a dependency cycle), got {n}",
+                            field="n_objects")
+    ws_name = None
+    if ws == MIXED:
+        ws_rng = np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(2,)))
+        per_object = HARD_AREA_PER_OBJECT if hard else NORMAL_AREA_PER_OBJECT[params.models]
+        ws_name, ws = draw_workspace(ws_rng, n, per_object)
     ws_area = (ws[1] - ws[0]) * (ws[3] - ws[2])
     name = name or f"gen_{n}_{seed}"
     for attempt in range(params.max_attempts):
         rng = np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(0, attempt)))
         objs = _draw_objects(rng, n, ws_area, params)
+        if objs is not None and hard:
+            objs = _fit_to_table(rng, objs, ws_area, params)
         if objs is None:
             continue
-        scene = _Scene(objs.polygons, ws, params)
+        scene = Scene(objs.polygons, ws, params)
         if not _place_start(rng, scene, objs, params):
             continue
         witness = _Witness(rng, scene, objs, params)
-        if not witness.run():
+        if not (HardSchedule(witness, params.hard).run() if hard else witness.run()):
             continue
         goal = np.array(scene.poses)
         meta_gen = {"version": GENERATOR_VERSION, "n_objects": n, "seed": int(seed),
                     "attempt": attempt, "workspace": list(ws),
                     "params": _params_to_meta(params)}
+        if ws_name is not None:
+            meta_gen["workspace_name"] = ws_name
+        if hard:
+            meta_gen["target_fill"] = objs.target_fill
         case = _build_case(name, ws, objs, witness.start, goal, witness.actions, meta_gen,
-                           params.light_can_push)
+                           params.light_can_push, params.difficulty)
         if not nontrivial(case):
             continue
-        bound = action_lower_bound(case).actions
-        return replace(case, meta={**case.meta, "lower_bound_actions": bound}), witness.actions
-    raise BadInputError(f"no feasible non-trivial case of {n} objects after "
+        meta = {**case.meta, "lower_bound_actions": action_lower_bound(case).actions}
+        if hard:
+            verdict = judge(case, params.hard)
+            if not verdict.ok:
+                continue
+            meta["robust_lower_bound_actions"] = verdict.robust_bound.actions
+        return replace(case, meta=meta), witness.actions
+    raise BadInputError(f"no feasible non-trivial {params.difficulty} case of {n} objects after "
                         f"{params.max_attempts} attempts; use fewer objects or a larger workspace",
                         field="n_objects")
 
 
-def generate_case(n_objects: int, seed: int, workspace: Sequence[float] = PAPER_WORKSPACE,
+def generate_case(n_objects: int, seed: int,
+                  workspace: Sequence[float] | str = PAPER_WORKSPACE,
                   name: str | None = None, params: GeneratorParams | None = None) -> Case:
     """A feasible, non-trivial random case (see :func:`generate_case_with_witness`)."""
     return generate_case_with_witness(n_objects, seed, workspace, name, params)[0]
 
 
 def generate_cases(n_objects: int, count: int, seed: int,
-                   workspace: Sequence[float] = PAPER_WORKSPACE,
+                   workspace: Sequence[float] | str = PAPER_WORKSPACE,
                    params: GeneratorParams | None = None,
                    prefix: str | None = None) -> list[Case]:
     """``count`` cases; case ``k`` is ``generate_case(n_objects, seed_k)`` named ``<prefix>_<k>``.
 
     ``seed_k`` is derived from ``(seed, k)`` by ``numpy.random.SeedSequence`` (module
-    docstring), so case ``k`` does not depend on ``count``. ``prefix`` defaults to
-    ``gen_<n>_s<seed>``.
+    docstring), so case ``k`` does not depend on ``count`` (with ``workspace="mixed"``
+    neither does its table). ``prefix`` defaults to ``gen_<n>_s<seed>``.
     """
     if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 0:
         raise BadInputError(f"needs a non-negative integer, got {count!r}", field="count")
     _check_args(n_objects, seed, workspace)
     prefix = prefix or f"gen_{int(n_objects)}_s{int(seed)}"
-    return [generate_case(n_objects, _derived_seed(int(seed), k), workspace,
+    return [generate_case(n_objects, case_seed(int(seed), k), workspace,
                           name=f"{prefix}_{k:03d}", params=params) for k in range(count)]
 
 
@@ -599,10 +646,13 @@ def _lists(mapping: dict) -> dict:
 
 def _params_to_meta(params: GeneratorParams) -> dict:
     """The parameters as plain YAML values; ``models`` and ``model_mix`` only when the
-    objects are not prisms (so prism cases are written as before the models existed)."""
+    objects are not prisms, ``difficulty`` and ``hard`` only for hard cases (so normal prism
+    cases record the parameters they recorded before models and difficulties existed)."""
     out = _lists(asdict(params))
     if params.models == "prism":
         del out["models"], out["model_mix"]
+    if params.difficulty == "normal":
+        del out["difficulty"], out["hard"]
     return out
 
 
@@ -610,11 +660,17 @@ def params_from_meta(meta: dict) -> GeneratorParams:
     """The :class:`GeneratorParams` recorded in a generated case's ``meta.generator.params``."""
     raw = dict(meta["generator"]["params"])
     mix = raw.pop("model_mix", None)
-    params = {k: tuple(v) if isinstance(v, list) else v for k, v in raw.items()}
+    hard = raw.pop("hard", None)
+    params = _tuples(raw)
     if mix is not None:
-        params["model_mix"] = ModelMix(**{k: tuple(v) if isinstance(v, list) else v
-                                          for k, v in mix.items()})
+        params["model_mix"] = ModelMix(**_tuples(mix))
+    if hard is not None:
+        params["hard"] = HardParams(**_tuples(hard))
     return GeneratorParams(**params)
+
+
+def _tuples(mapping: dict) -> dict:
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in mapping.items()}
 
 
 def witness_from_meta(case: Case) -> list[Action]:
