@@ -8,7 +8,8 @@ Usage::
 
 For every size it generates ``--count`` hard cases (``remp-app cases generate
 --difficulty hard``, into ``DIR/cases/n<N>/``), then runs ``remp-app bench`` once per
-(size, planner) on them with one trial and the planner's default budget (into
+(size, planner) on them with one trial, the planner's default budget and
+``--max-actions`` of :func:`max_actions` (into
 ``DIR/bench/n<N>-<planner>/``; ``--executor ray`` runs the rows as Ray tasks). A
 benchmark directory that exists is resumed (``bench --resume``), so a killed study goes
 on where it stopped. It writes ``DIR/scaling.md`` (one table per measure: rows the
@@ -65,7 +66,8 @@ def bench(out: Path, cases: Path, n: int, planner: str, args) -> Path:
     to ``DIR/memory.csv``."""
     where = out / "bench" / f"n{n}-{planner}"
     common = ["--planner", planner, "--trials", "1", "--workers", str(args.workers),
-              "--seed", str(args.seed), "--executor", args.executor]
+              "--seed", str(args.seed), "--executor", args.executor,
+              "--max-actions", str(max_actions(n))]
     if args.ray_address:
         common += ["--ray-address", args.ray_address]
     if (where / "results.csv").exists():
@@ -76,6 +78,12 @@ def bench(out: Path, cases: Path, n: int, planner: str, args) -> Path:
     with open(out / "memory.csv", "a", newline="") as fh:
         csv.writer(fh).writerow([n, planner, f"{peak_mb:.1f}", code])
     return where
+
+
+def max_actions(n: int) -> int:
+    """The action limit of a size-``n`` benchmark: twice the objects, at least the
+    default 20 (hard cases of 20 objects need 23 to 25 actions at least)."""
+    return max(20, 2 * n)
 
 
 def _p90(xs: list[float]) -> float:
