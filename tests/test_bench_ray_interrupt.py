@@ -2,8 +2,10 @@
 cancelled, the command exits 130 and its results.csv keeps exactly the finished rows.
 
 In a module of its own: no Ray instance of the test process is alive while the command
-starts and stops its own (with ``test_bench_ray``'s module instance still up, the
-command's shutdown after SIGINT could hang)."""
+starts and stops its own. The command starts with SIGINT at its default disposition:
+a test run started in the background by a non-interactive shell (``cmd &``, as CI may
+be) ignores SIGINT, children inherit that, and a Python started that way never turns
+SIGINT into KeyboardInterrupt (the command then ran on, and the test timed out)."""
 from __future__ import annotations
 
 import os
@@ -27,6 +29,11 @@ PROCESS_TIMEOUT_S = 300.0
 REPO = Path(__file__).resolve().parents[1]
 
 
+def _default_sigint() -> None:
+    """In the child before exec: SIGINT back to its default (see the module docstring)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_on_the_command_keeps_the_rows_written(tmp_path):
     """A real ``remp-app bench --executor ray`` (its own local instance) gets SIGINT after
     its HBFS rows are written, while PMMR tasks that cannot end soon are in flight (at most
@@ -39,6 +46,7 @@ def test_ctrl_c_on_the_command_keeps_the_rows_written(tmp_path):
         [sys.executable, "-c", code, "bench", "demo", "--planner", "hbfs,pmmr", "--restarts", "1",
          "--iterations", "100000000", "--budget", "100000", "--max-actions", "2",
          "--trials", "2", "--executor", "ray", "--out", str(out)],
+        preexec_fn=_default_sigint,
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=REPO)
     results = out / "results.csv"
     deadline = time.monotonic() + PROCESS_TIMEOUT_S
