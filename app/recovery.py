@@ -31,6 +31,8 @@ from collections import Counter
 from dataclasses import dataclass
 from typing import Callable
 
+from planning.errors import SettingError
+
 from robot.errors import (ConnectionLostError, EnvelopeViolation, NoIKSolutionError,
                           ObjectDroppedError, ObjectLeftWorkspaceError, ProtectiveStopError,
                           ProtocolError, RobotFault, SuctionLostError, SuctionMissError,
@@ -66,14 +68,6 @@ def fault_kind(fault: RobotFault) -> str:
     return "robot_fault"
 
 
-class RecoverySettingError(ValueError):
-    """A ``recovery:`` value that contradicts another (``field``, ``reason``)."""
-
-    def __init__(self, field: str, reason: str):
-        super().__init__(f"{field}: {reason}")
-        self.field, self.reason = field, reason
-
-
 @dataclass(frozen=True)
 class RecoveryPolicy:
     """The ``recovery:`` section: how hard the loop tries before it stops.
@@ -105,11 +99,11 @@ class RecoveryPolicy:
 
     def __post_init__(self):
         if self.backoff_max_s < self.backoff_s:
-            raise RecoverySettingError("backoff_max_s", f"{self.backoff_max_s} is below "
+            raise SettingError("backoff_max_s", f"{self.backoff_max_s} is below "
                                        f"backoff_s {self.backoff_s}")
         for name in ("off_pose_m", "off_pose_deg"):
             if not getattr(self, name) > 0.0:
-                raise RecoverySettingError(name, f"expected a number > 0, got "
+                raise SettingError(name, f"expected a number > 0, got "
                                            f"{getattr(self, name)!r}")
 
     def backoff(self, retry: int) -> float:

@@ -53,3 +53,13 @@ class PlanFormatError(BadInputError):
 
 class InfeasibleRequestError(RempError):
     """A requested motion or action cannot be carried out (no path, pose in collision)."""
+
+
+class SettingError(ValueError):
+    """A configuration value that contradicts another or its range, raised by a settings
+    dataclass's own check: ``field`` names the field, ``reason`` says what is wrong (the
+    configuration loader reports both, naming the file and the section)."""
+
+    def __init__(self, field: str, reason: str):
+        self.field, self.reason = field, reason
+        super().__init__(f"{field}: {reason}")

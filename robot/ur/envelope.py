@@ -77,6 +77,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planning.cost import trapezoid_time
+from planning.errors import SettingError
 from robot.errors import EnvelopeViolation, NoIKSolutionError
 from robot.sim.kinematics import UR5E, fk, ik, matrix_to_rotvec, rotvec_to_matrix
 from robot.sim.kinematics_batch import fk_frames, follow_path, jacobian
@@ -114,13 +115,9 @@ _MOTION_PARAMS = ("a", "v", "t", "r")
 _BOX_NAMES = ("x_min", "x_max", "y_min", "y_max", "z_min", "z_max")
 
 
-class EnvelopeSettingError(ValueError):
+class EnvelopeSettingError(SettingError):
     """An inconsistent :class:`SafetyEnvelope` field (``field`` names it, ``reason`` says
     what is wrong; the configuration loader reports both)."""
-
-    def __init__(self, field: str, reason: str):
-        self.field, self.reason = field, reason
-        super().__init__(f"{field}: {reason}")
 
 
 @dataclass(frozen=True)

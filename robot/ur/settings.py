@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from planning.errors import SettingError
+
 
 @dataclass(frozen=True)
 class UR5eSettings:
@@ -36,12 +38,4 @@ class UR5eSettings:
         for name in ("primary_port", "dashboard_port"):
             port = getattr(self, name)
             if not 1 <= int(port) <= 65535:
-                raise PortSettingError(name, f"a TCP port is 1 to 65535, got {port}")
-
-
-class PortSettingError(ValueError):
-    """A ``ur5e:`` port out of range (``field``, ``reason``)."""
-
-    def __init__(self, field: str, reason: str):
-        super().__init__(f"{field}: {reason}")
-        self.field, self.reason = field, reason
+                raise SettingError(name, f"a TCP port is 1 to 65535, got {port}")
