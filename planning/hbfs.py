@@ -25,6 +25,9 @@ step 2 just cleared moves next; restarts after the first perturb costs.
 Restarts run with distinct seeds (``SeedSequence(seed).spawn``), in worker
 processes when ``workers > 1``; the best plan wins (solved, fewest actions,
 lowest cost). A restart that meets the action lower bound ends the search.
+
+``HBFSParams(published=True)`` (``hbfs:paper``) runs Alg. 1 as the paper publishes it
+instead, none of the refinements above: :mod:`planning.hbfs_paper`.
 """
 from __future__ import annotations
 
@@ -80,7 +83,10 @@ class HBFSParams:
         max_actions: an episode stops unsolved after this many actions.
         margin: safety margin (m) of placement and push checks.
         restart_noise: restarts after the first multiply candidate costs by
-            ``uniform(1 - noise, 1 + noise)``, so they break ties differently.
+            ``uniform(1 - noise, 1 + noise)``, so they break ties differently (not
+            used by the published algorithm, whose restarts differ by seed only).
+        published: run Alg. 1 as published (:class:`planning.hbfs_paper.PaperHBFSEpisode`,
+            the ``hbfs:paper`` variant) instead of ours.
     """
 
     seed: int = 0
@@ -91,6 +97,7 @@ class HBFSParams:
     max_actions: int = 20
     margin: float = DEFAULT_MARGIN
     restart_noise: float = 0.3
+    published: bool = False
 
 
 @dataclass
@@ -362,8 +369,13 @@ def run_restart(case: Case, params: HBFSParams, index: int, deadline_s: float) -
     rng = np.random.default_rng(child)
     ompl_seed = int(child.generate_state(1)[0] % (2**31 - 1)) + 1
     checker = MoveChecker(case, margin=params.margin, seed=ompl_seed)
-    noise = 0.0 if index == 0 else params.restart_noise
-    episode = HBFSEpisode(case, params, rng, checker, noise).run(time.monotonic() + deadline_s)
+    if params.published:
+        from planning.hbfs_paper import PaperHBFSEpisode
+        policy = PaperHBFSEpisode(case, params, rng, checker)
+    else:
+        noise = 0.0 if index == 0 else params.restart_noise
+        policy = HBFSEpisode(case, params, rng, checker, noise)
+    episode = policy.run(time.monotonic() + deadline_s)
     episode.seed_index = index
     return episode
 

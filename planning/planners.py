@@ -41,7 +41,7 @@ class PlannerOptions:
 
 #: Planner-specific options (keys of ``PlannerOptions.extra``) each planner accepts.
 PLANNER_OPTIONS: dict[str, set[str]] = {
-    "hbfs": {"restarts", "step_budget_s"},
+    "hbfs": {"restarts", "step_budget_s", "published"},
     "astar": {"secondary", "time_model"},
     "pmmr": {"iterations", "depth", "base_reward", "c", "top_k", "rollouts_per_task",
              "reuse_subtree", "widen_k", "widen_alpha", "incumbent", "action_set",
@@ -51,10 +51,11 @@ PLANNER_OPTIONS: dict[str, set[str]] = {
 
 #: The variants of each planner (``PLANNER:VARIANT``; the first is the default) and the
 #: options each sets. ``pmmr:paper`` is the paper's PMMR as the release runs it: its
-#: sampled action set and random rollouts, the highest-Q child executed. ``greedy`` is the
+#: sampled action set and random rollouts, the highest-Q child executed. ``hbfs:paper`` is
+#: Alg. 1 as the paper publishes it (:mod:`planning.hbfs_paper`). ``greedy`` is the
 #: release's greedy baseline, which has only that variant.
 VARIANTS: dict[str, dict[str, dict[str, Any]]] = {
-    "hbfs": {"ours": {}},
+    "hbfs": {"ours": {}, "paper": {"published": True}},
     "astar": {"ours": {}},
     "pmmr": {"ours": {}, "paper": {"action_set": "paper", "follow_incumbent": False}},
     "greedy": {"release": {}},

@@ -68,8 +68,9 @@ def test_variants_name_their_settings_and_unknown_ones_are_refused():
     name, options = variant_options("pmmr:paper", PlannerOptions())
     assert name == "pmmr"
     assert options.extra == {"action_set": "paper", "follow_incumbent": False}
-    with pytest.raises(BadInputError, match="unknown variant 'paper' of hbfs"):
-        split_planner("hbfs:paper")
+    assert variant_options("hbfs:paper", PlannerOptions())[1].extra == {"published": True}
+    with pytest.raises(BadInputError, match="unknown variant 'fast' of hbfs"):
+        split_planner("hbfs:fast")
     with pytest.raises(BadInputError, match="pmmr:paper sets action_set"):
         variant_options("pmmr:paper", PlannerOptions(extra={"action_set": "targeted"}))
 
