@@ -10,6 +10,7 @@ import argparse
 import sys
 
 from app.exit_codes import EXIT_BAD_INPUT, EXIT_NOT_SOLVED, EXIT_ROBOT_FAULT
+from app.options import add_variant_option, apply_variant
 from planning.errors import BadInputError, RempError
 
 
@@ -27,6 +28,7 @@ def _add_planner_options(p: argparse.ArgumentParser, multi: bool = False) -> Non
                    help="astar, hbfs, pmmr or greedy (the release's greedy baseline), each "
                    "as PLANNER[:VARIANT] (pmmr:paper: the paper's PMMR)"
                    + (", or comma-separated names" if multi else "") + " (default: astar)")
+    add_variant_option(p)
     p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     if multi:
@@ -129,6 +131,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_record_parser(sub)
     from app.cmd_calibrate import add_parser as add_calibrate_parser
     add_calibrate_parser(sub)
+    from app.reproduce import add_parser as add_reproduce_parser
+    add_reproduce_parser(sub)
 
     cases = sub.add_parser("cases", help="import, validate, show and generate cases")
     csub = cases.add_subparsers(dest="cases_command", required=True, parser_class=_Parser)
@@ -165,12 +169,16 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(raw)
     args._argv = raw
     try:
+        apply_variant(args)
         if args.command == "plan":
             from app.cmd_plan import cmd_plan
             return cmd_plan(args)
         if args.command == "bench":
             from app.bench import cmd_bench
             return cmd_bench(args)
+        if args.command == "reproduce":
+            from app.reproduce import cmd_reproduce
+            return cmd_reproduce(args)
         if args.command == "validate":
             from app.cmd_plan import cmd_validate
             return cmd_validate(args)

@@ -18,6 +18,7 @@ from app.options import (
     add_camera_option,
     add_host_option,
     add_push_only_options,
+    add_variant_option,
     camera_options,
     check_positive,
     config_from,
@@ -42,6 +43,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    "the table holds them: no case)")
     p.add_argument("--planner", default="astar",
                    help="astar, hbfs, pmmr or greedy, as PLANNER[:VARIANT] (default: astar)")
+    add_variant_option(p)
     p.add_argument("--budget", type=float, default=None,
                    help="planning budget in seconds (HBFS/A*: per plan; PMMR: per step)")
     p.add_argument("--workers", type=int, default=1, help="planner worker processes (default 1)")

@@ -7,7 +7,7 @@ import math
 
 from app.config import AppConfig, load_config
 from planning.errors import BadInputError
-from planning.planners import PlannerOptions, check_options
+from planning.planners import PlannerOptions, check_options, split_planner
 from robot.sim.depth_camera_noise import CAMERA_MODELS
 
 
@@ -60,6 +60,32 @@ def check_positive(value, flag: str, allow_zero: bool = False) -> None:
     if value < 0 or (value == 0 and not allow_zero):
         raise BadInputError(f"must be {'non-negative' if allow_zero else 'positive'}, got {value}",
                             field=flag)
+
+
+def add_variant_option(p: argparse.ArgumentParser) -> None:
+    """``--variant NAME``: the variant of every ``--planner`` named without one."""
+    p.add_argument("--variant", default=None,
+                   help="the variant of the planner(s) named without one: paper (hbfs:paper, "
+                   "pmmr:paper) or ours (the default); same as --planner PLANNER:VARIANT")
+
+
+def apply_variant(args: argparse.Namespace) -> None:
+    """Fold ``--variant V`` into ``args.planner``: every name without a variant gets
+    ``:V`` (``--planner hbfs,pmmr --variant paper`` -> ``hbfs:paper,pmmr:paper``). A name
+    whose own variant differs, or a planner without variant ``V``, is a BadInputError."""
+    variant = getattr(args, "variant", None)
+    if variant is None or not hasattr(args, "planner"):
+        return
+    variant = variant.strip()
+    names = []
+    for spec in (p.strip() for p in args.planner.split(",") if p.strip()):
+        name, _, own = spec.partition(":")
+        if own and own != variant:
+            raise BadInputError(f"{spec} names variant {own!r}, not {variant!r}",
+                                field="--variant")
+        split_planner(f"{name}:{variant}")  # an unknown planner or variant: exit 2
+        names.append(f"{name}:{variant}")
+    args.planner = ",".join(names)
 
 
 def planner_options(args: argparse.Namespace, config: AppConfig) -> PlannerOptions:

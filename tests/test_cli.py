@@ -316,3 +316,20 @@ def test_ur5e_without_a_controller_address_is_bad_input(tmp_path, capsys):
     """There is no default controller: without ur5e.host the run is refused (exit 2)."""
     assert main(["run", "--robot", "ur5e", "--out", str(tmp_path / "run")]) == 2
     assert "ur5e.host" in capsys.readouterr().err
+
+
+def test_variant_flag_names_the_variant_of_the_planners(small_yaml, tmp_path, capsys):
+    plan_path = tmp_path / "hbfs-paper.json"
+    assert main(["plan", str(small_yaml), "--planner", "hbfs", "--variant", "paper",
+                 "--budget", "20", "--json", str(plan_path)]) == 0
+    doc = json.loads(plan_path.read_text())
+    assert doc["planner"] == "hbfs:paper" and doc["params"]["published"] is True
+    assert main(["plan", str(small_yaml), "--planner", "astar", "--variant", "paper"]) == 2
+    assert "unknown variant 'paper' of astar" in capsys.readouterr().err
+    assert main(["plan", str(small_yaml), "--planner", "hbfs:ours", "--variant", "paper"]) == 2
+    assert "--variant" in capsys.readouterr().err
+    out = tmp_path / "b"
+    assert main(["bench", str(small_yaml), "--planner", "hbfs,pmmr", "--variant", "paper",
+                 "--trials", "1", "--budget", "2", "--restarts", "1", "--out", str(out)]) in (0, 1)
+    labels = [r["label"] for r in csv.DictReader((out / "results.csv").open())]
+    assert labels == ["hbfs:paper", "pmmr:paper"]
