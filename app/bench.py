@@ -40,10 +40,9 @@ from planning.case import Case
 from planning.case_io import load_case, resolve_case
 from planning.cost import summarise
 from planning.errors import BadInputError
-from planning.planners import variant_options
 from planning.lower_bound import action_lower_bound
 from planning.plan_io import plan_to_dict, write_plan_document
-from planning.planners import PlannerOptions, run_planner
+from planning.planners import PlannerOptions, run_planner, variant_options
 from planning.validator import validate_actions
 
 COLUMNS = ["case", "n_objects", "planner", "params", "trial", "seed", "solved", "actions",
@@ -408,34 +407,21 @@ def _run_local(jobs: list[Job], config: AppConfig, record, console: Console, tot
                               f"(lb {row.lower_bound}) in {row.plan_time_s:.1f} s")
 
 
-def cmd_bench(args: argparse.Namespace) -> int:
-    config = config_from(args)
-    check_positive(args.trials, "--trials")
-    ray_executor = _executor(args)
-    planners = [p.strip() for p in args.planner.split(",") if p.strip()]
-    base = planner_options(args, config)  # validates planner names and their options
-    for planner in planners:  # a variant's settings against the user's: exit 2, not rows
-        variant_options(planner, base)
-    # the simulated cell's reach: refused before planning, and buffers only where it reaches
-    cases = [checked_case(c, "sim", config) for c in collect_cases(args.cases)]
-    budgets = budgets_by_planner(args.budget, planners)
-    resume = getattr(args, "resume", None)
-    out = Path(resume if resume else args.out)
-    rows: list[Row] = read_finished_rows(out / "results.csv") if resume else []
+def run_jobs(jobs: list[Job], out: Path, rows: list[Row], config: AppConfig, ray_executor,
+             console: Console, total: int, workers: int) -> None:
+    """Plan ``jobs`` into ``out`` (``results.csv`` streamed row by row, ``plans/``) after
+    the finished ``rows`` kept from an earlier run (``--resume``), on the local executor
+    (``ray_executor`` ``None``) or on Ray. ``rows`` is extended in place, the new rows in
+    the jobs' order (Ray finishes them in any order). ``total`` counts every row of the
+    benchmark, kept ones included (the progress bar); ``workers`` is each job's worker
+    processes (Ray checks the cluster has them)."""
     kept = len(rows)
-    done = {row_key(r.case, r.label, r.trial) for r in rows}
     plans_dir = out / "plans"
-    command = "remp-app " + " ".join(getattr(args, "_argv", ["bench"]))
-    console = Console(stderr=True)
-    total = len(cases) * sum(len(b) for b in budgets.values()) * args.trials
-    jobs = benchmark_jobs(cases, planners, budgets, args.trials, base, done)
-    if resume:
-        console.print(f"resuming {out}: {len(rows)} rows kept, {len(jobs)} to run")
     order: dict[int, int] = {}  # row position -> job index, for the summary's order
     with contextlib.ExitStack() as stack:
         if ray_executor is not None:  # joined and checked before results.csv is touched
             stack.enter_context(ray_executor)
-            ray_executor.check(base.workers)
+            ray_executor.check(workers)
         plans_dir.mkdir(parents=True, exist_ok=True)
         _start_results(out / "results.csv", rows)
         fh = stack.enter_context(open(out / "results.csv", "a", newline=""))
@@ -455,8 +441,32 @@ def cmd_bench(args: argparse.Namespace) -> int:
         else:
             ray_executor.run(jobs, config, record, console=console, total=total,
                              already_done=kept)
-    # rows finish in any order on Ray: the summary and plots take the benchmark's order
     rows[kept:] = [rows[i] for i in sorted(range(kept, len(rows)), key=order.__getitem__)]
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    config = config_from(args)
+    check_positive(args.trials, "--trials")
+    ray_executor = _executor(args)
+    planners = [p.strip() for p in args.planner.split(",") if p.strip()]
+    base = planner_options(args, config)  # validates planner names and their options
+    for planner in planners:  # a variant's settings against the user's: exit 2, not rows
+        variant_options(planner, base)
+    # the simulated cell's reach: refused before planning, and buffers only where it reaches
+    cases = [checked_case(c, "sim", config) for c in collect_cases(args.cases)]
+    budgets = budgets_by_planner(args.budget, planners)
+    resume = getattr(args, "resume", None)
+    out = Path(resume if resume else args.out)
+    rows: list[Row] = read_finished_rows(out / "results.csv") if resume else []
+    done = {row_key(r.case, r.label, r.trial) for r in rows}
+    plans_dir = out / "plans"
+    command = "remp-app " + " ".join(getattr(args, "_argv", ["bench"]))
+    console = Console(stderr=True)
+    total = len(cases) * sum(len(b) for b in budgets.values()) * args.trials
+    jobs = benchmark_jobs(cases, planners, budgets, args.trials, base, done)
+    if resume:
+        console.print(f"resuming {out}: {len(rows)} rows kept, {len(jobs)} to run")
+    run_jobs(jobs, out, rows, config, ray_executor, console, total, base.workers)
     (out / "summary.md").write_text(summary_markdown(rows, command))
     try:
         plot_per_case(rows, out / "per_case.png")
