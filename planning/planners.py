@@ -45,9 +45,17 @@ PLANNER_OPTIONS: dict[str, set[str]] = {
     "astar": {"secondary", "time_model"},
     "pmmr": {"iterations", "depth", "base_reward", "c", "top_k", "rollouts_per_task",
              "reuse_subtree", "widen_k", "widen_alpha", "incumbent", "action_set",
-             "follow_incumbent", "plan_limit"},
+             "follow_incumbent", "plan_limit", "anytime", "plan_wait"},
     "greedy": set(),
 }
+
+#: ``pmmr:paper``: the release's sampled action set and theta_sim-biased random rollouts,
+#: the highest-Q child executed after a fixed step (no search past the budget), a new tree
+#: each step, the release's first-play expansion rule, one rollout per selected leaf, and
+#: the executed steps as the plan (no anytime plan).
+PMMR_PAPER: dict[str, Any] = {"action_set": "paper", "follow_incumbent": False,
+                              "anytime": False, "plan_wait": 1.0, "reuse_subtree": False,
+                              "widen_k": 0.0, "rollouts_per_task": 1}
 
 #: The variants of each planner (``PLANNER:VARIANT``; the first is the default) and the
 #: options each sets. ``pmmr:paper`` is the paper's PMMR as the release runs it: its
@@ -57,7 +65,7 @@ PLANNER_OPTIONS: dict[str, set[str]] = {
 VARIANTS: dict[str, dict[str, dict[str, Any]]] = {
     "hbfs": {"ours": {}, "paper": {"published": True}},
     "astar": {"ours": {}},
-    "pmmr": {"ours": {}, "paper": {"action_set": "paper", "follow_incumbent": False}},
+    "pmmr": {"ours": {}, "paper": PMMR_PAPER},
     "greedy": {"release": {}},
 }
 

@@ -104,6 +104,9 @@ class PMMRParams:
         follow_incumbent: when the best complete plan seen continues the executed
             history, execute its next move rather than the highest-Q child, so the
             result is never worse than a plan already found (off: the paper's rule).
+        anytime: the plan is the best complete plan seen when that is shorter than the
+            executed one, and a complete plan at the lower bound is taken whole (off: the
+            paper's rule, the plan is the executed steps, solved or not).
     """
 
     seed: int = 0
@@ -129,6 +132,7 @@ class PMMRParams:
     action_set: str = "targeted"
     buffer_pool: int = 4
     follow_incumbent: bool = True
+    anytime: bool = True
 
 
 # ----------------------------------------------------------------- workers
@@ -356,7 +360,7 @@ class PMMRSearch:
                 now = time.monotonic()
                 if now >= longest or (now >= deadline and self._plan_continues_history()):
                     break
-                if self._optimal_found(lower_bound_here):
+                if p.anytime and self._optimal_found(lower_bound_here):
                     break
                 if self.pool is not None and len(in_flight) >= p.workers * TASKS_PER_WORKER:
                     done += self._collect(in_flight, block=True)
@@ -434,7 +438,7 @@ class PMMRSearch:
             bound = action_lower_bound(case, root.state).actions
             self.search(root, bound)
             self.stats["steps"] += 1
-            if self._optimal_found(bound):
+            if p.anytime and self._optimal_found(bound):
                 step_times.append(time.monotonic() - t0)
                 if self._same_prefix(self.best_complete):
                     tail = self._materialise(self.best_complete[len(self.history_moves):],
@@ -460,7 +464,7 @@ class PMMRSearch:
                 root = child
             else:
                 root = self.make_node(child.state, child.depth, child.cost)
-        return self._better_of(actions), step_times
+        return (self._better_of(actions) if p.anytime else actions), step_times
 
     def _adopt_incumbent(self) -> None:
         """Take ``params.incumbent`` as the best complete plan if it still solves the case."""

@@ -67,7 +67,8 @@ def test_variants_name_their_settings_and_unknown_ones_are_refused():
     assert split_planner("pmmr:paper") == ("pmmr", "paper")
     name, options = variant_options("pmmr:paper", PlannerOptions())
     assert name == "pmmr"
-    assert options.extra == {"action_set": "paper", "follow_incumbent": False}
+    assert options.extra["action_set"] == "paper" and options.extra["follow_incumbent"] is False
+    assert options.extra["anytime"] is False and options.extra["plan_wait"] == 1.0
     assert variant_options("hbfs:paper", PlannerOptions())[1].extra == {"published": True}
     with pytest.raises(BadInputError, match="unknown variant 'fast' of hbfs"):
         split_planner("hbfs:fast")

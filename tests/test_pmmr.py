@@ -238,3 +238,25 @@ def test_one_step_search_still_returns_the_complete_plan_it_found(small_case):
                                              plan_limit=10))
     assert whole.solved and len(whole.actions) > 1
     assert validate_actions(small_case, whole.actions).valid
+
+
+def test_without_anytime_the_plan_is_the_executed_steps(small_case):
+    """``anytime=False`` (``pmmr:paper``): a one-step search returns its one executed step
+    even where the anytime search hands back the whole plan it found (test above)."""
+    params = dict(seed=0, iterations=100, budget_s=30, max_actions=1, plan_limit=10)
+    whole = plan_pmmr(small_case, PMMRParams(**params))
+    assert whole.solved and len(whole.actions) > 1
+    paper = plan_pmmr(small_case, PMMRParams(**params, anytime=False))
+    assert len(paper.actions) == 1 and not paper.solved
+    assert paper.extra["anytime_plan_used"] == 0
+
+
+def test_the_paper_variant_solves_with_the_papers_settings(small_case):
+    from planning.planners import PlannerOptions, run_planner
+
+    plan = run_planner("pmmr:paper", small_case, PlannerOptions(
+        seed=0, budget_s=30, extra={"iterations": 150}))
+    assert plan.solved and validate_actions(small_case, plan.actions).valid
+    assert plan.params["anytime"] is False and plan.params["reuse_subtree"] is False
+    assert plan.params["plan_wait"] == 1.0 and plan.params["widen_k"] == 0.0
+    assert plan.extra["steps"] == len(plan.actions)
