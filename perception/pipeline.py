@@ -138,21 +138,29 @@ def _observation(mask: np.ndarray, hm: Heightmap, cfg: PerceptionConfig) -> Obse
 def _split_merged(masks: list[np.ndarray], case, grid: Grid, min_area: float
                   ) -> list[np.ndarray]:
     """Fewer regions than case objects: cut the regions big enough to hold two objects
-    with the case's footprints (:func:`~perception.model_split.split_region`); keep the
-    result only if it finds the case's count."""
-    from perception.model_split import split_region
+    with the case's footprints (:func:`~perception.model_split.explain_region`), those
+    whose cut explains them best (score gained over one footprint) first, while the
+    count stays within the case's; keep the result only if it finds the case's count."""
+    from perception.model_split import explain_region
 
     polys = [np.asarray(o.polygon, dtype=float) for o in case.objects]
     areas = sorted(polygon_area(p) for p in polys)
     two_smallest = (areas[0] + areas[1]) if len(areas) > 1 else np.inf
     px = grid.pixel_size ** 2
-    out = []
-    for m in masks:
+    cuts = []
+    for i, m in enumerate(masks):
         if m.sum() * px >= 0.9 * two_smallest:
-            out += split_region(m, polys, grid.pixel_size, case.n - len(masks) + 1,
-                                min_area=min_area)
-        else:
-            out.append(m)
+            cut = explain_region(m, polys, grid.pixel_size, case.n - len(masks) + 1,
+                                 min_area=min_area)
+            if len(cut.pieces) > 1:
+                cuts.append((cut.score - cut.single_score, i, cut.pieces))
+    pieces = {i: [m] for i, m in enumerate(masks)}
+    count = len(masks)
+    for _, i, cut in sorted(cuts, key=lambda c: -c[0]):
+        if count + len(cut) - 1 <= case.n:
+            pieces[i] = cut
+            count += len(cut) - 1
+    out = [p for i in range(len(masks)) for p in pieces[i]]
     return out if len(out) == case.n else masks
 
 

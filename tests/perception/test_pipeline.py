@@ -17,6 +17,9 @@ from planning.case import Case, ObjectSpec, Workspace, yaw_error
 #: Synthetic frames are exact up to 1 mm depth quantisation.
 SYNTH_POS_TOL = 0.002   # m
 SYNTH_YAW_TOL_DEG = 2.0
+#: With add_depth_noise (1.5 mm per pixel) and a region cut by the case's footprints.
+NOISY_POS_TOL = 0.003   # m
+NOISY_YAW_TOL_DEG = 3.0
 
 
 def _rect(w, d):
@@ -125,6 +128,23 @@ def test_touching_look_alikes_are_split_when_the_case_says_two():
     f = render_prisms(objs, start)
     assert len(perceive(f).objects) == 1          # one region without the case
     check_poses(poses_for_case(perceive(f, case), case), case, start, 0.003, 3.0)
+
+
+def test_touching_look_alikes_are_split_past_a_larger_look_alike():
+    """A 20 x 10 cm box and a 6 cm cube against its end, all grey, with a 23 x 10 cm box
+    elsewhere, on a noisy frame: the long box's footprint lies 95 % inside the region of
+    the pair, and the cut must still give the pair (not the long box and a leftover)."""
+    grey = (0.6, 0.6, 0.6)
+    objs = (ObjectSpec("box", ("pick_place",), _rect(0.20, 0.10), 0.05, 2, grey),
+            ObjectSpec("cube", ("pick_place",), _rect(0.06, 0.06), 0.05, 4, grey),
+            ObjectSpec("long", ("pick_place",), _rect(0.23, 0.10), 0.05, 2, grey))
+    start = np.array([[-0.08, -0.45, 0.0], [0.05, -0.45, 0.0], [0.0, -0.62, 0.0]])
+    case = Case(name="decoy", workspace=Workspace(-0.36, 0.42, -0.76, -0.24),
+                objects=objs, start=start, goal=start.copy())
+    f = add_depth_noise(render_prisms(objs, start), seed=0)
+    res = perceive(f, case)
+    assert [o.name for o in res.objects] == ["box", "cube", "long"]
+    check_poses(poses_for_case(res, case), case, start, NOISY_POS_TOL, NOISY_YAW_TOL_DEG)
 
 
 def test_bad_reference_is_bad_input(frame):
