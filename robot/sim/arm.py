@@ -13,10 +13,14 @@ contacts are reported.
 """
 from __future__ import annotations
 
+import contextlib
+import tempfile
+
 import numpy as np
 
 from robot.errors import JointLimitError
-from robot.sim.ur5e_urdf import BASE_YAW, CUP_LINK, JOINT_NAMES, TOOL_LINK, write_urdf
+from robot.sim.ur5e_urdf import (BASE_YAW, CUP_LINK, CUP_RADIUS, JOINT_NAMES, TOOL_LINK,
+                                 write_urdf)
 
 #: Motor force (N m) holding each joint at its target during a physics step.
 HOLD_FORCE = 5000.0
@@ -36,14 +40,20 @@ class Arm:
         q, qd: ``(6,)`` joint positions (rad) and velocities (rad/s).
     """
 
-    def __init__(self, client, urdf_dir=None):
+    def __init__(self, client, urdf_dir=None, cup_radius: float = CUP_RADIUS):
+        """Load the arm, with a cup of ``cup_radius`` (m), into ``client``; its URDF is
+        written to ``urdf_dir`` (kept), or to a temporary folder removed once PyBullet
+        has read it (the meshes stay in the description's package)."""
         self.client = client
-        self.urdf_path = write_urdf(urdf_dir)
-        self.body = client.loadURDF(str(self.urdf_path), basePosition=[0, 0, 0],
-                                    baseOrientation=client.getQuaternionFromEuler(
-                                        [0.0, 0.0, BASE_YAW]),
-                                    useFixedBase=True,
-                                    flags=client.URDF_ENABLE_CACHED_GRAPHICS_SHAPES)
+        with contextlib.ExitStack() as stack:
+            folder = urdf_dir if urdf_dir is not None else stack.enter_context(
+                tempfile.TemporaryDirectory(prefix="remp_ur5e_"))
+            urdf_path = write_urdf(folder, cup_radius=cup_radius)
+            self.body = client.loadURDF(str(urdf_path), basePosition=[0, 0, 0],
+                                        baseOrientation=client.getQuaternionFromEuler(
+                                            [0.0, 0.0, BASE_YAW]),
+                                        useFixedBase=True,
+                                        flags=client.URDF_ENABLE_CACHED_GRAPHICS_SHAPES)
         info = [client.getJointInfo(self.body, j) for j in range(client.getNumJoints(self.body))]
         names = {i[12].decode(): i[0] for i in info}
         joint_index = {i[1].decode(): i[0] for i in info}

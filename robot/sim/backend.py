@@ -200,7 +200,8 @@ class SimRobot:
                                          [(ws.x_min + ws.x_max) / 2, (ws.y_min + ws.y_max) / 2, 0.0])
         self.scene = Scene(p, self.case, table_z=self.time_model.table_z)
         self.scene.set_poses(self.start)
-        self.arm = Arm(p)
+        # the cup link is the configured cup, so its contacts are the real cup's
+        self.arm = Arm(p, cup_radius=self.suction_model.cup_diameter_m / 2.0)
         self.suction = Suction(p, self.arm)
         self._cup_links = (self.arm.cup_link, self.arm.tool_link)
         self.camera = WristCamera(p, self.intrinsics)

@@ -10,8 +10,8 @@ the ``tool0`` frame (= DH frame 6, our flange):
 
 - ``camera``: the wrist camera's housing (a D455-sized box, ``CAMERA_BOX`` m), around
   the optical centre of :func:`robot.sim.camera.T_flange_camera`, behind its lens;
-- ``cup``: the suction tool, a cylinder ``CUP_RADIUS`` x ``TOOL_LENGTH`` along the flange
-  z axis;
+- ``cup``: the suction tool, a cylinder of the configured cup's radius (``CUP_RADIUS``
+  by default) x ``TOOL_LENGTH`` along the flange z axis;
 - ``tool``: the cup tip (TCP), ``TOOL_LENGTH`` below the flange (:func:`T_flange_tool`).
 
 Frames: the description's ``base_link`` is REP-103 aligned, half a turn about z from the
@@ -101,15 +101,16 @@ def _rpy(R: np.ndarray) -> tuple[float, float, float]:
     return roll, pitch, yaw
 
 
-def tool_links() -> str:
-    """URDF text of the camera housing, the cup and the TCP, fixed under ``tool0``."""
+def tool_links(cup_radius: float = CUP_RADIUS) -> str:
+    """URDF text of the camera housing, the cup (``cup_radius``, m) and the TCP, fixed
+    under ``tool0``."""
     from robot.sim.camera import T_flange_camera
 
     T_cam = T_flange_camera()
     # the box's centre: half its depth behind the lens, along the camera's -z
     centre = T_cam[:3, 3] - T_cam[:3, 2] * (CAMERA_BOX[2] / 2.0)
     box = f'<box size="{CAMERA_BOX[0]} {CAMERA_BOX[1]} {CAMERA_BOX[2]}"/>'
-    cylinder = f'<cylinder radius="{CUP_RADIUS}" length="{TOOL_LENGTH}"/>'
+    cylinder = f'<cylinder radius="{cup_radius:.6f}" length="{TOOL_LENGTH}"/>'
     parts = [
         f'<link name="{CAMERA_LINK}">{_inertial(0.37, 0.1)}'
         f'{_shape(box, centre, _rpy(T_cam[:3, :3]), _CAMERA_COLOR)}</link>',
@@ -126,9 +127,10 @@ def tool_links() -> str:
     return "\n".join(parts)
 
 
-def urdf_text(description: Path | None = None) -> str:
+def urdf_text(description: Path | None = None, cup_radius: float = CUP_RADIUS) -> str:
     """The URDF document (a string): the description (``description_path()`` when
-    ``None``) with absolute mesh paths, inertia for its frame links, and our tool."""
+    ``None``) with absolute mesh paths, inertia for its frame links, and our tool (a cup
+    of ``cup_radius``, m)."""
     source = Path(description) if description is not None else description_path()
     text = source.read_text()
     folder = source.parent.resolve()
@@ -140,13 +142,14 @@ def urdf_text(description: Path | None = None) -> str:
     if "</robot>" not in text:
         raise ValueError(f"{source}: not a URDF document (no </robot>)")
     head, _, _ = text.rpartition("</robot>")
-    return f"{head}\n{tool_links()}\n</robot>\n"
+    return f"{head}\n{tool_links(cup_radius)}\n</robot>\n"
 
 
-def write_urdf(directory: str | Path | None = None) -> Path:
-    """Write the URDF into ``directory`` (a new temporary folder when ``None``); its path."""
+def write_urdf(directory: str | Path | None = None, cup_radius: float = CUP_RADIUS) -> Path:
+    """Write the URDF (a cup of ``cup_radius``, m) into ``directory`` (a new temporary
+    folder when ``None``, which the caller removes); its path."""
     folder = Path(directory) if directory is not None else Path(tempfile.mkdtemp(prefix="remp_ur5e_"))
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / "ur5e_suction.urdf"
-    path.write_text(urdf_text())
+    path.write_text(urdf_text(cup_radius=cup_radius))
     return path
