@@ -19,7 +19,8 @@ the time one has (recorded in ``reproduce.json`` and in every table). ``astar`` 
 ``results.csv``, ``plans/``, executors and streaming); running again into the same
 ``--out`` keeps the finished rows and runs only the missing ones, also for another target,
 as long as the protocol settings (budget scale, seed, workers, cases) are the same.
-Writes ``DIR/table1.md``, ``table2.md``, ``fig5.md`` and ``fig5.png`` for the targets run.
+Writes ``DIR/table1.md``, ``table2.md``, ``fig5.md`` and ``fig5.png`` for the targets run,
+and ``per_case.png`` (actions and robot time per case and row, like the paper's Fig. 3).
 """
 from __future__ import annotations
 

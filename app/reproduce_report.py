@@ -16,7 +16,7 @@ from pathlib import Path
 
 from rich.console import Console
 
-from app.bench import Row
+from app.bench import Row, plot_per_case
 from app.paper_results import PaperResults
 
 #: Gaps the README's Done-when asks to explain: completion points and actions.
@@ -164,8 +164,9 @@ def plot_fig5(spec_rows, rows: list[Row], paper: PaperResults, path: Path) -> No
 
 def write_reports(target: str, all_targets: dict, rows: list[Row], paper: PaperResults,
                   protocol: dict, out: Path) -> list[Path]:
-    """Write ``DIR/<table>.md`` for ``target`` (all three for ``all``) and ``fig5.png``
-    with ``fig5``; print each table (to stdout, unwrapped); return the paths written."""
+    """Write ``DIR/<table>.md`` for ``target`` (all three for ``all``), ``fig5.png`` with
+    ``fig5``, and ``per_case.png`` (actions and robot time per case and row); print each
+    table (to stdout, unwrapped); return the paths written."""
     names = ["table1", "table2", "fig5"] if target == "all" else [target]
     written = []
     console = Console(soft_wrap=True)
@@ -179,4 +180,7 @@ def write_reports(target: str, all_targets: dict, rows: list[Row], paper: PaperR
             png = out / "fig5.png"
             plot_fig5(all_targets[name], rows, paper, png)
             written.append(png)
+    # every row of the target per case, like bench's (the paper's Fig. 3)
+    plot_per_case(rows, out / "per_case.png")
+    written.append(out / "per_case.png")
     return written

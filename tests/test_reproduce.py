@@ -108,6 +108,7 @@ def test_fig5_draws_the_budget_sweep(tmp_path):
     assert main(["reproduce", "fig5", "--trials", "1", "--budget-scale", "0.005",
                  "--cases", str(cases), "--out", str(out)]) == 0
     assert (out / "fig5.png").stat().st_size > 10_000
+    assert (out / "per_case.png").stat().st_size > 10_000
     text = (out / "fig5.md").read_text()
     assert "| PMMR-60 | paper, Table II |" in text and "99.5 %" in text
     assert "this run: `pmmr-60`" in text
