@@ -71,21 +71,33 @@ def add_variant_option(p: argparse.ArgumentParser) -> None:
 
 def apply_variant(args: argparse.Namespace) -> None:
     """Fold ``--variant V`` into ``args.planner``: every name without a variant gets
-    ``:V`` (``--planner hbfs,pmmr --variant paper`` -> ``hbfs:paper,pmmr:paper``). A name
-    whose own variant differs, or a planner without variant ``V``, is a BadInputError."""
+    ``:V`` (``--planner hbfs,pmmr --variant paper`` -> ``hbfs:paper,pmmr:paper``), and so
+    do the names of ``bench``'s ``--budget PLANNER=LIST`` terms. A name whose own variant
+    differs, a planner without variant ``V``, or ``--variant`` on a resumed ``run`` (which
+    keeps its planner) is a BadInputError naming ``--variant``."""
     variant = getattr(args, "variant", None)
     if variant is None or not hasattr(args, "planner"):
         return
+    if getattr(args, "command", None) == "run" and getattr(args, "resume", None):
+        raise BadInputError("a resumed run keeps its planner", field="--variant")
     variant = variant.strip()
-    names = []
-    for spec in (p.strip() for p in args.planner.split(",") if p.strip()):
+
+    def with_variant(spec: str) -> str:
         name, _, own = spec.partition(":")
         if own and own != variant:
             raise BadInputError(f"{spec} names variant {own!r}, not {variant!r}",
                                 field="--variant")
-        split_planner(f"{name}:{variant}")  # an unknown planner or variant: exit 2
-        names.append(f"{name}:{variant}")
-    args.planner = ",".join(names)
+        try:
+            split_planner(f"{name}:{variant}")  # an unknown planner or variant: exit 2
+        except BadInputError as exc:
+            raise BadInputError(exc.reason, field="--variant") from None
+        return f"{name}:{variant}"
+
+    args.planner = ",".join(with_variant(p.strip()) for p in args.planner.split(",")
+                            if p.strip())
+    if isinstance(getattr(args, "budget", None), list):
+        args.budget = [(None if name is None else with_variant(name), values)
+                       for name, values in args.budget]
 
 
 def planner_options(args: argparse.Namespace, config: AppConfig) -> PlannerOptions:

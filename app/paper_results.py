@@ -28,6 +28,7 @@ class PaperRow:
         row: the paper's row name (``PMMR-40``).
         planner: our ``PLANNER:VARIANT`` that reproduces it.
         budget_s: the paper's budget (s; PMMR per step, HBFS total).
+        budget_ours: the paper gives no budget for the row; ``budget_s`` is our choice.
         options: planner options of the row (an ablation's ``depth: 3``).
         metrics: the numbers the paper gives, by ``METRICS`` name; missing ones are absent.
     """
@@ -39,6 +40,7 @@ class PaperRow:
     budget_s: float
     options: dict = field(default_factory=dict)
     metrics: dict = field(default_factory=dict)
+    budget_ours: bool = False
 
     def source(self, column: str) -> str:
         """``Table I, row PMMR-40, column completion``."""
@@ -82,6 +84,7 @@ def load_paper_results(text: str | None = None, source: str = "paper_results.yam
         rows[raw["key"]] = PaperRow(key=str(raw["key"]), table=str(raw["table"]),
                                     row=str(raw["row"]), planner=str(raw["planner"]),
                                     budget_s=float(raw["budget_s"]),
-                                    options=dict(raw.get("options") or {}), metrics=metrics)
+                                    options=dict(raw.get("options") or {}), metrics=metrics,
+                                    budget_ours=bool(raw.get("budget_ours", False)))
     return PaperResults(paper=str(doc.get("paper", "")), protocol=dict(doc.get("protocol") or {}),
                         columns=dict(doc.get("columns") or {}), rows=rows)

@@ -17,34 +17,40 @@ paper budget (PMMR's seconds per step, HBFS's total) by ``S`` to fit the cores a
 the time one has (recorded in ``reproduce.json`` and in every table). ``astar`` and
 ``greedy`` keep their own default budgets. The rows run like ``bench``'s (the same
 ``results.csv``, ``plans/``, executors and streaming); running again into the same
-``--out`` keeps the finished rows and runs only the missing ones, also for another target,
-as long as the protocol settings (budget scale, seed, workers, cases) are the same.
+``--out`` keeps the finished rows and runs only the missing ones (and the rows that
+produced no plan), also for another target, as long as the protocol settings are the same
+(budget scale, seed, workers, the configuration and the cases: ``PROTOCOL_KEYS``). One
+reproduce at a time writes into an ``--out`` (a lock file).
 Writes ``DIR/table1.md``, ``table2.md``, ``fig5.md`` and ``fig5.png`` for the targets run,
 and ``per_case.png`` (actions and robot time per case and row, like the paper's Fig. 3).
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
+import dataclasses
+import hashlib
 import json
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from rich.console import Console
 
-from app.bench import (Job, Row, _executor, collect_cases, read_finished_rows, row_key,
-                       run_jobs)
+from app.bench import Job, Row, _executor, collect_cases, read_finished_rows, row_key, run_jobs
 from app.cell_check import checked_case
 from app.options import check_positive, config_from
 from app.paper_results import PaperResults, load_paper_results
 from planning.errors import BadInputError
-from planning.planners import PlannerOptions, variant_options
+from planning.planners import PlannerOptions, check_options, variant_options
 
 #: Where the paper's cases are looked for when ``--cases`` is not given (after the
 #: ``REMP_PAPER_CASES`` environment variable): the project's shared data beside a checkout.
 DEFAULT_CASES = Path("../shared/cases/paper")
 #: The settings a resumed ``--out`` must share with the run that started it.
-PROTOCOL_KEYS = ("budget_scale", "seed", "workers", "max_actions", "cases")
+PROTOCOL_KEYS = ("budget_scale", "seed", "workers", "max_actions", "margin", "config",
+                 "cases")
 
 
 @dataclass(frozen=True)
@@ -120,41 +126,99 @@ def paper_cases_dir(given: str | None) -> Path:
 
 
 def reproduce_jobs(rows: list[ReproRow], cases, trials: int, base: PlannerOptions,
-                   scale: float, done: set) -> tuple[list[Job], int]:
-    """The jobs of ``rows`` x ``cases`` x ``trials`` not in ``done`` (row keys), in the
-    tables' order (case, row, trial), and the count of all of them."""
+                   scale: float, finished: list[Row] = ()) -> tuple[list[Job], int]:
+    """The jobs of ``rows`` x ``cases`` x ``trials`` that ``finished`` (rows kept from an
+    earlier run) lacks, in the tables' order (case, row, trial), and the count of all of
+    them. A kept row whose planner or budget is not its job's is a BadInputError (the
+    directory holds another protocol's row under the same label)."""
+    kept = {row_key(r.case, r.label, r.trial): r for r in finished}
     jobs, index = [], 0
     for case in cases:
         for row in rows:
             for trial in range(trials):
-                if row_key(case.name, row.label, trial) not in done:
+                budget = row.budget_s(scale)
+                old = kept.get(row_key(case.name, row.label, trial))
+                if old is None:
                     options = PlannerOptions(**{**base.__dict__, "seed": base.seed + trial,
-                                                "budget_s": row.budget_s(scale),
+                                                "budget_s": budget,
                                                 "extra": dict(row.options)})
                     jobs.append(Job(index, case, row.planner, row.label, trial, options))
+                elif old.planner != row.planner or not _same_budget(old.budget_s, budget):
+                    raise BadInputError(
+                        f"row {row.label} trial {trial} was run with {old.planner} at "
+                        f"budget {old.budget_s}, this protocol gives {row.planner} at "
+                        f"{budget}; use another --out", source=case.name, field="results.csv")
                 index += 1
     return jobs, index
 
 
-def _protocol(args, base: PlannerOptions, cases) -> dict:
+def _same_budget(a: float | None, b: float | None) -> bool:
+    """Budgets (s) equal to the 4 decimals ``results.csv`` keeps (``None``: the default)."""
+    if a is None or b is None:
+        return a is None and b is None
+    return abs(a - b) <= 1e-4 * max(1.0, abs(b))
+
+
+def _protocol(args, base: PlannerOptions, config, cases) -> dict:
+    """The settings rows of one ``--out`` share (``PROTOCOL_KEYS``)."""
+    digest = hashlib.sha256(json.dumps(dataclasses.asdict(config), sort_keys=True,
+                                       default=str).encode()).hexdigest()[:16]
     return {"budget_scale": args.budget_scale, "seed": base.seed, "workers": base.workers,
-            "max_actions": base.max_actions, "cases": sorted(c.name for c in cases)}
+            "max_actions": base.max_actions, "margin": base.margin, "config": digest,
+            "cases": sorted(c.name for c in cases)}
+
+
+#: The flag that sets each protocol setting (what a mismatch names).
+_PROTOCOL_FLAGS = {"budget_scale": "--budget-scale", "seed": "--seed", "workers": "--workers",
+                   "max_actions": "--config", "margin": "--config", "config": "--config",
+                   "cases": "--cases"}
 
 
 def _check_resume(out: Path, protocol: dict) -> None:
-    """A ``reproduce.json`` in ``out`` must have the same protocol settings (exit 2, naming
-    the first one that differs)."""
+    """Rows in ``out`` are reused only from a reproduce run of the same protocol: a
+    ``results.csv`` without ``reproduce.json`` (a ``bench`` folder), an unreadable
+    ``reproduce.json`` or a setting that differs is a BadInputError naming its flag."""
     path = out / "reproduce.json"
     if not path.is_file():
+        if (out / "results.csv").is_file():
+            raise BadInputError("holds a results.csv but no reproduce.json (not a reproduce "
+                                "run); use another --out", source=str(out), field="--out")
         return
-    before = json.loads(path.read_text())
+    try:
+        before = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise BadInputError(f"unreadable ({exc})", source=str(path), field="reproduce.json")
+    if not isinstance(before, dict):
+        raise BadInputError("not a JSON object", source=str(path), field="reproduce.json")
     for key in PROTOCOL_KEYS:
         if before.get(key) != protocol[key]:
-            flag = {"cases": "--cases", "max_actions": "--max-actions"}.get(
-                key, "--" + key.replace("_", "-"))
-            shown = "a different case set" if key == "cases" else repr(before.get(key))
+            shown = {"cases": "a different case set",
+                     "config": "a different configuration"}.get(key, repr(before.get(key)))
             raise BadInputError(f"{out} was started with {shown}; use another --out",
-                                source=str(path), field=flag)
+                                source=str(path), field=_PROTOCOL_FLAGS[key])
+
+
+@contextlib.contextmanager
+def _exclusive(out: Path):
+    """Hold ``out/.reproduce.lock`` (an advisory lock the kernel drops when the process
+    dies): a second reproduce into the same ``--out`` would rewrite the ``results.csv``
+    the first one appends to. A held lock is a BadInputError naming ``--out``."""
+    import fcntl
+
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / ".reproduce.lock", "w") as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise BadInputError("another reproduce is writing here", source=str(out),
+                                field="--out") from None
+        yield
+
+
+def _rerunnable(rows: list[Row]) -> list[Row]:
+    """The kept rows less those that produced no plan (a planner crash, a lost Ray task:
+    ``params`` ``{}`` with an error): they run again."""
+    return [r for r in rows if not (r.params == "{}" and r.error)]
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
@@ -163,34 +227,38 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     config = config_from(args)
     check_positive(args.trials, "--trials")
     check_positive(args.workers, "--workers")
+    if not math.isfinite(args.budget_scale):
+        raise BadInputError(f"must be a finite number, got {args.budget_scale}",
+                            field="--budget-scale")
     check_positive(args.budget_scale, "--budget-scale")
     ray_executor = _executor(args)
     paper = load_paper_results()
     rows = targets(paper)[args.target]
     base = PlannerOptions(seed=args.seed, workers=args.workers,
                           max_actions=config.planning.max_actions, margin=config.planning.margin)
-    for row in rows:   # a variant's settings against a row's options: a bug, not a row
+    for row in rows:   # a row's options must be its planner's, and agree with its variant
+        check_options([row.planner], row.options)
         variant_options(row.planner, PlannerOptions(extra=dict(row.options)))
     cases_dir = paper_cases_dir(args.cases)
     cases = [checked_case(c, "sim", config) for c in collect_cases([str(cases_dir)])]
     out = Path(args.out)
-    protocol = _protocol(args, base, cases)
-    _check_resume(out, protocol)
-    finished: list[Row] = (read_finished_rows(out / "results.csv")
-                           if (out / "results.csv").is_file() else [])
-    done = {row_key(r.case, r.label, r.trial) for r in finished}
-    jobs, _ = reproduce_jobs(rows, cases, args.trials, base, args.budget_scale, done)
+    protocol = _protocol(args, base, config, cases)
     console = Console(stderr=True)
-    if finished:
-        console.print(f"continuing {out}: {len(finished)} rows kept, {len(jobs)} to run")
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "reproduce.json").write_text(json.dumps(
-        {**protocol, "cases_dir": str(cases_dir),
-         "command": "remp-app " + " ".join(getattr(args, "_argv", ["reproduce"]))},
-        indent=2) + "\n")
-    # rows of other targets or trials stay in results.csv; this target reads its own
-    run_jobs(jobs, out, finished, config, ray_executor, console, len(finished) + len(jobs),
-             base.workers)
+    with _exclusive(out):
+        _check_resume(out, protocol)
+        finished: list[Row] = (_rerunnable(read_finished_rows(out / "results.csv"))
+                               if (out / "results.csv").is_file() else [])
+        jobs, _ = reproduce_jobs(rows, cases, args.trials, base, args.budget_scale, finished)
+        if finished:
+            console.print(f"continuing {out}: {len(finished)} rows kept (all targets), "
+                          f"{len(jobs)} to run for {args.target}")
+        (out / "reproduce.json").write_text(json.dumps(
+            {**protocol, "cases_dir": str(cases_dir),
+             "command": "remp-app " + " ".join(getattr(args, "_argv", ["reproduce"]))},
+            indent=2) + "\n")
+        # rows of other targets or trials stay in results.csv; this target reads its own
+        run_jobs(jobs, out, finished, config, ray_executor, console,
+                 len(finished) + len(jobs), base.workers)
     wanted = {r.label for r in rows}
     mine = [r for r in finished if r.label in wanted and r.trial < args.trials]
     written = write_reports(args.target, targets(paper), mine, paper, protocol, out)

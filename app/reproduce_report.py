@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import statistics
+import traceback
 from pathlib import Path
 
 from rich.console import Console
@@ -19,7 +20,8 @@ from rich.console import Console
 from app.bench import Row, plot_per_case
 from app.paper_results import PaperResults
 
-#: Gaps the README's Done-when asks to explain: completion points and actions.
+#: The distance from the paper's numbers we state (issue #17): a gap over it is listed for
+#: explanation. Completion in points, actions in actions.
 COMPLETION_GAP_POINTS = 10.0
 ACTIONS_GAP = 1.5
 TITLES = {"table1": "Table I", "table2": "Table II", "fig5": "Fig. 5"}
@@ -99,8 +101,9 @@ def table_markdown(name: str, spec_rows, rows: list[Row], paper: PaperResults,
         pr = paper.rows[spec.paper_key]
         m = pr.metrics
         ratio = m["actions"] / mean_bound if "actions" in m and mean_bound == mean_bound else None
-        lines.append(f"| {pr.row} | paper, Table {pr.table} | {pr.budget_s:g} s"
-                     f"{' per step' if pr.planner.startswith('pmmr') else ''}, "
+        budget = (f"none given (ours: {pr.budget_s:g} s)" if pr.budget_ours else
+                  f"{pr.budget_s:g} s{' per step' if pr.planner.startswith('pmmr') else ''}")
+        lines.append(f"| {pr.row} | paper, Table {pr.table} | {budget}, "
                      f"{paper.protocol.get('cores')} cores | "
                      f"{paper.protocol.get('cases', 0) * paper.protocol.get('trials', 0)} | "
                      f"{_num(m.get('completion_pct'), '.1f', ' %')} | {_num(m.get('actions'), '.2f')} | "
@@ -176,11 +179,21 @@ def write_reports(target: str, all_targets: dict, rows: list[Row], paper: PaperR
         path.write_text(text)
         written.append(path)
         console.print(text, markup=False, highlight=False)
-        if name == "fig5":
-            png = out / "fig5.png"
-            plot_fig5(all_targets[name], rows, paper, png)
-            written.append(png)
+        if name == "fig5" and _plotted(lambda: plot_fig5(all_targets[name], rows, paper,
+                                                          out / "fig5.png")):
+            written.append(out / "fig5.png")
     # every row of the target per case, like bench's (the paper's Fig. 3)
-    plot_per_case(rows, out / "per_case.png")
-    written.append(out / "per_case.png")
+    if _plotted(lambda: plot_per_case(rows, out / "per_case.png")):
+        written.append(out / "per_case.png")
     return written
+
+
+def _plotted(draw) -> bool:
+    """Run ``draw()``; a plot failure is printed and must not lose the tables (as in
+    ``bench``). Returns whether it drew."""
+    try:
+        draw()
+    except Exception:  # a plot failure must not lose the tables
+        traceback.print_exc()
+        return False
+    return True

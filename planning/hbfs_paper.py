@@ -40,7 +40,8 @@ from planning.geometry import inflate
 from planning.moves import MoveChecker
 from planning.sampling import EXPANSION_COUNTS, around, buffer_candidates, uniform
 
-#: Push-path attempts per step (each failed attempt may cost a push-planner time-out).
+#: Push-path attempts per step, over its three rules together (each failed attempt may
+#: cost a push-planner time-out).
 PUSH_ATTEMPTS_PER_STEP = 6
 
 
@@ -60,6 +61,7 @@ class PaperHBFSEpisode:
         self.rng = rng
         self.checker = checker
         self.rule = ""
+        self._pushes = 0       # push-path attempts of the current step
         self._goal_zones = [inflate(o.footprint(g), params.margin)
                             for o, g in zip(case.objects, case.goal)]
 
@@ -110,16 +112,15 @@ class PaperHBFSEpisode:
     # -- step 3 ---------------------------------------------------------------
     def random_action(self, state: np.ndarray) -> Action | None:
         """A random object to a random free sampled pose (objects in random order)."""
-        pushes = 0
         for j in self.rng.permutation(self.case.n):
             j = int(j)
             cand = buffer_candidates(self.case, state, j, self.rng)
             cand = cand[self.checker.free_mask(state, j, cand)]
             for k in self.rng.permutation(len(cand)):
                 if self.checker.uses_push(j):
-                    if pushes >= PUSH_ATTEMPTS_PER_STEP:
+                    if self._pushes >= PUSH_ATTEMPTS_PER_STEP:
                         break
-                    pushes += 1
+                    self._pushes += 1
                 action = self.checker.make_action(state, j, cand[k])
                 if action is not None:
                     return action
@@ -127,14 +128,13 @@ class PaperHBFSEpisode:
 
     def _cheapest_executable(self, state: np.ndarray, options: list) -> Action | None:
         """The first executable of ``options`` ``(cost, obj, pose)`` in cost order; push
-        paths are attempted at most ``PUSH_ATTEMPTS_PER_STEP`` times."""
+        paths count against the step's ``PUSH_ATTEMPTS_PER_STEP``."""
         options.sort(key=lambda o: o[0])
-        pushes = 0
         for _, obj, pose in options:
             if self.checker.uses_push(obj):
-                if pushes >= PUSH_ATTEMPTS_PER_STEP:
+                if self._pushes >= PUSH_ATTEMPTS_PER_STEP:
                     continue
-                pushes += 1
+                self._pushes += 1
             action = self.checker.make_action(state, obj, pose)
             if action is not None:
                 return action
@@ -144,6 +144,7 @@ class PaperHBFSEpisode:
         """The action of one step of Alg. 1 from ``state`` (``self.rule`` says which step
         chose it: ``"1"``, ``"2"`` or ``"3"``), or ``None`` when nothing can move."""
         off = ~self.case.at_goal(state)
+        self._pushes = 0
         for rule, choose in (("1", lambda: self.direct_to_goal(state, off)),
                              ("2", lambda: self.clear_goals(state, off)),
                              ("3", lambda: self.random_action(state))):

@@ -333,3 +333,16 @@ def test_variant_flag_names_the_variant_of_the_planners(small_yaml, tmp_path, ca
                  "--trials", "1", "--budget", "2", "--restarts", "1", "--out", str(out)]) in (0, 1)
     labels = [r["label"] for r in csv.DictReader((out / "results.csv").open())]
     assert labels == ["hbfs:paper", "pmmr:paper"]
+
+
+def test_variant_reaches_budget_terms_and_is_refused_on_a_resumed_run(small_yaml, tmp_path,
+                                                                       capsys):
+    out = tmp_path / "b"
+    assert main(["bench", str(small_yaml), "--planner", "hbfs,pmmr", "--variant", "paper",
+                 "--trials", "1", "--budget", "pmmr=1,2", "--restarts", "1",
+                 "--out", str(out)]) in (0, 1)
+    rows = [(r["label"], r["budget_s"]) for r in csv.DictReader((out / "results.csv").open())]
+    assert rows == [("hbfs:paper", ""), ("pmmr:paper-1", "1"), ("pmmr:paper-2", "2")]
+    assert main(["run", "--resume", str(tmp_path / "no-run"), "--variant", "paper"]) == 2
+    err = capsys.readouterr().err
+    assert "--variant" in err and "keeps its planner" in err

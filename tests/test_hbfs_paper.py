@@ -25,7 +25,7 @@ def paper_episode(case, seed=0):
 
 
 def test_step_1_moves_the_cheapest_object_whose_exact_goal_is_free():
-    # near's goal is 10 cm away (cost 0.306), far's 36 cm (cost 0.322): both free
+    # near's goal is 10 cm away (cost 0.306), far's 32 cm (cost 0.319): both free
     case = Case("two", WORKSPACE, (square("far"), square("near")),
                 np.array([[0.0, -0.4, 0.0], [0.0, -0.5, 0.0]]),
                 np.array([[0.30, -0.3, 0.0], [0.10, -0.5, 0.0]]))
@@ -82,3 +82,23 @@ def test_hbfs_paper_solves_a_swap_and_is_recorded_as_the_variant():
     again = run_planner("hbfs:paper", case, PlannerOptions(budget_s=20.0, seed=1,
                                                            extra={"restarts": 2}))
     assert [a.to_pose.tolist() for a in again.actions] == [a.to_pose.tolist() for a in plan.actions]
+
+
+def test_a_step_tries_at_most_its_push_budget_over_all_three_rules():
+    from planning.hbfs_paper import PUSH_ATTEMPTS_PER_STEP
+
+    pusher = ObjectSpec("p", ("push",), SQUARE, 0.04, 4)
+    start = np.array([[0.0, -0.5, 0.0], [0.2, -0.5, 0.0]])
+    case = Case("pushes", WORKSPACE, (pusher, square("b")), start,
+                np.array([[0.1, -0.4, 0.0], [0.2, -0.5, 0.0]]))
+    episode = paper_episode(case)
+    tried = []
+
+    def no_path(state, obj, pose):  # every move fails (a push: an OMPL time-out each)
+        tried.append(obj)
+        return None
+
+    episode.checker.make_action = no_path
+    assert episode.step(case.start) is None
+    pushes = tried.count(0)
+    assert 0 < pushes <= PUSH_ATTEMPTS_PER_STEP

@@ -8,6 +8,7 @@ import json
 import numpy as np
 import pytest
 
+from app.bench import failed_row
 from app.cli import main
 from app.paper_results import load_paper_results
 from app.reproduce import reproduce_jobs, targets
@@ -62,14 +63,19 @@ def test_the_budget_scale_multiplies_the_papers_budgets_only():
     rows = {r.label: r for r in targets(load_paper_results())["table1"]}
     case = Case("one", WORKSPACE, (ObjectSpec("a", ("pick_place",), SQUARE, 0.04, 4),),
                 np.array([[0.0, -0.5, 0.0]]), np.array([[0.2, -0.5, 0.0]]))
+    kept = failed_row(case, "astar", PlannerOptions(), 0, "astar", "kept from before")
     jobs, total = reproduce_jobs(list(rows.values()), [case], 2, PlannerOptions(seed=7), 0.1,
-                                 done={("one", "astar", 0)})
+                                 finished=[kept])
     assert total == 2 * len(rows) and len(jobs) == total - 1
     by = {(j.label, j.trial): j for j in jobs}
     assert by[("pmmr:paper-40", 0)].options.budget_s == pytest.approx(4.0)
     assert by[("hbfs:paper", 1)].options.budget_s == pytest.approx(6.0)
     assert by[("hbfs:paper", 1)].options.seed == 8
     assert by[("astar", 1)].options.budget_s is None     # its own default, not scaled
+    # a kept row of another protocol under the same label is refused, not reused
+    other = failed_row(case, "pmmr:paper", PlannerOptions(budget_s=8.0), 0, "pmmr:paper-40", "")
+    with pytest.raises(BadInputError, match="pmmr:paper-40 trial 0 was run with pmmr:paper"):
+        reproduce_jobs(list(rows.values()), [case], 1, PlannerOptions(), 0.1, finished=[other])
 
 
 def test_reproduce_table1_writes_the_table_and_goes_on_from_its_rows(tmp_path, capsys):
@@ -90,7 +96,7 @@ def test_reproduce_table1_writes_the_table_and_goes_on_from_its_rows(tmp_path, c
     assert protocol["budget_scale"] == 0.01 and protocol["cases"] == ["swap"]
     for r in csv.DictReader((out / "results.csv").open()):
         assert r["valid"] == "True", r
-        # the wall-clock-free ones solve the swap whatever the machine's load
+        # the ones whose budget the swap never nears (it takes them milliseconds) solve it
         if r["label"] in ("astar", "greedy", "hbfs:paper"):
             assert r["solved"] == "True", r
     before = (out / "results.csv").read_text()
@@ -122,3 +128,35 @@ def test_missing_cases_and_a_bad_data_file_are_one_line_errors(tmp_path, capsys)
           " budget_s: 1, actions: -2}\n"
     with pytest.raises(BadInputError, match="object 'x', field 'actions'"):
         load_paper_results(bad, source="bad.yaml")
+
+
+def test_targets_share_their_rows_and_a_row_without_a_plan_runs_again(tmp_path, capsys):
+    cases = _swap_cases(tmp_path)
+    out = tmp_path / "rep"
+    common = ["--trials", "1", "--budget-scale", FAST_SCALE, "--cases", str(cases),
+              "--out", str(out)]
+    assert main(["reproduce", "table1", *common]) == 0
+    # the greedy row as a lost task leaves it: no plan, an error
+    rows = list(csv.DictReader((out / "results.csv").open()))
+    for r in rows:
+        if r["label"] == "greedy":
+            r.update(params="{}", error="RuntimeError: lost", valid="False", solved="False")
+    with (out / "results.csv").open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    assert main(["reproduce", "table2", *common]) == 0
+    labels = [label for label, _ in _labels(out / "results.csv")]
+    # table2's pmmr-40 and astar are table1's rows: not run twice; greedy is not table2's
+    assert labels.count("pmmr-40") == 1 and labels.count("astar") == 1
+    assert "pmmr:paper-40-depth3" in labels and (out / "table2.md").is_file()
+    assert main(["reproduce", "table1", *common]) == 0          # the lost row runs again
+    greedy = [r for r in csv.DictReader((out / "results.csv").open()) if r["label"] == "greedy"]
+    assert len(greedy) == 1 and greedy[0]["valid"] == "True"
+    capsys.readouterr()
+    # a bench folder is not a reproduce run: its rows are not taken
+    bench = tmp_path / "bench"
+    bench.mkdir()
+    (bench / "results.csv").write_text((out / "results.csv").read_text())
+    assert main(["reproduce", "table1", *common[:-1], str(bench)]) == 2
+    assert "no reproduce.json" in capsys.readouterr().err

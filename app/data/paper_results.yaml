@@ -7,7 +7,8 @@
 # and column. Units: robot_time_s and plan_time_s in seconds (robot time is the paper's
 # PyBullet wall-clock, not our kinematic model), completion_pct in percent, actions the
 # mean over solved trials. A number the paper's tables do not give (in our sources) is
-# left out: the report prints "-" for it.
+# left out: the report prints "-" for it. `budget_ours: true` marks a budget the paper
+# does not give (the report says so).
 schema: remp-paper-results/1
 paper: "Toward Optimal Tabletop Rearrangement with Multiple Manipulation Primitives (REMP), ICRA 2024"
 protocol: {cases: 40, trials: 5, cores: 10}
@@ -31,6 +32,7 @@ rows:
     row: HBFS
     planner: hbfs:paper
     budget_s: 60          # ours: the paper gives no HBFS budget (its mean use: 30 s)
+    budget_ours: true
     robot_time_s: 36.22
     completion_pct: 54.5
     actions: 13.72

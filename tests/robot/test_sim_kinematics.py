@@ -135,24 +135,21 @@ def test_transit_keeps_the_branch_and_turns_the_wrist_as_planned():
     assert -2 * np.pi <= kept[5] + 2 * np.pi <= 2 * np.pi
 
 
-def test_the_arm_leaves_no_urdf_folder_behind_and_its_cup_is_the_configured_one():
+def test_the_arm_leaves_no_urdf_folder_behind_and_its_cup_is_the_configured_one(
+        tmp_path, monkeypatch):
     pb = pytest.importorskip("pybullet")
     import tempfile
-    from pathlib import Path
 
     from pybullet_utils import bullet_client
     from robot.sim.arm import Arm
     from robot.sim.ur5e_urdf import urdf_text
 
-    def folders():
-        return set(Path(tempfile.gettempdir()).glob("remp_ur5e_*"))
-
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # this test's own temp folder
     radius = 0.012  # m: a 24 mm cup
     assert '<cylinder radius="0.012000"' in urdf_text(cup_radius=radius)
-    before = folders()
     client = bullet_client.BulletClient(connection_mode=pb.DIRECT)
     try:
         Arm(client, cup_radius=radius)
     finally:
         client.disconnect()
-    assert folders() == before
+    assert list(tmp_path.glob("remp_ur5e_*")) == []
