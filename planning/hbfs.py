@@ -87,6 +87,9 @@ class HBFSParams:
             used by the published algorithm, whose restarts differ by seed only).
         published: run Alg. 1 as published (:class:`planning.hbfs_paper.PaperHBFSEpisode`,
             the ``hbfs:paper`` variant) instead of ours.
+        push_check: with ``published``: ``"grid"`` (default), push feasibility from the
+            shared push planner; ``"rrt"``, first RRT-Connect under 0.3 s per candidate
+            push, as the paper's code (its time-outs are false "no"s).
     """
 
     seed: int = 0
@@ -98,6 +101,7 @@ class HBFSParams:
     margin: float = DEFAULT_MARGIN
     restart_noise: float = 0.3
     published: bool = False
+    push_check: str = "grid"
 
 
 @dataclass

@@ -18,7 +18,9 @@ step looks at the current state and executes the first of:
 
 Action costs are the paper's (:mod:`planning.cost`; a push ranked by its straight-line
 estimate, then its planned path); placement checks are the shared footprint geometry and
-push feasibility the shared push planner (:class:`planning.moves.MoveChecker`).
+push feasibility the shared push planner (:class:`planning.moves.MoveChecker`), or, with
+``HBFSParams.push_check="rrt"``, first an RRT-Connect call under ``RRT_CHECK_TIMEOUT_S``
+as the paper's code checks a push (a time-out is a "no"; ``benchmarks/hbfs_paper_rrt.py``).
 
 What is left out, against :class:`planning.hbfs.HBFSEpisode` (``hbfs``, "ours"): goal-region
 poses when only the margin blocks the exact goal, the ranking of candidates by the other
@@ -40,6 +42,9 @@ from planning.geometry import inflate
 from planning.moves import MoveChecker
 from planning.sampling import EXPANSION_COUNTS, around, buffer_candidates, uniform
 
+#: ``HBFSParams.push_check="rrt"``: RRT-Connect's time limit per candidate push (s), the
+#: upper end of the paper's 0.1-0.3 s (DESIGN.md).
+RRT_CHECK_TIMEOUT_S = 0.3
 #: Push-path attempts per step, over its three rules together (each failed attempt may
 #: cost a push-planner time-out).
 PUSH_ATTEMPTS_PER_STEP = 6
@@ -62,6 +67,7 @@ class PaperHBFSEpisode:
         self.checker = checker
         self.rule = ""
         self._pushes = 0       # push-path attempts of the current step
+        self._rrt_calls = 0    # RRT-Connect feasibility checks (push_check "rrt")
         self._goal_zones = [inflate(o.footprint(g), params.margin)
                             for o, g in zip(case.objects, case.goal)]
 
@@ -121,10 +127,32 @@ class PaperHBFSEpisode:
                     if self._pushes >= PUSH_ATTEMPTS_PER_STEP:
                         break
                     self._pushes += 1
-                action = self.checker.make_action(state, j, cand[k])
+                action = self._make_action(state, j, cand[k])
                 if action is not None:
                     return action
         return None
+
+    def _make_action(self, state: np.ndarray, obj: int, pose: np.ndarray) -> Action | None:
+        """The checker's action, after (``push_check="rrt"``, for a push) an RRT-Connect
+        feasibility check under ``RRT_CHECK_TIMEOUT_S`` as the paper's code makes it: a
+        push RRT-Connect does not solve in time counts as infeasible."""
+        if self.checker.uses_push(obj) and getattr(self.params, "push_check", "grid") == "rrt":
+            from planning.motion.ompl_path import plan_rrt_connect
+            from planning.motion.push_planner import MarginPolicy
+
+            spec = self.case.objects[obj]
+            obstacles = [fp for k, fp in enumerate(self.case.footprints(state)) if k != obj]
+            policy = MarginPolicy(spec.polygon, obstacles, self.case.workspace.bounds,
+                                  self.params.margin, start=state[obj], target=pose,
+                                  reach=self.case.workspace.reach)
+            self._rrt_calls += 1
+            seed = int(self.rng.integers(1, 2**31 - 1))
+            result = plan_rrt_connect(policy.valid_pose, state[obj], pose,
+                                      self.case.workspace.bounds, spec.radius,
+                                      timeout_s=RRT_CHECK_TIMEOUT_S, seed=seed, simplify=False)
+            if result.status != "exact":
+                return None
+        return self.checker.make_action(state, obj, pose)
 
     def _cheapest_executable(self, state: np.ndarray, options: list) -> Action | None:
         """The first executable of ``options`` ``(cost, obj, pose)`` in cost order; push
@@ -135,7 +163,7 @@ class PaperHBFSEpisode:
                 if self._pushes >= PUSH_ATTEMPTS_PER_STEP:
                     continue
                 self._pushes += 1
-            action = self.checker.make_action(state, obj, pose)
+            action = self._make_action(state, obj, pose)
             if action is not None:
                 return action
         return None

@@ -102,3 +102,15 @@ def test_a_step_tries_at_most_its_push_budget_over_all_three_rules():
     assert episode.step(case.start) is None
     pushes = tried.count(0)
     assert 0 < pushes <= PUSH_ATTEMPTS_PER_STEP
+
+
+def test_the_papers_push_check_asks_rrt_connect_before_a_push():
+    pusher = ObjectSpec("p", ("push",), SQUARE, 0.04, 4)
+    case = Case("push", WORKSPACE, (pusher,), np.array([[0.0, -0.5, 0.0]]),
+                np.array([[0.15, -0.45, 0.0]]))
+    params = HBFSParams(seed=0, published=True, push_check="rrt")
+    episode = PaperHBFSEpisode(case, params, np.random.default_rng(0), MoveChecker(case))
+    action = episode.step(case.start)
+    assert episode.rule == "1" and action.kind == "push"
+    assert episode._rrt_calls == 1          # one RRT-Connect check, then our push path
+    assert case.is_solved(action.apply(case.start))
