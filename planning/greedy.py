@@ -83,7 +83,7 @@ def greedy_step(case: Case, checker: MoveChecker, state: np.ndarray,
         return min(direct, key=action_cost), "a"
     blocked = [(int(i), blockers(case, state, int(i), checker.margin))
                for i in np.flatnonzero(~at)]
-    for rule, poses_of in (("b", _towards_goal), ("c", _sampled)):
+    for rule, poses_of in (("b", towards_goal_poses), ("c", _sampled)):
         options = []
         for i, on_goal in blocked:
             for j in on_goal:
@@ -122,7 +122,7 @@ def _on_goal_of(case: Case, i: int, j: int, poses: np.ndarray, margin: float) ->
                     bool)
 
 
-def _towards_goal(case: Case, state: np.ndarray, j: int, rng) -> np.ndarray:
+def towards_goal_poses(case: Case, state: np.ndarray, j: int, rng=None) -> np.ndarray:
     """Rule (b)'s poses of ``j``: its line to its goal in ``STEP_M`` steps, the yaw turned
     ``STEP_YAW_DEG`` per step towards the goal yaw (``(k, 3)``)."""
     start, goal = state[j], case.goal[j]

@@ -90,6 +90,14 @@ class HBFSParams:
         push_check: with ``published``: ``"grid"`` (default), push feasibility from the
             shared push planner; ``"rrt"``, first RRT-Connect under 0.3 s per candidate
             push, as the paper's code (its time-outs are false "no"s).
+        towards: with ``published``, step 2's reading of "towards their own goals":
+            ``"around_goal"`` (default), the release's around-goal samples (3-15 cm per
+            axis from the blocker's goal); ``"step"``, the release greedy's rule (b), the
+            blocker's line to its goal in 2 cm steps, its yaw turned 10 deg per step.
+        random_poses: with ``published``, step 3's "random valid action":
+            ``"samplers"`` (default), a random object to one of DESIGN.md's expansion
+            samples (around goal, random, around current, grid); ``"uniform"``, to one
+            of ``SampleCounts.random`` uniform poses only.
     """
 
     seed: int = 0
@@ -102,6 +110,16 @@ class HBFSParams:
     restart_noise: float = 0.3
     published: bool = False
     push_check: str = "grid"
+    towards: str = "around_goal"
+    random_poses: str = "samplers"
+
+    def __post_init__(self):
+        for name, allowed in (("push_check", ("grid", "rrt")),
+                              ("towards", ("around_goal", "step")),
+                              ("random_poses", ("samplers", "uniform"))):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"HBFSParams.{name}: {getattr(self, name)!r} is not one of "
+                                 f"{', '.join(allowed)}")
 
 
 @dataclass

@@ -12,9 +12,11 @@ step looks at the current state and executes the first of:
    *towards their own goals* (``SampleCounts.around_goal`` poses 3-15 cm around the
    blocker's goal), *else to a random free pose* (``SampleCounts.random`` uniform poses);
    the target must be free and clear the blocked goal by the margin. Options are taken
-   cheapest first.
+   cheapest first. ``HBFSParams(towards="step")`` reads "towards" as the release greedy's
+   rule (b) instead: the blocker's line to its goal in 2 cm steps.
 3. **A random valid action**: a random object (every object alike) to a random sampled
-   pose (DESIGN.md's expansion samplers).
+   pose (DESIGN.md's expansion samplers; ``HBFSParams(random_poses="uniform")``: uniform
+   poses only).
 
 Action costs are the paper's (:mod:`planning.cost`; a push ranked by its straight-line
 estimate, then its planned path); placement checks are the shared footprint geometry and
@@ -39,6 +41,7 @@ import shapely
 from planning.actions import Action
 from planning.case import Case
 from planning.geometry import inflate
+from planning.greedy import towards_goal_poses
 from planning.moves import MoveChecker
 from planning.sampling import EXPANSION_COUNTS, around, buffer_candidates, uniform
 
@@ -91,11 +94,17 @@ class PaperHBFSEpisode:
                 if j != i and shapely.intersects(polys[j], self._goal_zones[i])]
 
     def clear_goals(self, state: np.ndarray, off: np.ndarray) -> Action | None:
-        """Move an occupant of some object's goal towards its own goal, else to a random
-        free pose, clear of that goal; cheapest first (tier by tier)."""
+        """Move an occupant of some object's goal towards its own goal (per
+        ``HBFSParams.towards``), else to a random free pose, clear of that goal; cheapest
+        first (tier by tier)."""
         counts = EXPANSION_COUNTS
         pairs = [(int(i), j) for i in np.flatnonzero(off) for j in self.occupants(state, int(i))]
-        for sampler in (lambda j: around(self.case.goal[j], counts.around_goal, self.rng),
+        if self.params.towards == "step":
+            towards = lambda j: towards_goal_poses(self.case, state, j)  # noqa: E731
+        else:
+            towards = lambda j: around(self.case.goal[j], counts.around_goal,  # noqa: E731
+                                       self.rng)
+        for sampler in (towards,
                         lambda j: uniform(self.case, self.case.objects[j], counts.random,
                                           self.rng)):
             options = []
@@ -117,10 +126,15 @@ class PaperHBFSEpisode:
 
     # -- step 3 ---------------------------------------------------------------
     def random_action(self, state: np.ndarray) -> Action | None:
-        """A random object to a random free sampled pose (objects in random order)."""
+        """A random object to a random free sampled pose (objects in random order; the
+        poses per ``HBFSParams.random_poses``)."""
         for j in self.rng.permutation(self.case.n):
             j = int(j)
-            cand = buffer_candidates(self.case, state, j, self.rng)
+            if self.params.random_poses == "uniform":
+                cand = uniform(self.case, self.case.objects[j], EXPANSION_COUNTS.random,
+                               self.rng)
+            else:
+                cand = buffer_candidates(self.case, state, j, self.rng)
             cand = cand[self.checker.free_mask(state, j, cand)]
             for k in self.rng.permutation(len(cand)):
                 if self.checker.uses_push(j):
@@ -136,7 +150,7 @@ class PaperHBFSEpisode:
         """The checker's action, after (``push_check="rrt"``, for a push) an RRT-Connect
         feasibility check under ``RRT_CHECK_TIMEOUT_S`` as the paper's code makes it: a
         push RRT-Connect does not solve in time counts as infeasible."""
-        if self.checker.uses_push(obj) and getattr(self.params, "push_check", "grid") == "rrt":
+        if self.checker.uses_push(obj) and self.params.push_check == "rrt":
             from planning.motion.ompl_path import plan_rrt_connect
             from planning.motion.push_planner import MarginPolicy
 

@@ -114,3 +114,48 @@ def test_the_papers_push_check_asks_rrt_connect_before_a_push():
     assert episode.rule == "1" and action.kind == "push"
     assert episode._rrt_calls == 1          # one RRT-Connect check, then our push path
     assert case.is_solved(action.apply(case.start))
+
+
+def test_step_2_read_as_the_release_greedys_steps_moves_a_blocker_along_its_line():
+    # the swap again, read with towards="step": a blocker walks its 20 cm line to its goal
+    # in 2 cm steps; 4 cm would touch the other square (inside the 4 mm margin), so the
+    # cheapest free step clear of the blocked goal is 6 cm.
+    start = np.array([[0.0, -0.5, 0.0], [0.2, -0.5, 0.0]])
+    case = Case("swap", WORKSPACE, (square("a"), square("b")), start, start[::-1].copy())
+    params = HBFSParams(seed=0, published=True, towards="step")
+    episode = PaperHBFSEpisode(case, params, np.random.default_rng(0), MoveChecker(case))
+    action = episode.step(case.start)
+    assert episode.rule == "2"
+    moved = action.obj
+    line = case.goal[moved][:2] - start[moved][:2]
+    expected = start[moved][:2] + 0.06 * line / np.linalg.norm(line)
+    assert np.allclose(action.to_pose[:2], expected, atol=1e-9)
+    assert action.to_pose[2] == 0.0
+
+
+def test_step_3_draws_from_uniform_poses_or_every_sampler_by_reading():
+    from planning.sampling import EXPANSION_COUNTS, buffer_candidates, uniform
+
+    case = Case("one", WORKSPACE, (square("a"),), np.array([[0.0, -0.5, 0.0]]),
+                np.array([[0.2, -0.4, 0.0]]))
+    for reading, sample in (("uniform", lambda rng: uniform(case, case.objects[0],
+                                                             EXPANSION_COUNTS.random, rng)),
+                            ("samplers", lambda rng: buffer_candidates(case, case.start, 0, rng))):
+        params = HBFSParams(seed=0, published=True, random_poses=reading)
+        episode = PaperHBFSEpisode(case, params, np.random.default_rng(3), MoveChecker(case))
+        action = episode.random_action(case.start)
+        replay = np.random.default_rng(3)
+        replay.permutation(case.n)            # the episode's draw of the object order
+        candidates = sample(replay)
+        same_xy = np.all(np.isclose(candidates[:, :2], action.to_pose[:2]), axis=1)
+        same_yaw = np.isclose(np.cos(candidates[:, 2] - action.to_pose[2]), 1.0)
+        assert np.any(same_xy & same_yaw), reading
+
+
+def test_unknown_readings_are_refused_naming_the_field():
+    import pytest
+
+    with pytest.raises(ValueError, match="HBFSParams.towards: 'sideways'"):
+        HBFSParams(published=True, towards="sideways")
+    with pytest.raises(ValueError, match="HBFSParams.push_check"):
+        HBFSParams(push_check="prm")
