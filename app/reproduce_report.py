@@ -4,7 +4,10 @@ Each table lists, for every row of its target, the paper's numbers (where the pa
 them, with table and row), this run's, and the gap between them; then our planners' rows.
 Completion is the share of (case, trial) rows solved with a valid plan; actions, robot time
 and the ratio to the lower bound are means over the solved rows; plan time is the mean
-over all rows. The paper's ratio is its mean actions over the mean lower bound of the
+over all rows. A second actions column averages every row, an unsolved one counted at
+:data:`UNSOLVED_STEPS`: the release's benchmark averages every trial's steps, and its loop
+runs an unsolved trial to its 20-step cap (``../shared/reference/remp-upstream.md``,
+section 1), so the paper's one actions number is likely that quantity. The paper's ratio is its mean actions over the mean lower bound of the
 cases (it gives no per-case numbers). Its robot time is PyBullet wall-clock; ours is the
 kinematic robot-time model, so the two are not the same quantity.
 """
@@ -24,6 +27,8 @@ from app.paper_results import PaperResults
 #: explanation. Completion in points, actions in actions.
 COMPLETION_GAP_POINTS = 10.0
 ACTIONS_GAP = 1.5
+#: The release's closed loop stops after this many steps; an unsolved trial logs it.
+UNSOLVED_STEPS = 20
 TITLES = {"table1": "Table I", "table2": "Table II", "fig5": "Fig. 5"}
 
 
@@ -34,10 +39,12 @@ def _mean(xs) -> float:
 
 def row_stats(rows: list[Row]) -> dict:
     """Completion (%), actions, actions / lower bound, robot time (s) over the solved rows,
-    plan time per row (s), row and case counts, the budget (s) of ``rows`` (one label)."""
+    actions over all rows (an unsolved one at :data:`UNSOLVED_STEPS`), plan time per row
+    (s), row and case counts, the budget (s) of ``rows`` (one label)."""
     ok = [r for r in rows if r.solved]
     return {"completion_pct": 100.0 * len(ok) / len(rows) if rows else float("nan"),
             "actions": _mean(r.actions for r in ok),
+            "actions_all": _mean(r.actions if r.solved else UNSOLVED_STEPS for r in rows),
             "ratio": _mean(r.actions / r.lower_bound for r in ok if r.lower_bound),
             "robot_time_s": _mean(r.robot_time_s for r in ok),
             "plan_time_s": _mean(r.plan_time_s for r in rows),
@@ -84,16 +91,17 @@ def table_markdown(name: str, spec_rows, rows: list[Row], paper: PaperResults,
              f"{protocol['budget_scale']:g} (the paper's budgets x {protocol['budget_scale']:g}), "
              f"{protocol['workers']} worker(s) per planner, seed {protocol['seed']}; mean lower "
              f"bound of the cases {mean_bound:.2f} actions.", "",
-             "| row | source | budget | rows | completion | actions (solved) | actions / lower "
-             "bound | robot time s (solved) | plan time per case s |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             f"| row | source | budget | rows | completion | actions (solved) | actions (all "
+             f"rows, unsolved = {UNSOLVED_STEPS}) | actions / lower bound | robot time s "
+             f"(solved) | plan time per case s |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     gaps = []
     for spec in spec_rows:
         mine = row_stats(by_label[spec.label])
         ours_line = (f"| {spec.title} | this run: `{spec.label}` | "
                      f"{_budget(spec, protocol, by_label[spec.label])} | {mine['rows']} | "
                      f"{_num(mine['completion_pct'], '.1f', ' %')} | {_num(mine['actions'], '.2f')} | "
-                     f"{_num(mine['ratio'], '.3f')} | {_num(mine['robot_time_s'], '.1f')} (model) | "
+                     f"{_num(mine['actions_all'], '.2f')} | {_num(mine['ratio'], '.3f')} | {_num(mine['robot_time_s'], '.1f')} (model) | "
                      f"{_num(mine['plan_time_s'], '.1f')} |")
         if spec.paper_key is None:
             lines.append(ours_line)
@@ -107,20 +115,25 @@ def table_markdown(name: str, spec_rows, rows: list[Row], paper: PaperResults,
                      f"{paper.protocol.get('cores')} cores | "
                      f"{paper.protocol.get('cases', 0) * paper.protocol.get('trials', 0)} | "
                      f"{_num(m.get('completion_pct'), '.1f', ' %')} | {_num(m.get('actions'), '.2f')} | "
-                     f"{_num(ratio, '.3f')} | {_num(m.get('robot_time_s'), '.2f')} (PyBullet) | "
+                     f"{_num(m.get('actions'), '.2f')} | {_num(ratio, '.3f')} | {_num(m.get('robot_time_s'), '.2f')} (PyBullet) | "
                      f"{_num(m.get('plan_time_s'), '.1f')} |")
         lines.append(ours_line)
         d_comp = mine["completion_pct"] - m["completion_pct"] if "completion_pct" in m else None
         d_act = mine["actions"] - m["actions"] if "actions" in m else None
+        d_all = mine["actions_all"] - m["actions"] if "actions" in m else None
         lines.append(f"| | gap (this run - paper) | | | {_num(d_comp, '+.1f', ' points')} | "
-                     f"{_num(d_act, '+.2f')} | | | |")
+                     f"{_num(d_act, '+.2f')} | {_num(d_all, '+.2f')} | | | |")
         if d_comp is not None and d_comp == d_comp and abs(d_comp) > COMPLETION_GAP_POINTS:
             gaps.append(f"{pr.row}: completion {d_comp:+.1f} points")
-        if d_act is not None and d_act == d_act and abs(d_act) > ACTIONS_GAP:
-            gaps.append(f"{pr.row}: actions {d_act:+.2f}")
+        for what, d in (("actions (solved)", d_act), ("actions (all rows)", d_all)):
+            if d is not None and d == d and abs(d) > ACTIONS_GAP:
+                gaps.append(f"{pr.row}: {what} {d:+.2f}")
     lines += ["", "Robot time: the paper's is PyBullet wall-clock, ours the kinematic "
               "robot-time model (not the same quantity). The paper's ratio to the lower bound "
-              "is its mean actions over this run's mean lower bound."]
+              "is its mean actions over this run's mean lower bound. The paper gives one "
+              "actions number, shown in both actions columns: the release's benchmark "
+              "averages every trial's steps, an unsolved trial running to the loop's "
+              f"{UNSOLVED_STEPS}-step cap, so it is likely the second column's quantity."]
     if gaps:
         lines += ["", f"Gaps over {COMPLETION_GAP_POINTS:g} points of completion or "
                   f"{ACTIONS_GAP:g} actions (explained in docs/benchmarks.md):", ""]

@@ -160,3 +160,25 @@ def test_targets_share_their_rows_and_a_row_without_a_plan_runs_again(tmp_path, 
     (bench / "results.csv").write_text((out / "results.csv").read_text())
     assert main(["reproduce", "table1", *common[:-1], str(bench)]) == 2
     assert "no reproduce.json" in capsys.readouterr().err
+
+
+def test_the_all_rows_actions_count_an_unsolved_trial_at_the_releases_step_cap():
+    from app.bench import Row
+    from app.reproduce_report import UNSOLVED_STEPS, row_stats, table_markdown
+
+    def row(trial, solved, actions):
+        return Row(case="c", n_objects=4, planner="hbfs:paper", params="{}", trial=trial,
+                   seed=trial, solved=solved, actions=actions, lower_bound=4, cost=1.0,
+                   robot_time_s=30.0, plan_time_s=1.0, max_step_time_s=0.5, error="",
+                   valid=True, budget_s=6.0, label="hbfs:paper")
+
+    rows = [row(0, True, 6), row(1, False, 3)]       # the unsolved one stopped at 3 actions
+    stats = row_stats(rows)
+    assert stats["completion_pct"] == 50.0 and stats["actions"] == 6.0
+    assert stats["actions_all"] == (6 + UNSOLVED_STEPS) / 2 == 13.0
+    spec = [r for r in targets(load_paper_results())["table1"] if r.label == "hbfs:paper"]
+    protocol = {"cases": ["c"], "budget_scale": 0.1, "workers": 1, "seed": 0}
+    text, gaps = table_markdown("table1", spec, rows, load_paper_results(), protocol)
+    # against the paper's 54.5 % / 13.72: completion -4.5, solved actions -7.72, all -0.72
+    assert "| 50.0 % | 6.00 | 13.00 |" in text and "| -4.5 points | -7.72 | -0.72 |" in text
+    assert gaps == ["HBFS: actions (solved) -7.72"]
