@@ -7,9 +7,10 @@ and the ratio to the lower bound are means over the solved rows; plan time is th
 over all rows. A second actions column averages every row, an unsolved one counted at
 :data:`UNSOLVED_STEPS`: the release's benchmark averages every trial's steps, and its loop
 runs an unsolved trial to its 20-step cap (``../shared/reference/remp-upstream.md``,
-section 1), so the paper's one actions number is likely that quantity. The paper's ratio is its mean actions over the mean lower bound of the
-cases (it gives no per-case numbers). Its robot time is PyBullet wall-clock; ours is the
-kinematic robot-time model, so the two are not the same quantity.
+section 1), so the paper's one actions number is likely that quantity. The paper's ratio
+is its mean actions over the mean lower bound of the cases (it gives no per-case numbers).
+Its robot time is PyBullet wall-clock; ours is the kinematic robot-time model, so the two
+are not the same quantity.
 """
 from __future__ import annotations
 
@@ -101,7 +102,8 @@ def table_markdown(name: str, spec_rows, rows: list[Row], paper: PaperResults,
         ours_line = (f"| {spec.title} | this run: `{spec.label}` | "
                      f"{_budget(spec, protocol, by_label[spec.label])} | {mine['rows']} | "
                      f"{_num(mine['completion_pct'], '.1f', ' %')} | {_num(mine['actions'], '.2f')} | "
-                     f"{_num(mine['actions_all'], '.2f')} | {_num(mine['ratio'], '.3f')} | {_num(mine['robot_time_s'], '.1f')} (model) | "
+                     f"{_num(mine['actions_all'], '.2f')} | {_num(mine['ratio'], '.3f')} | "
+                     f"{_num(mine['robot_time_s'], '.1f')} (model) | "
                      f"{_num(mine['plan_time_s'], '.1f')} |")
         if spec.paper_key is None:
             lines.append(ours_line)
@@ -115,7 +117,8 @@ def table_markdown(name: str, spec_rows, rows: list[Row], paper: PaperResults,
                      f"{paper.protocol.get('cores')} cores | "
                      f"{paper.protocol.get('cases', 0) * paper.protocol.get('trials', 0)} | "
                      f"{_num(m.get('completion_pct'), '.1f', ' %')} | {_num(m.get('actions'), '.2f')} | "
-                     f"{_num(m.get('actions'), '.2f')} | {_num(ratio, '.3f')} | {_num(m.get('robot_time_s'), '.2f')} (PyBullet) | "
+                     f"{_num(m.get('actions'), '.2f')} | {_num(ratio, '.3f')} | "
+                     f"{_num(m.get('robot_time_s'), '.2f')} (PyBullet) | "
                      f"{_num(m.get('plan_time_s'), '.1f')} |")
         lines.append(ours_line)
         d_comp = mine["completion_pct"] - m["completion_pct"] if "completion_pct" in m else None

@@ -22,7 +22,8 @@ Action costs are the paper's (:mod:`planning.cost`; a push ranked by its straigh
 estimate, then its planned path); placement checks are the shared footprint geometry and
 push feasibility the shared push planner (:class:`planning.moves.MoveChecker`), or, with
 ``HBFSParams.push_check="rrt"``, first an RRT-Connect call under ``RRT_CHECK_TIMEOUT_S``
-as the paper's code checks a push (a time-out is a "no"; ``benchmarks/hbfs_paper_rrt.py``).
+as the paper's code checks a push (a time-out is a "no"). The three readings are measured
+against each other by ``benchmarks/hbfs_paper_readings.py``.
 
 What is left out, against :class:`planning.hbfs.HBFSEpisode` (``hbfs``, "ours"): goal-region
 poses when only the margin blocks the exact goal, the ranking of candidates by the other
