@@ -100,11 +100,12 @@ class PaperHBFSEpisode:
         first (tier by tier)."""
         counts = EXPANSION_COUNTS
         pairs = [(int(i), j) for i in np.flatnonzero(off) for j in self.occupants(state, int(i))]
-        if self.params.towards == "step":
-            towards = lambda j: towards_goal_poses(self.case, state, j)  # noqa: E731
-        else:
-            towards = lambda j: around(self.case.goal[j], counts.around_goal,  # noqa: E731
-                                       self.rng)
+
+        def towards(j: int) -> np.ndarray:
+            if self.params.towards == "step":
+                return towards_goal_poses(self.case, state, j)
+            return around(self.case.goal[j], counts.around_goal, self.rng)
+
         for sampler in (towards,
                         lambda j: uniform(self.case, self.case.objects[j], counts.random,
                                           self.rng)):
