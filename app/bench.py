@@ -371,9 +371,9 @@ def plot_budget_sweep(rows: list[Row], path: Path) -> bool:
     return True
 
 
-def _executor(args: argparse.Namespace):
-    """The ``--executor`` of ``bench`` and its ``--ray-address``, checked before anything
-    is written: ``None`` for the local executor, else an unconnected
+def executor_from_args(args: argparse.Namespace):
+    """The ``--executor`` of ``bench`` or ``reproduce`` and its ``--ray-address``, checked
+    before anything is written: ``None`` for the local executor, else an unconnected
     :class:`app.bench_ray.RayExecutor` (a :class:`BadInputError` naming the ``ray``
     extra when Ray is not installed)."""
     executor = getattr(args, "executor", "local") or "local"
@@ -447,7 +447,7 @@ def run_jobs(jobs: list[Job], out: Path, rows: list[Row], config: AppConfig, ray
 def cmd_bench(args: argparse.Namespace) -> int:
     config = config_from(args)
     check_positive(args.trials, "--trials")
-    ray_executor = _executor(args)
+    ray_executor = executor_from_args(args)
     planners = [p.strip() for p in args.planner.split(",") if p.strip()]
     base = planner_options(args, config)  # validates planner names and their options
     for planner in planners:  # a variant's settings against the user's: exit 2, not rows

@@ -38,7 +38,8 @@ from pathlib import Path
 
 from rich.console import Console
 
-from app.bench import Job, Row, _executor, collect_cases, read_finished_rows, row_key, run_jobs
+from app.bench import (Job, Row, collect_cases, executor_from_args, read_finished_rows,
+                       row_key, run_jobs)
 from app.cell_check import checked_case
 from app.options import check_positive, config_from
 from app.paper_results import PaperResults, load_paper_results
@@ -231,7 +232,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         raise BadInputError(f"must be a finite number, got {args.budget_scale}",
                             field="--budget-scale")
     check_positive(args.budget_scale, "--budget-scale")
-    ray_executor = _executor(args)
+    ray_executor = executor_from_args(args)
     paper = load_paper_results()
     rows = targets(paper)[args.target]
     base = PlannerOptions(seed=args.seed, workers=args.workers,
