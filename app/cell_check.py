@@ -19,7 +19,7 @@ REAL_CELLS = ("ur5e",)
 
 def camera_mount(robot: str, config) -> np.ndarray:
     """``(4, 4)`` camera-in-flange transform of the cell ``robot`` names (m)."""
-    from robot.sim.camera import T_flange_camera
+    from planning.arm.mounts import T_flange_camera
 
     calibration = getattr(getattr(config, "ur5e", None), "calibration", None)
     if robot in REAL_CELLS and calibration:
@@ -34,7 +34,7 @@ def checked_case(case: Case, robot: str, config, source: str | None = None) -> C
     start or goal pose, home or the observe pose is out of the arm's reach."""
     from robot.cell_poses import observe_height_of, observe_pose
     from robot.reach import check_case_reach
-    from robot.sim.ur5e_urdf import T_flange_tool
+    from planning.arm.mounts import T_flange_tool
 
     T_tool = T_flange_tool()
     case = primitives_by_mass(case, config, source)

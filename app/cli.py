@@ -123,15 +123,15 @@ def build_parser() -> argparse.ArgumentParser:
     _add_cell_option(p)
     p.add_argument("--config", default=None, help="YAML configuration file")
 
-    from app.cmd_run import add_parser as add_run_parser
+    from app.commands.run import add_parser as add_run_parser
     add_run_parser(sub)
-    from app.cmd_perceive import add_parser as add_perceive_parser
+    from app.commands.perceive import add_parser as add_perceive_parser
     add_perceive_parser(sub)
-    from app.cmd_record import add_parser as add_record_parser
+    from app.commands.record import add_parser as add_record_parser
     add_record_parser(sub)
-    from app.cmd_calibrate import add_parser as add_calibrate_parser
+    from app.commands.calibrate import add_parser as add_calibrate_parser
     add_calibrate_parser(sub)
-    from app.reproduce import add_parser as add_reproduce_parser
+    from app.bench.reproduce import add_parser as add_reproduce_parser
     add_reproduce_parser(sub)
 
     cases = sub.add_parser("cases", help="import, validate, show and generate cases")
@@ -158,7 +158,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="normal (default) or hard: dependency cycles that force buffer moves, "
                         "push-only swaps, the fill of the paper's real-robot cases")
     c.add_argument("--out", required=True, help="output directory")
-    from app.cmd_from_frames import add_parser as add_from_frames_parser
+    from app.commands.cases_from_frames import add_parser as add_from_frames_parser
     add_from_frames_parser(csub)
     return parser
 
@@ -171,31 +171,31 @@ def main(argv: list[str] | None = None) -> int:
     try:
         apply_variant(args)
         if args.command == "plan":
-            from app.cmd_plan import cmd_plan
+            from app.commands.plan import cmd_plan
             return cmd_plan(args)
         if args.command == "bench":
-            from app.bench import cmd_bench
+            from app.bench.runner import cmd_bench
             return cmd_bench(args)
         if args.command == "reproduce":
-            from app.reproduce import cmd_reproduce
+            from app.bench.reproduce import cmd_reproduce
             return cmd_reproduce(args)
         if args.command == "validate":
-            from app.cmd_plan import cmd_validate
+            from app.commands.plan import cmd_validate
             return cmd_validate(args)
         if args.command == "run":
-            from app.cmd_run import cmd_run
+            from app.commands.run import cmd_run
             return cmd_run(args)
         if args.command == "perceive":
-            from app import cmd_perceive
+            from app.commands import perceive as cmd_perceive
             return cmd_perceive.run(args)
         if args.command == "record":
-            from app import cmd_record
+            from app.commands import record as cmd_record
             return cmd_record.run(args)
         if args.command == "calibrate":
-            from app import cmd_calibrate
+            from app.commands import calibrate as cmd_calibrate
             return cmd_calibrate.run(args)
         if args.command == "cases":
-            from app import cmd_cases
+            from app.commands import cases as cmd_cases
             return cmd_cases.dispatch(args)
     except BadInputError as exc:
         print(f"remp-app: error: {exc.one_line()}", file=sys.stderr)

@@ -29,7 +29,7 @@ safety:                # robot.ur.envelope.SafetyEnvelope: every program is chec
   box: [-0.95, 0.95, -0.95, 0.95, -0.05, 1.0]   # m, cup tip: x_min x_max y_min y_max z_min z_max
   min_tool_height: 0.0   # m above the table
   max_tool_speed: 1.0    # m/s (also max_tool_accel m/s^2, max_joint_speed rad/s)
-recovery:              # app.recovery.RecoveryPolicy: what the run loop does after a fault
+recovery:              # app.run.recovery.RecoveryPolicy: what the run loop does after a fault
   retries_per_action: 2
   retries_per_run: 10
   backoff_s: 0.5         # s, doubled per retry up to backoff_max_s
@@ -50,7 +50,7 @@ from typing import Any
 
 import yaml
 
-from app.recovery import RecoveryPolicy
+from app.run.recovery import RecoveryPolicy
 from perception.config import CaseBuildingConfig, PerceptionConfig
 from planning.case import PAPER_WORKSPACE
 from planning.cell_layout import OBSERVE_CAMERA_HEIGHT

@@ -5,6 +5,7 @@ import argparse
 import dataclasses
 import math
 
+from app.cell_check import camera_mount
 from app.config import AppConfig, load_config
 from planning.errors import BadInputError
 from planning.planners import PlannerOptions, check_options, split_planner
@@ -39,14 +40,15 @@ def add_camera_option(p: argparse.ArgumentParser) -> None:
 def camera_options(args: argparse.Namespace, config: AppConfig) -> dict:
     """``{"camera_noise": model}`` for a simulated cell's backend (``sim``,
     ``ur5e-loopback``): the configuration's ``sim_camera``, its model replaced by
-    ``--camera``; ``{}`` for the real cell, whose camera is real (``--camera`` there is a
-    BadInputError)."""
+    ``--camera``; ``{"camera_mount": T}`` for the real cell, whose camera is real
+    (``--camera`` there is a BadInputError) and mounted as ``ur5e.calibration`` says
+    (:func:`app.cell_check.camera_mount`)."""
     chosen = getattr(args, "camera", None)
     if getattr(args, "robot", "sim") == "ur5e":
         if chosen is not None:
             raise BadInputError("the real cell's camera is real: --camera is for simulated "
                                 "cells", field="--camera")
-        return {}
+        return {"camera_mount": camera_mount("ur5e", config)}
     noise = config.sim_camera
     if chosen is not None and chosen != noise.model:
         noise = dataclasses.replace(noise, model=chosen)

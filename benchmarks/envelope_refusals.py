@@ -16,11 +16,11 @@ import argparse
 from collections import Counter
 
 from planning.cost import RobotTimeModel
-from planning.generator import generate_case
+from planning.generator.random_cases import generate_case
 from planning.planners import PlannerOptions, run_planner
 from robot.errors import RobotFault
-from robot.sim.primitives import plan_action
-from robot.sim.ur5e_urdf import T_flange_tool
+from planning.arm.phases import plan_action
+from planning.arm.mounts import T_flange_tool
 from robot.ur.envelope import SafetyEnvelope, check_program
 from robot.ur.script import action_program
 

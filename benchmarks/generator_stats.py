@@ -47,11 +47,11 @@ from planning.case import PAPER_WORKSPACE
 from planning.case_io import import_paper_case
 from planning.dependency_cycles import count_simple_cycles
 from planning.errors import BadInputError
-from planning.generator import GeneratorParams, case_seed, generate_case
+from planning.generator.random_cases import GeneratorParams, case_seed, generate_case
 from planning.lower_bound import action_lower_bound, dependency_graph, strongly_connected_components
 from planning.robust_dependency import robust_lower_bound
-from planning.shapes import area
-from planning.workspaces import MIXED
+from planning.generator.shapes import area
+from planning.generator.workspaces import MIXED
 
 HEADER = ("| difficulty | objects | bound mean [min-med-max] | MFVS mean (value:count) | "
           "robust MFVS mean (value:count) | cycles mean [median, max] | with a cycle | "

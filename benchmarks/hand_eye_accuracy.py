@@ -19,7 +19,7 @@ from calibration.charuco import CharucoTarget, TargetView, detect_target, render
 from calibration.hand_eye import CalibrationError, perturb, pose_error, solve_hand_eye
 from calibration.poses import board_on_table, camera_poses, synthetic_views
 from perception.frame import D455_848x480
-from robot.sim.camera import T_flange_camera
+from planning.arm.mounts import T_flange_camera
 
 BOARD_CENTRE = (0.0, -0.45)
 

@@ -2,10 +2,10 @@
 
 The question it answers: which of the details Alg. 1 leaves open moves ``hbfs:paper``
 towards the paper's HBFS row (54.5 %, 13.72 actions)? Each reading is a ``+``-joined set of
-changes to the default (``base``) :class:`planning.hbfs.HBFSParams` of ``hbfs:paper``:
+changes to the default (``base``) :class:`planning.hbfs.params.HBFSParams` of ``hbfs:paper``:
 
 - ``rrt``: push feasibility first asks RRT-Connect under
-  :data:`planning.hbfs_paper.RRT_CHECK_TIMEOUT_S`, as the paper's code does (a time-out
+  :data:`planning.hbfs.paper.RRT_CHECK_TIMEOUT_S`, as the paper's code does (a time-out
   reads as "infeasible"); ``push_check="rrt"``.
 - ``step``: step 2's "towards their own goals" as the release greedy's rule (b), the
   blocker's line to its goal in 2 cm steps; ``towards="step"``.
@@ -26,10 +26,11 @@ import statistics
 import sys
 from pathlib import Path
 
-from app.bench import collect_cases
+from app.bench.runner import collect_cases
 from app.cell_check import checked_case
 from app.config import AppConfig
-from planning.hbfs import HBFSParams, plan_hbfs
+from planning.hbfs.search import plan_hbfs
+from planning.hbfs.params import HBFSParams
 from planning.lower_bound import action_lower_bound
 from planning.validator import validate_actions
 

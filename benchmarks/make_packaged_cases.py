@@ -9,7 +9,7 @@ Usage: ``python benchmarks/make_packaged_cases.py [--out DIR]``
   seed (from 0) whose case has at least 2 push-only objects and 3 shape families
   (``gen_4_a`` is the CI's end-to-end simulation case).
 
-Every file is a pure function of this script and :mod:`planning.generator`.
+Every file is a pure function of this script and :mod:`planning.generator.random_cases`.
 """
 from __future__ import annotations
 
@@ -17,8 +17,8 @@ import argparse
 from pathlib import Path
 
 from planning.case_io import save_case
-from planning.generator import generate_case
-from planning.shapes import CONVEX_FAMILIES
+from planning.generator.random_cases import generate_case
+from planning.generator.shapes import CONVEX_FAMILIES
 
 DEFAULT_OUT = Path(__file__).resolve().parents[1] / "planning" / "data" / "cases"
 

@@ -21,11 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
-from app.truth_link import footprint_iou
+from app.run.truth_link import footprint_iou
 from perception.pipeline import perceive
 from perception.shape_model import estimate_shape
 from planning.case_io import resolve_case
-from planning.generator import GeneratorParams, generate_cases
+from planning.generator.random_cases import GeneratorParams, generate_cases
 
 PAPER = Path(__file__).resolve().parents[2] / "shared" / "cases" / "paper"
 PAPER_SAMPLE = ("real_case_5_1", "real_case_7_2", "real_case_8_3", "case_6_3", "case_8_4")

@@ -31,9 +31,9 @@ from dataclasses import replace
 from pathlib import Path
 
 from app.config import load_config
-from app.fault_injection import Injector, parse_inject
-from app.run_loop import Episode, RgbdObserver, RunSettings, TruthObserver
-from app.run_record import RunRecorder
+from app.run.fault_injection import Injector, parse_inject
+from app.run.loop import Episode, RgbdObserver, RunSettings, TruthObserver
+from app.run.record import RunRecorder
 from planning.case_io import load_case
 from planning.planners import PlannerOptions
 from robot.registry import create_robot

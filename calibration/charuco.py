@@ -16,6 +16,10 @@ from perception.frame import Intrinsics
 
 #: A view needs at least this many ChArUco corners to give a pose.
 MIN_CORNERS = 6
+#: Resolution (pixels per metre of board) and white margin (pixels) of the texture a
+#: simulated cell renders the board from.
+TEXTURE_PX_PER_M = 2000.0
+TEXTURE_MARGIN_PX = 60
 
 
 @dataclass(frozen=True)
@@ -54,6 +58,29 @@ class CharucoTarget:
         w, h = (int(round(s * pixels_per_m)) for s in self.size_m)
         return self.board().generateImage((w + 2 * margin_px, h + 2 * margin_px),
                                           marginSize=margin_px)
+
+    def texture(self, pixels_per_m: float = TEXTURE_PX_PER_M,
+                margin_px: int = TEXTURE_MARGIN_PX) -> "BoardTexture":
+        """The printed board as a picture to lay in a simulated cell: :meth:`image` and
+        where the board frame's origin falls on it."""
+        return BoardTexture(self.image(pixels_per_m, margin_px), float(pixels_per_m),
+                            (float(margin_px), float(margin_px)))
+
+
+@dataclass(frozen=True)
+class BoardTexture:
+    """A board's printable image and its scale (the arguments of a textured quad,
+    :meth:`robot.sim.backend.SimRobot.add_textured_quad`).
+
+    Attributes:
+        image: ``(h, w)`` ``uint8`` grey.
+        px_per_m: image pixels per metre of board.
+        origin_px: ``(u0, v0)``, the pixel corner at the board frame's origin.
+    """
+
+    image: np.ndarray
+    px_per_m: float
+    origin_px: tuple[float, float]
 
 
 @dataclass(frozen=True)

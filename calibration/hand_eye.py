@@ -25,8 +25,8 @@ import numpy as np
 
 from calibration.charuco import TargetView
 from planning.errors import RempError
-from robot.sim.kinematics import matrix_to_rotvec, rotvec_to_matrix
-from robot.sim.kinematics import pose_error as kinematic_pose_error
+from planning.arm.kinematics import matrix_to_rotvec, rotvec_to_matrix
+from planning.arm.kinematics import pose_error as kinematic_pose_error
 
 #: Views with fewer corners or a larger reprojection RMS (pixels) are rejected.
 MIN_VIEW_CORNERS = 8
@@ -168,7 +168,7 @@ def target_spread(T_base_flange: list[np.ndarray], T_camera_target: list[np.ndar
 
 
 def pose_error(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:
-    """``(mm, degrees)`` between two poses (:func:`robot.sim.kinematics.pose_error` in
+    """``(mm, degrees)`` between two poses (:func:`planning.arm.kinematics.pose_error` in
     calibration units)."""
     metres, radians = kinematic_pose_error(T_a, T_b)
     return metres * 1000.0, float(np.degrees(radians))

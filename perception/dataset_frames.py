@@ -22,7 +22,7 @@ import cv2
 
 from perception.errors import FrameFormatError
 from perception.frame import Frame, Intrinsics
-from perception.frame_io import check_number, read_color_depth, read_json_object
+from perception.frame_files import check_number, read_color_depth, read_json_object
 
 CAMERA_FILE = "camera_params.json"
 COLOR_SUFFIX = "-color.png"

@@ -31,7 +31,6 @@ naming the file and the field.
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -40,7 +39,9 @@ import cv2
 import numpy as np
 
 from perception.errors import FrameFormatError
+from perception.dataset_frames import is_image_pair, load_image_pair
 from perception.frame import Frame, Intrinsics
+from perception.frame_files import check_number, read_color_depth, read_json_object
 
 FORMAT = "remp-frame/1"
 COLOR_FILE = "color.png"
@@ -107,22 +108,6 @@ def save_frame(frame: Frame, directory: str | Path,
     return directory
 
 
-def read_json_object(path: Path) -> dict:
-    """The JSON object in ``path``; a :class:`FrameFormatError` naming the file when it is
-    missing, unreadable, not JSON or not an object."""
-    if not path.is_file():
-        raise FrameFormatError("missing file", source=str(path))
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError) as exc:
-        raise FrameFormatError(f"cannot read file ({exc})", source=str(path)) from exc
-    except json.JSONDecodeError as exc:
-        raise FrameFormatError(f"not valid JSON at line {exc.lineno}", source=str(path)) from exc
-    if not isinstance(data, dict):
-        raise FrameFormatError("expected a JSON object", source=str(path))
-    return data
-
-
 def _read_sidecar(directory: Path) -> dict:
     if not directory.is_dir():
         raise FrameFormatError("no such frame directory (nor a dataset frame PREFIX with "
@@ -133,20 +118,6 @@ def _read_sidecar(directory: Path) -> dict:
         raise FrameFormatError(f"unknown format {data.get('format')!r} (expected {FORMAT!r})",
                                source=str(path), field="format")
     return data
-
-
-def check_number(value: Any, src: str, fld: str, positive: bool = False) -> float:
-    """``value`` as a float when it is a finite number (and positive if asked); else a
-    :class:`FrameFormatError` naming ``src`` and ``fld``."""
-    try:
-        finite = isinstance(value, (int, float)) and math.isfinite(float(value))
-    except OverflowError:  # an integer beyond the range of a float
-        finite = False
-    if isinstance(value, bool) or not finite:
-        raise FrameFormatError(f"expected a finite number, got {value!r}", source=src, field=fld)
-    if positive and value <= 0:
-        raise FrameFormatError(f"must be positive, got {value!r}", source=src, field=fld)
-    return float(value)
 
 
 def _intrinsics(data: dict, src: str) -> Intrinsics:
@@ -184,26 +155,6 @@ def _pose_matrix(raw: Any, src: str) -> np.ndarray:
     return T
 
 
-def _read_png(path: Path, intr: Intrinsics, field: str, dtype, channels: int | None,
-              expected: str) -> np.ndarray:
-    """Read one PNG of a frame (``cv2.IMREAD_UNCHANGED``) and check its dtype, channel count
-    (``None``: single channel) and size against the intrinsics; one-line errors name
-    ``path`` and ``field``."""
-    if not path.is_file():
-        raise FrameFormatError("missing file", source=str(path))
-    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if img is None:
-        raise FrameFormatError("not a readable PNG image", source=str(path))
-    shape_ok = img.ndim == 2 if channels is None else (img.ndim == 3 and img.shape[2] == channels)
-    if img.dtype != dtype or not shape_ok:
-        raise FrameFormatError(f"expected {expected}, got dtype {img.dtype} shape {img.shape}",
-                               source=str(path), field=field)
-    if img.shape[:2] != (intr.height, intr.width):
-        raise FrameFormatError(f"image is {img.shape[1]}x{img.shape[0]}, intrinsics say "
-                               f"{intr.width}x{intr.height}", source=str(path), field=field)
-    return img
-
-
 def load_frame(directory: str | Path) -> Frame:
     """Read a ``remp-frame/1`` directory (or a dataset frame ``PREFIX``, see
     :func:`perception.dataset_frames.load_image_pair`) into a :class:`~perception.frame.Frame`.
@@ -214,7 +165,6 @@ def load_frame(directory: str | Path) -> Frame:
     """
     directory = Path(directory)
     if not directory.is_dir():
-        from perception.dataset_frames import is_image_pair, load_image_pair
         if is_image_pair(directory):
             return load_image_pair(directory)
     data = _read_sidecar(directory)
@@ -237,18 +187,6 @@ def load_frame(directory: str | Path) -> Frame:
                  name=name)
 
 
-def read_color_depth(color_path: Path, depth_path: Path, intr: Intrinsics,
-                     depth_scale: float) -> tuple[np.ndarray, np.ndarray]:
-    """The BGR colour image ``(H, W, 3)`` uint8 and the depth ``(H, W)`` float32 (m) of a
-    frame on disk, checked against ``intr``; one-line errors name the file."""
-    bgr = _read_png(color_path, intr, "color", np.uint8, 3, "8-bit 3-channel RGB")
-    raw = _read_png(depth_path, intr, "depth", np.uint16, None, "a 16-bit single-channel PNG")
-    if not np.any(raw):
-        raise FrameFormatError("no valid depth pixel (all zero)", source=str(depth_path),
-                               field="depth")
-    return bgr, raw.astype(np.float32) * np.float32(depth_scale)
-
-
 def load_ground_truth(directory: str | Path) -> GroundTruth | None:
     """The sidecar's ground-truth block, or ``None`` when the frame has none.
 
@@ -257,7 +195,6 @@ def load_ground_truth(directory: str | Path) -> GroundTruth | None:
     """
     directory = Path(directory)
     if not directory.is_dir():
-        from perception.dataset_frames import is_image_pair
         if is_image_pair(directory):
             return None
     data = _read_sidecar(directory)

@@ -37,7 +37,7 @@ admissible heuristic's plateaus stall; weight-1 rounds never are. The plan's
 certificate: its actions, the bound, whether it is proven optimal (actions ==
 bound) and whether a weight-1 round finished, which makes it optimal for that
 round's move set. On hard cases, runs of the targeted rollout policy
-(:mod:`planning.targeted_rollout`, validated exactly) may supply a shorter
+(:mod:`planning.pmmr.targeted_rollout`, validated exactly) may supply a shorter
 incumbent (:meth:`AStarSearch.rollout_incumbent`, which stops at the first run that
 validates at the bound the rounds stop at); the search that follows prunes
 with it, and the certificate's claims still hold for the plan returned. Weighted
@@ -75,7 +75,7 @@ from planning.plan_io import Plan
 from planning.plan_shortening import shorten
 from planning.process_context import worker_context
 from planning.sampling import AXIS_GOAL_VARIANT_ROWS, goal_variants
-from planning.targeted_rollout import targeted_checker, targeted_plan
+from planning.pmmr.targeted_rollout import targeted_checker, targeted_plan
 from planning.validator import validate_actions
 
 #: Spacing (m) of the buffer grid over the workspace.
@@ -523,7 +523,7 @@ class AStarSearch:
     def rollout_incumbent(self, deadline: float, incumbent: int,
                           enough: int = 0) -> list[Action] | None:
         """The shortest of up to ``INCUMBENT_ROLLOUTS`` runs of the targeted rollout policy
-        (:mod:`planning.targeted_rollout`) that beats ``incumbent`` actions and passes the
+        (:mod:`planning.pmmr.targeted_rollout`) that beats ``incumbent`` actions and passes the
         validator, or ``None``; stops at ``deadline``, or as soon as a plan of at most
         ``enough`` actions (the lower bound the rounds stop at) validates. Seeded by
         ``params.seed``."""

@@ -9,7 +9,7 @@ model: the tool moves between rest points with trapezoidal speed profiles
 (:func:`trapezoid_time`); each action starts and ends at home, as the
 percept-plan-act loop does. The two transits (home -> above the pick, above the
 place -> home) are joint-space moves timed on the slowest joint
-(:mod:`planning.arm_transit`); the short approach, descend, lift, transfer, drag
+(:mod:`planning.arm.transit`); the short approach, descend, lift, transfer, drag
 and retreat segments are straight tool lines. Home is derived from the workspace
 (:mod:`planning.cell_layout`) unless the model sets it. The phases are listed by
 :meth:`RobotTimeModel.phases`; the simulator times its motions with the same
@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planning.actions import Action, translation_length
-from planning.arm_transit import home_joints, joint_spread, tool_down_joints, tool_rate
+from planning.arm.transit import home_joints, joint_spread, tool_down_joints, tool_rate
 from planning.case import PICK_PLACE, Case, Workspace
 from planning.cell_layout import default_home, default_home_yaw
 from planning.geometry import segment_distance_to_origin, wrap_angle

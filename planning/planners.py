@@ -60,7 +60,7 @@ PMMR_PAPER: dict[str, Any] = {"action_set": "paper", "follow_incumbent": False,
 #: The variants of each planner (``PLANNER:VARIANT``; the first is the default) and the
 #: options each sets. ``pmmr:paper`` is the paper's PMMR as the release runs it: its
 #: sampled action set and random rollouts, the highest-Q child executed. ``hbfs:paper`` is
-#: Alg. 1 as the paper publishes it (:mod:`planning.hbfs_paper`). ``greedy`` is the
+#: Alg. 1 as the paper publishes it (:mod:`planning.hbfs.paper`). ``greedy`` is the
 #: release's greedy baseline, which has only that variant.
 VARIANTS: dict[str, dict[str, dict[str, Any]]] = {
     "hbfs": {"ours": {}, "paper": {"published": True}},
@@ -111,12 +111,12 @@ def _common(opts: PlannerOptions, planner: str) -> dict[str, Any]:
 
 
 def _hbfs(case: Case, opts: PlannerOptions, progress) -> Plan:
-    hbfs = import_module("planning.hbfs")
+    hbfs = import_module("planning.hbfs.search")
     return hbfs.plan_hbfs(case, hbfs.HBFSParams(**_common(opts, "hbfs")), progress=progress)
 
 
 def _pmmr(case: Case, opts: PlannerOptions, progress) -> Plan:
-    pmmr = import_module("planning.pmmr")
+    pmmr = import_module("planning.pmmr.search")
     return pmmr.plan_pmmr(case, pmmr.PMMRParams(**_common(opts, "pmmr")), progress=progress)
 
 

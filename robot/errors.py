@@ -1,45 +1,18 @@
 """Typed robot faults (the CLI maps every :class:`RobotFault` to exit code 3).
 
+The base and the faults the arm model can tell (no IK solution, joint limits) are
+:mod:`planning.arm.errors`; this module adds what only a robot can report.
+
 Each fault names the action (its index in the run) and the object when it concerns one.
 """
 from __future__ import annotations
 
-from planning.errors import RempError
+from planning.arm.errors import JointLimitError, NoIKSolutionError, OutOfReachError, RobotFault
 
-
-class RobotFault(RempError):
-    """The robot could not carry out a command.
-
-    Attributes:
-        reason: what went wrong, in a few words.
-        obj: the object's name, when the fault concerns one.
-        action_index: index of the action in the run, when known.
-    """
-
-    def __init__(self, reason: str, obj: str | None = None, action_index: int | None = None):
-        self.reason = reason
-        self.obj = obj
-        self.action_index = action_index
-        #: robot seconds the interrupted command had run when it failed (backends that
-        #: know it set it; the run loop adds it to the run's robot time)
-        self.robot_time_s = 0.0
-        super().__init__(self.one_line())
-
-    def one_line(self) -> str:
-        where = []
-        if self.action_index is not None:
-            where.append(f"action {self.action_index}")
-        if self.obj:
-            where.append(f"object '{self.obj}'")
-        return f"{', '.join(where)}: {self.reason}" if where else self.reason
-
-
-class NoIKSolutionError(RobotFault):
-    """No joint configuration reaches the commanded tool pose."""
-
-
-class OutOfReachError(NoIKSolutionError):
-    """The commanded tool pose lies outside the arm's reach."""
+__all__ = ["RobotFault", "NoIKSolutionError", "OutOfReachError", "JointLimitError",
+           "SuctionLostError", "SuctionMissError", "ObjectDroppedError",
+           "ObjectLeftWorkspaceError", "UnexpectedCollisionError", "ConnectionLostError",
+           "ProtectiveStopError", "ProtocolError", "EnvelopeViolation"]
 
 
 class SuctionLostError(RobotFault):
@@ -71,10 +44,6 @@ class UnexpectedCollisionError(RobotFault):
                  link: str | None = None, hit: str | None = None):
         self.link, self.hit = link, hit
         super().__init__(reason, obj=obj, action_index=action_index)
-
-
-class JointLimitError(RobotFault):
-    """A motion commands a joint past its position limits (names the joint)."""
 
 
 class ConnectionLostError(RobotFault):

@@ -68,7 +68,7 @@ class Robot(Protocol):
 
 @runtime_checkable
 class FaultRecovery(Protocol):
-    """Optional capability: what the run loop's recovery (:mod:`app.recovery`) asks of a
+    """Optional capability: what the run loop's recovery (:mod:`app.run.recovery`) asks of a
     backend after a fault. ``sim`` has :meth:`retreat`; the UR5e backends all three.
     A backend without it is only stopped and re-observed."""
 

@@ -17,8 +17,8 @@ from pathlib import Path
 
 import pytest
 
-from app.bench import read_finished_rows
-from app.bench_ray import LOOPBACK_ENV
+from app.bench.runner import read_finished_rows
+from app.bench.ray_executor import LOOPBACK_ENV
 
 # Ray reads this when it is imported: the instances of these tests use loopback only.
 os.environ.setdefault(LOOPBACK_ENV, "0")

@@ -12,8 +12,8 @@ from calibration.poses import board_on_table
 from calibration.poses import camera_poses as calibration_poses
 from calibration.poses import synthetic_views
 from perception.frame import D455_848x480
-from robot.sim.camera import T_flange_camera
-from robot.sim.kinematics import rotvec_to_matrix
+from planning.arm.mounts import T_flange_camera
+from planning.arm.kinematics import rotvec_to_matrix
 
 #: Noise-free poses are recovered to this (mm, degrees).
 EXACT_TOL = (1e-6, 1e-6)

@@ -15,7 +15,7 @@ from app.cli import main
 from app.exit_codes import EXIT_BAD_INPUT
 from planning.case_io import save_case
 from planning.cost import RobotTimeModel
-from planning.generator import generate_case
+from planning.generator.random_cases import generate_case
 
 #: Workspaces ``(x_min, x_max, y_min, y_max)`` (m, base frame) around the base.
 PLACEMENTS = {

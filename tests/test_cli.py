@@ -268,7 +268,7 @@ def test_calibrate_in_simulation_writes_the_mount(tmp_path, capsys):
     import numpy as np
 
     from calibration.hand_eye import pose_error
-    from robot.sim.camera import T_flange_camera
+    from planning.arm.mounts import T_flange_camera
 
     out = tmp_path / "calib.yaml"
     assert main(["calibrate", "--views", "8", "--out", str(out)]) == 0

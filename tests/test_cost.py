@@ -56,9 +56,9 @@ def test_line_joint_floor_bounds_the_pan_and_the_last_wrist_joint(a, b, turn):
     """Joints followed along the line (the IK branch continuous from home): at the floor's
     duration and the worst rest-to-rest progress rate (2 / t), no joint of the pan and the
     last wrist turns faster than ``max_joint_rate``."""
-    from robot.sim.kinematics import ik, tool_down_pose
-    from robot.sim.kinematics_batch import follow_path
-    from robot.sim.ur5e_urdf import T_flange_tool
+    from planning.arm.kinematics import ik, tool_down_pose
+    from planning.arm.kinematics_batch import follow_path
+    from planning.arm.mounts import T_flange_tool
 
     model = RobotTimeModel()
     floor = model.line_joint_floor(a, b, turn)
@@ -86,9 +86,9 @@ def test_transits_are_slowed_to_the_tool_speed_floor():
     """A transit that swings the cup far from the base: at its duration and the worst
     rest-to-rest progress rate (2 / t), the tip never exceeds ``max_transit_tool_speed``;
     a slower limit lengthens it."""
-    from planning.arm_transit import tool_down_joints
-    from robot.sim.kinematics import fk
-    from robot.sim.ur5e_urdf import T_flange_tool
+    from planning.arm.transit import tool_down_joints
+    from planning.arm.kinematics import fk
+    from planning.arm.mounts import T_flange_tool
 
     ws = resolve_case("demo").workspace
     model = RobotTimeModel()

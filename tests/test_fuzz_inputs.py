@@ -673,7 +673,7 @@ def test_frame_png_perceive_cli(name, data, capsys):
 def _calibration_doc() -> dict:
     """A minimal valid ``remp-calibration/1`` document (the loader reads ``format`` and
     ``T_flange_camera``): the simulator's nominal mount."""
-    from robot.sim.camera import T_flange_camera
+    from planning.arm.mounts import T_flange_camera
     return {"format": CALIBRATION_FORMAT,
             "T_flange_camera": [[float(v) for v in row] for row in T_flange_camera()]}
 

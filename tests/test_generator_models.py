@@ -10,11 +10,11 @@ import yaml
 
 from app.cli import main
 from planning.case_io import case_from_dict, dump_case, load_case, resolve_case
-from planning.generator import (GeneratorParams, generate_case, generate_case_with_witness,
+from planning.generator.random_cases import (GeneratorParams, generate_case, generate_case_with_witness,
                                 is_push_only, params_from_meta)
-from planning.generator_models import ModelMix
+from planning.generator.models import ModelMix
 from planning.object_models import rectangle_fit, round_fit, solid_volume
-from planning.shapes import area, diameter
+from planning.generator.shapes import area, diameter
 from planning.validator import validate_actions
 
 MIXED = GeneratorParams(models="mixed")

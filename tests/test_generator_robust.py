@@ -9,7 +9,7 @@ import pytest
 
 from planning.case import Tolerance
 from planning.geometry import footprint, overlaps_elementwise
-from planning.generator import GeneratorParams, generate_case
+from planning.generator.random_cases import GeneratorParams, generate_case
 from planning.lower_bound import action_lower_bound, dependency_graph
 from planning.robust_dependency import (RobustOverlap, robust_dependency_graph,
                                         robust_lower_bound, robust_overlap)

@@ -1,4 +1,4 @@
-"""``planning.workspaces`` and ``workspace="mixed"``: the tables, their reach, the draw."""
+"""``planning.generator.workspaces`` and ``workspace="mixed"``: the tables, their reach, the draw."""
 from __future__ import annotations
 
 from collections import Counter
@@ -9,13 +9,13 @@ import pytest
 from planning.case import PAPER_WORKSPACE
 from planning.cost import RobotTimeModel
 from planning.errors import BadInputError
-from planning.generator import GeneratorParams, generate_case, generate_cases, params_from_meta
-from planning.workspaces import (HARD_AREA_PER_OBJECT, MAX_CORNER_RADIUS, MIN_NEAR_RADIUS,
+from planning.generator.random_cases import GeneratorParams, generate_case, generate_cases, params_from_meta
+from planning.generator.workspaces import (HARD_AREA_PER_OBJECT, MAX_CORNER_RADIUS, MIN_NEAR_RADIUS,
                                  NORMAL_AREA_PER_OBJECT,
                                  WORKSPACES, corner_radii, draw_workspace, eligible_workspaces,
                                  workspace_area)
 from robot.reach import check_case_reach
-from robot.sim.ur5e_urdf import T_flange_tool
+from planning.arm.mounts import T_flange_tool
 
 HARD = GeneratorParams(difficulty="hard")
 

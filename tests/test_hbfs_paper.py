@@ -4,8 +4,9 @@ from __future__ import annotations
 import numpy as np
 
 from planning.case import Case, ObjectSpec, Workspace
-from planning.hbfs import HBFSEpisode, HBFSParams
-from planning.hbfs_paper import PaperHBFSEpisode
+from planning.hbfs.search import HBFSEpisode
+from planning.hbfs.params import HBFSParams
+from planning.hbfs.paper import PaperHBFSEpisode
 from planning.moves import DEFAULT_MARGIN, MoveChecker
 from planning.planners import PlannerOptions, run_planner
 from planning.sampling import AROUND_MAX_OFFSET, AROUND_MIN_OFFSET
@@ -85,7 +86,7 @@ def test_hbfs_paper_solves_a_swap_and_is_recorded_as_the_variant():
 
 
 def test_a_step_tries_at_most_its_push_budget_over_all_three_rules():
-    from planning.hbfs_paper import PUSH_ATTEMPTS_PER_STEP
+    from planning.hbfs.paper import PUSH_ATTEMPTS_PER_STEP
 
     pusher = ObjectSpec("p", ("push",), SQUARE, 0.04, 4)
     start = np.array([[0.0, -0.5, 0.0], [0.2, -0.5, 0.0]])

@@ -264,7 +264,7 @@ def test_time_model_uses_the_grasp_height(mdict):
 
 
 def test_sim_tool_plan_seals_on_the_bowl_floor(mdict):
-    from robot.sim.primitives import SEAL_GAP, plan_action
+    from planning.arm.phases import SEAL_GAP, plan_action
     case = case_from_dict(mdict, "ok.yaml")
     model = RobotTimeModel()
     for name in ("bowl", "cyl"):
@@ -281,8 +281,8 @@ def test_sim_tool_plan_seals_on_the_bowl_floor(mdict):
 
 
 def test_loopback_world_seals_on_the_bowl_floor(mdict):
-    from robot.sim.kinematics import tool_down_pose
-    from robot.sim.primitives import SEAL_GAP
+    from planning.arm.kinematics import tool_down_pose
+    from planning.arm.phases import SEAL_GAP
     from robot.ur.loopback_world import LoopbackWorld
     case = case_from_dict(mdict, "ok.yaml")
     i = case.index("bowl")

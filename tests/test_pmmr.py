@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from planning.case_io import resolve_case
-from planning.mcts_tree import (Node, add_virtual, backpropagate, best_child_by_ucb,
+from planning.pmmr.tree import (Node, add_virtual, backpropagate, best_child_by_ucb,
                                 best_root_child, should_widen, ucb)
-from planning.pmmr import PMMRParams, plan_pmmr
-from planning.pmmr_rollout import RewardModel, theta_sim
+from planning.pmmr.search import PMMRParams, plan_pmmr
+from planning.pmmr.rollout import RewardModel, theta_sim
 from planning.validator import validate_actions
 
 
@@ -153,7 +153,7 @@ def test_an_incumbent_that_no_longer_solves_is_ignored(small_case):
 def test_rollout_scene_without_margin_rejects_containment(small_case):
     """A pose whose footprint contains (or lies inside) another object's is not free, even
     with margin 0 (shapely's ``overlaps`` predicate is False for containment)."""
-    from planning.rollout_scene import RolloutScene
+    from planning.pmmr.rollout_scene import RolloutScene
 
     scene = RolloutScene(small_case, small_case.start, margin=0.0)
     inside = small_case.start[0].copy()          # the slab (12 x 8 cm) over box a (6 x 6 cm)
@@ -164,8 +164,8 @@ def test_rollout_scene_without_margin_rejects_containment(small_case):
 
 def test_targeted_rollouts_reach_the_goal_and_respect_the_bound(small_case):
     from planning.lower_bound import action_lower_bound
-    from planning.pmmr_rollout import rollouts
-    from planning.targeted_rollout import targeted_checker
+    from planning.pmmr.rollout import rollouts
+    from planning.pmmr.targeted_rollout import targeted_checker
 
     checker = targeted_checker(small_case, 0.004, seed=0)
     rewards = RewardModel.for_root(small_case, small_case.at_goal(small_case.start))
@@ -195,7 +195,7 @@ def test_unknown_action_set_is_refused(small_case):
 
 def test_complete_plans_that_do_not_validate_are_not_kept(small_case):
     """The best complete plan is only replaced by plans that pass the validator."""
-    from planning.pmmr import PMMRSearch
+    from planning.pmmr.search import PMMRSearch
 
     search = PMMRSearch(small_case, PMMRParams(), pool=None)
     search.history_moves = []

@@ -1,4 +1,4 @@
-"""Recovery from faults in the run loop (``app.recovery``) and ``run --inject`` on the
+"""Recovery from faults in the run loop (``app.run.recovery``) and ``run --inject`` on the
 simulator: every injected fault is a ``fault`` event followed by its ``recovery``; the
 bounds of the ``recovery:`` section end a run that keeps failing."""
 from __future__ import annotations
@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from app.cli import main
-from app.fault_injection import Injector, parse_inject
-from app.recovery import Recovery, RecoveryFailed, RecoveryPolicy, fault_kind
+from app.run.fault_injection import Injector, parse_inject
+from app.run.recovery import Recovery, RecoveryFailed, RecoveryPolicy, fault_kind
 from planning.errors import BadInputError
 from robot.errors import (ConnectionLostError, EnvelopeViolation, JointLimitError,
                           ObjectDroppedError,

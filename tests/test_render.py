@@ -10,7 +10,7 @@ import pytest
 from app.render import DPI, figure_size, render_case, render_plan
 from planning.actions import Action
 from planning.case_io import load_case
-from planning.generator import generate_case_with_witness
+from planning.generator.random_cases import generate_case_with_witness
 
 
 def png_size(path: Path) -> tuple[int, int]:

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from app.cli import main
-from app.run_loop import Episode, RunSettings, TruthObserver
-from app.run_record import RunRecorder
+from app.run.loop import Episode, RunSettings, TruthObserver
+from app.run.record import RunRecorder
 from planning.case_io import resolve_case
 from planning.cost import RobotTimeModel
 from planning.planners import PlannerOptions
@@ -188,7 +188,7 @@ def test_a_failed_action_is_reported_not_hidden(tmp_path):
 
 
 def test_with_recovery_off_a_suction_miss_ends_the_run(tmp_path):
-    from app.recovery import RecoveryPolicy
+    from app.run.recovery import RecoveryPolicy
 
     case = resolve_case("gen_4_a")
     robot = KinematicRobot(case, fail_at=1, fault=SuctionMissError("no vacuum", obj="x"))

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from app.cli import main
-from app.truth_link import link_to_truth
+from app.run.truth_link import link_to_truth
 from planning.case_io import load_case, resolve_case
 from planning.geometry import se2_compose as compose
 from planning.geometry import se2_inverse as inverse
@@ -140,7 +140,7 @@ def test_shapes_from_image_over_the_loopback_sockets(tmp_path):
 def test_true_verdict_forgives_only_what_a_camera_cannot_tell():
     """A rectangle declared without symmetry, at its goal but turned half round, passes
     the image-defined verdict and fails the literal one; turned a quarter, fails both."""
-    from app.truth_link import true_verdict
+    from app.run.truth_link import true_verdict
     from planning.case import Case, ObjectSpec, Workspace
 
     rect = np.array([[-0.05, -0.03], [0.05, -0.03], [0.05, 0.03], [-0.05, 0.03]])

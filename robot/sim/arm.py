@@ -1,7 +1,7 @@
 """The UR5e + suction-cup body in a PyBullet world, under velocity-limited joint control.
 
 Joint configurations ``q`` are ``(6,)`` radians (the DH angles of
-:mod:`robot.sim.kinematics`). The body is :mod:`robot.sim.ur5e_urdf`'s (UR's description
+:mod:`planning.arm.kinematics`). The body is :mod:`robot.sim.ur5e_urdf`'s (UR's description
 and meshes, our camera housing and cup), loaded half a turn about z so that the world
 frame is the controller's base frame. :meth:`Arm.servo` moves the joints one physics
 step towards a commanded configuration, no joint faster than its velocity limit (the
@@ -19,8 +19,8 @@ import tempfile
 import numpy as np
 
 from robot.errors import JointLimitError
-from robot.sim.ur5e_urdf import (BASE_YAW, CUP_LINK, CUP_RADIUS, JOINT_NAMES, TOOL_LINK,
-                                 write_urdf)
+from robot.sim.ur5e_urdf import BASE_YAW, CUP_LINK, JOINT_NAMES, TOOL_LINK, write_urdf
+from planning.arm.mounts import CUP_RADIUS
 
 #: Motor force (N m) holding each joint at its target during a physics step.
 HOLD_FORCE = 5000.0

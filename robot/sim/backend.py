@@ -5,7 +5,7 @@ request); nothing is global. Physics: fixed step ``PHYSICS_DT`` s, fixed solver
 iterations, deterministic pair ordering, so two runs of the same plan produce the same
 poses and the same times. The arm moves kinematically (every physics step the joints are
 set from the analytic IK of the next tool pose of a timed straight-line path,
-:mod:`robot.sim.motion`); held objects follow through the suction constraint and slide on
+:mod:`planning.arm.tool_motion`); held objects follow through the suction constraint and slide on
 the table under real contact and friction.
 
 Times: ``robot_time_s`` of an action is the sum of the robot-time model's phase durations
@@ -18,7 +18,7 @@ there); the observe pose (:meth:`SimRobot.observe_pose`) puts the wrist camera t
 configured observe height above the workspace centre (:mod:`robot.cell_poses`).
 ``capture()`` moves there first, ``execute()`` moves back home first; both moves, and an
 action's approach and return, are joint-space transits (joint interpolation on a
-trapezoidal profile, :mod:`planning.arm_transit`), the other segments straight tool lines.
+trapezoidal profile, :mod:`planning.arm.transit`), the other segments straight tool lines.
 
 Injected faults (:meth:`SimRobot.inject`, ``remp-app run --inject``), armed for the next
 action: ``suction_miss`` (the cup does not seal: :class:`~robot.errors.SuctionMissError`
@@ -44,18 +44,19 @@ from planning.cost import trapezoid_time
 from robot.errors import (ObjectDroppedError, ObjectLeftWorkspaceError, RobotFault,
                           SuctionMissError, UnexpectedCollisionError)
 from robot.fault_models import free_to_drop, nudged_pose
-from planning.arm_transit import home_seed
+from planning.arm.transit import home_seed
 from robot.cell_poses import home_pose, observe_height_of, observe_pose
 from robot.interface import ExecutionResult
 from robot.sim.arm import Arm
-from robot.sim.camera import T_flange_camera, WristCamera
+from robot.sim.camera import WristCamera
+from planning.arm.mounts import T_flange_camera
 from robot.sim.depth_camera_noise import DepthCameraNoise
-from robot.sim.kinematics import fk, ik, tool_down_pose, tool_yaw
-from robot.sim.motion import ToolWaypoint, segment_samples, trapezoid_progress
-from robot.sim.primitives import ATTACH, MOVE, RELEASE, PhasePlan, plan_action
+from planning.arm.kinematics import fk, ik, tool_down_pose, tool_yaw
+from planning.arm.tool_motion import ToolWaypoint, segment_samples, trapezoid_progress
+from planning.arm.phases import ATTACH, MOVE, RELEASE, PhasePlan, plan_action
 from robot.sim.scene import Scene
 from robot.sim.suction import Suction
-from robot.sim.ur5e_urdf import T_flange_tool
+from planning.arm.mounts import T_flange_tool
 from robot.suction_model import SuctionModel
 
 #: Physics time step (s) and solver iterations.
@@ -161,7 +162,7 @@ class SimRobot:
         self._before: np.ndarray | None = None
         self._last_wp: ToolWaypoint | None = None
         self._observe_q: np.ndarray | None = None
-        self._boards: list = []
+        self._quads: list = []
         #: the fault armed for the next action: ``(kind, generator)`` or ``None``
         self._armed: tuple[str, np.random.Generator] | None = None
         #: the fault of the action being executed, and the drop's share of its phase
@@ -343,13 +344,15 @@ class SimRobot:
                                          timestamp=self.sim_time_s,
                                          name=f"frame_{self._frames:04d}")
 
-    def add_calibration_board(self, target, T_base_target: np.ndarray) -> None:
-        """Lay a printed ChArUco ``target`` at ``T_base_target`` in the cell (render only:
-        it has no collision shape)."""
-        from robot.sim.calibration_board import add_board
+    def add_textured_quad(self, image: np.ndarray, px_per_m: float,
+                          origin_px: tuple[float, float], T_base_quad: np.ndarray) -> None:
+        """Lay a flat picture (e.g. a printed calibration board) in the cell, render only
+        (:func:`robot.sim.textured_quad.add_textured_quad` gives the arguments' meaning)."""
+        from robot.sim.textured_quad import add_textured_quad
 
         self.connect()
-        self._boards.append(add_board(self.client, target, T_base_target))
+        self._quads.append(add_textured_quad(self.client, image, px_per_m, origin_px,
+                                             T_base_quad))
 
     def home(self) -> float:
         """Move to the home pose (where every action starts and ends, the time model's

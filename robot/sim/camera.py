@@ -2,9 +2,9 @@
 
 Frames: the camera frame follows the OpenCV convention of :mod:`perception.frame`
 (x right, y down, z forward along the optical axis, metres). The camera is mounted on the
-flange by :func:`T_flange_camera`: looking along the tool axis, ``CAMERA_OFFSET_X`` to
-the side of the suction cup and ``CAMERA_BELOW_FLANGE`` towards the cup tip, so that the
-cup stays outside the field of view. OpenGL's camera looks down its -z with y up; the
+flange by a mount (``T_flange_camera``, ``(4, 4)``): the nominal one of
+:func:`planning.arm.mounts.T_flange_camera` or a calibrated one the application passes in.
+OpenGL's camera looks down its -z with y up; the
 conversion is ``T_camera_gl = diag(1, -1, -1)``.
 
 Depth: PyBullet returns the OpenGL depth buffer ``b`` in [0, 1]; metric depth along the
@@ -17,28 +17,11 @@ import numpy as np
 
 from perception.frame import D455_848x480, Frame, Intrinsics
 
-#: Lateral offset (m) of the optical centre from the tool axis, along the flange x axis.
-CAMERA_OFFSET_X = 0.10
-#: Distance (m) of the optical centre below the flange plane, along the tool axis.
-CAMERA_BELOW_FLANGE = 0.02
 #: Clipping planes (m) of the renderer.
 NEAR_M = 0.02
 FAR_M = 3.0
 #: Depth-buffer values at or above this count as background (no return, depth 0).
 FAR_BUFFER_EPS = 1e-7
-
-
-def T_flange_camera() -> np.ndarray:
-    """``(4, 4)`` camera pose (OpenCV frame) in the flange frame.
-
-    The camera looks along the flange z axis; its x axis is the flange's -x axis and its
-    y axis the flange's -y axis (a half turn about z), and it sits ``CAMERA_OFFSET_X`` along
-    flange -x.
-    """
-    T = np.eye(4)
-    T[:3, :3] = np.diag([-1.0, -1.0, 1.0])
-    T[:3, 3] = (-CAMERA_OFFSET_X, 0.0, CAMERA_BELOW_FLANGE)
-    return T
 
 
 def projection_matrix(intr: Intrinsics, near: float = NEAR_M, far: float = FAR_M) -> list[float]:

@@ -9,7 +9,7 @@ temporary folder that refers to the package's meshes by absolute path and adds, 
 the ``tool0`` frame (= DH frame 6, our flange):
 
 - ``camera``: the wrist camera's housing (a D455-sized box, ``CAMERA_BOX`` m), around
-  the optical centre of :func:`robot.sim.camera.T_flange_camera`, behind its lens;
+  the optical centre of :func:`planning.arm.mounts.T_flange_camera`, behind its lens;
 - ``cup``: the suction tool, a cylinder of the configured cup's radius (``CUP_RADIUS``
   by default) x ``TOOL_LENGTH`` along the flange z axis;
 - ``tool``: the cup tip (TCP), ``TOOL_LENGTH`` below the flange (:func:`T_flange_tool`).
@@ -17,7 +17,7 @@ the ``tool0`` frame (= DH frame 6, our flange):
 Frames: the description's ``base_link`` is REP-103 aligned, half a turn about z from the
 controller's base (DH frame 0, our base frame), so :class:`robot.sim.arm.Arm` loads it
 with that half turn (``BASE_YAW``); then ``tool0`` is exactly the DH flange and the joint
-angles are the DH angles (checked against :func:`robot.sim.kinematics.fk` in
+angles are the DH angles (checked against :func:`planning.arm.kinematics.fk` in
 ``tests/robot/test_sim_kinematics.py``). Links without inertia in the description (frame
 links) get a negligible one, so that PyBullet neither prints a warning nor gives them a
 kilogram each.
@@ -31,10 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
-#: Flange to suction-cup tip (m), along the flange z axis.
-TOOL_LENGTH = 0.10
-#: Suction-cup radius (m): a 16 mm cup, the default ``suction.cup_diameter_m``.
-CUP_RADIUS = 0.008
+from planning.arm.mounts import CUP_RADIUS, TOOL_LENGTH, T_flange_camera
+
 #: Names of the six revolute joints, in order (the description's).
 JOINT_NAMES = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
                "wrist_2_joint", "wrist_3_joint")
@@ -57,13 +55,6 @@ FRAME_LINK_INERTIA = 1e-9
 
 _CUP_COLOR = "0.15 0.15 0.15 1"
 _CAMERA_COLOR = "0.1 0.1 0.12 1"
-
-
-def T_flange_tool() -> np.ndarray:
-    """``(4, 4)`` transform from the flange (DH frame 6) to the cup tip."""
-    T = np.eye(4)
-    T[2, 3] = TOOL_LENGTH
-    return T
 
 
 def description_path() -> Path:
@@ -104,8 +95,6 @@ def _rpy(R: np.ndarray) -> tuple[float, float, float]:
 def tool_links(cup_radius: float = CUP_RADIUS) -> str:
     """URDF text of the camera housing, the cup (``cup_radius``, m) and the TCP, fixed
     under ``tool0``."""
-    from robot.sim.camera import T_flange_camera
-
     T_cam = T_flange_camera()
     # the box's centre: half its depth behind the lens, along the camera's -z
     centre = T_cam[:3, 3] - T_cam[:3, 2] * (CAMERA_BOX[2] / 2.0)

@@ -11,7 +11,7 @@ Robot time is wall-clock here (the controller's speed slider stretches it).
 Faults: the client's typed faults (protective stop, dropped connection, script error,
 timeout) propagate with the action's index and object name filled in; :meth:`stop`
 sends ``stop program`` and switches the cup off, on any state. What the run loop's
-recovery needs (:mod:`app.recovery`): :meth:`retreat` (cup off, straight up to the
+recovery needs (:mod:`app.run.recovery`): :meth:`retreat` (cup off, straight up to the
 approach height), :meth:`unlock_protective_stop` (dashboard), :meth:`reconnect` (one
 attempt) and :meth:`controller_state` (robot mode and program state as reported).
 
@@ -36,10 +36,10 @@ from robot.errors import ConnectionLostError, RobotFault
 from planning.cell_layout import OBSERVE_CAMERA_HEIGHT
 from robot.cell_poses import home_pose, observe_height_of, observe_pose
 from robot.interface import CameraSource, ExecutionResult
-from robot.sim.camera import T_flange_camera
-from robot.sim.kinematics import fk, ik, tool_yaw
-from robot.sim.primitives import plan_action
-from robot.sim.ur5e_urdf import T_flange_tool
+from planning.arm.mounts import T_flange_camera
+from planning.arm.kinematics import fk, ik, tool_yaw
+from planning.arm.phases import plan_action
+from planning.arm.mounts import T_flange_tool
 from robot.ur.dashboard import DashboardClient
 from robot.ur.envelope import SafetyEnvelope, check_program
 from robot.ur.primary import ROBOT_MODE_RUNNING
@@ -66,8 +66,8 @@ class UR5eRobot:
         camera: the wrist camera source, or ``None`` (then :meth:`capture` raises).
         time_model: home pose, table height and the speeds of the phase plans.
         T_flange_tcp: ``(4, 4)`` suction-cup tip in the flange frame (m).
-        T_flange_cam: ``(4, 4)`` camera in the flange frame (the hand-eye calibration);
-            when ``None``, ``settings.calibration``'s mount, else the nominal one.
+        T_flange_cam: ``(4, 4)`` camera in the flange frame (the hand-eye calibration the
+            application read from ``ur5e.calibration``); ``None``: the nominal mount.
         envelope: the limits every program is checked against before it is sent
             (:mod:`robot.ur.envelope`); ``None``: the defaults.
     """
@@ -89,10 +89,6 @@ class UR5eRobot:
         self.camera = camera
         self.time_model = time_model if time_model is not None else RobotTimeModel()
         self.T_flange_tcp = T_flange_tool() if T_flange_tcp is None else np.asarray(T_flange_tcp)
-        if T_flange_cam is None and settings.calibration is not None:
-            from calibration.procedure import load_mount
-
-            T_flange_cam = load_mount(settings.calibration)
         self.T_flange_cam = T_flange_camera() if T_flange_cam is None else np.asarray(T_flange_cam)
         self.suction = SuctionIO(settings.suction_pin, settings.suction_tool_output)
         self.envelope = envelope if envelope is not None else SafetyEnvelope()
@@ -175,7 +171,7 @@ class UR5eRobot:
                          f"  movel({urscript_pose(T_goal)}, t={seconds:.3f})\nend\n", "retreat")
 
     def unlock_protective_stop(self) -> None:
-        """:meth:`recover_protective_stop` (the name :mod:`app.recovery` calls)."""
+        """:meth:`recover_protective_stop` (the name :mod:`app.run.recovery` calls)."""
         self.recover_protective_stop()
 
     def recover_protective_stop(self) -> None:
@@ -320,10 +316,12 @@ class UR5eRobot:
 
 
 def create(case: Case, *, gui: bool = False, seed: int = 0,
-           time_model: RobotTimeModel | None = None, config=None, start=None) -> UR5eRobot:
+           time_model: RobotTimeModel | None = None, config=None, start=None,
+           camera_mount: np.ndarray | None = None) -> UR5eRobot:
     """The ``--robot ur5e`` backend (registry factory): ``config.ur5e`` settings (the
-    defaults without a configuration) and the first RealSense found. ``gui`` and
-    ``seed`` mean nothing on hardware; ``start`` (placing objects) is refused."""
+    defaults without a configuration), the first RealSense found, and ``camera_mount``
+    ``(4, 4)`` (the calibrated camera-in-flange transform; ``None``: the nominal one).
+    ``gui`` and ``seed`` mean nothing on hardware; ``start`` (placing objects) is refused."""
     from robot.realsense import RealSenseCamera
 
     if start is not None:
@@ -331,6 +329,6 @@ def create(case: Case, *, gui: bool = False, seed: int = 0,
                             source="--robot ur5e")
     settings = config.ur5e if config is not None else UR5eSettings()
     robot = UR5eRobot(case, settings=settings, camera=RealSenseCamera(), time_model=time_model,
-                      envelope=getattr(config, "safety", None))
+                      T_flange_cam=camera_mount, envelope=getattr(config, "safety", None))
     robot.observe_height = observe_height_of(config)
     return robot

@@ -17,7 +17,7 @@ Units: metres, radians, seconds; positions in the robot base frame (z up).
 Statements checked: ``def NAME():`` ... ``end``; ``set_tcp(p[...])`` (the TCP is the
 flange until one is seen); ``movel(p[...], a=, v=, t=, r=)``; ``movej([q1, ..., q6], a=,
 v=, t=, r=)`` and ``movej(p[...], ...)`` (the pose solved with
-:func:`robot.sim.kinematics.ik` from the current joints, the closest solution, as the
+:func:`planning.arm.kinematics.ik` from the current joints, the closest solution, as the
 controller picks it); ``sleep(s)``; ``set_tool_digital_out(n, b)``,
 ``set_standard_digital_out(n, b)``; ``textmsg(...)``; ``#`` comments (from the ``#`` to the
 end of the line, as the loopback controller reads them). Arguments must be literals.
@@ -33,7 +33,7 @@ Conservative choices (each refuses rather than guesses):
   joint path is followed from the current joints at samples (every
   ``LINE_SAMPLE_DISTANCE`` m and ``LINE_SAMPLE_TURN`` rad, refined until no joint steps
   more than ``LINE_SAMPLE_STEP`` rad), each sample the analytic IK branch nearest to the
-  one before (:func:`robot.sim.kinematics_batch.follow_path`), as the controller moving
+  one before (:func:`planning.arm.kinematics_batch.follow_path`), as the controller moving
   along the line does; the joints it ends at are tracked, which is not always the IK
   solution closest to the start (the loopback's and :func:`robot.ur.script.action_program`'s
   choice): after a long line they can differ by a turn of wrist 3 or by the shoulder
@@ -79,8 +79,8 @@ import numpy as np
 from planning.cost import trapezoid_time
 from planning.errors import SettingError
 from robot.errors import EnvelopeViolation, NoIKSolutionError
-from robot.sim.kinematics import UR5E, fk, ik, matrix_to_rotvec, rotvec_to_matrix
-from robot.sim.kinematics_batch import fk_frames, follow_path, jacobian
+from planning.arm.kinematics import UR5E, fk, ik, matrix_to_rotvec, rotvec_to_matrix
+from planning.arm.kinematics_batch import fk_frames, follow_path, jacobian
 
 #: URScript's ``movel`` defaults: tool acceleration (m/s^2) and speed (m/s).
 MOVEL_DEFAULTS = (1.2, 0.25)

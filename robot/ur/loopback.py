@@ -48,7 +48,7 @@ import numpy as np
 
 from planning.cost import trapezoid_time
 from robot.errors import NoIKSolutionError
-from robot.sim.kinematics import fk, ik, matrix_to_rotvec, rotvec_to_matrix
+from planning.arm.kinematics import fk, ik, matrix_to_rotvec, rotvec_to_matrix
 from robot.ur import primary, realtime
 
 #: A UR5e configuration with the tool pointing down over the table (rad).

@@ -39,8 +39,8 @@ from robot.cell_poses import observe_height_of
 from planning.errors import BadInputError
 from robot.fault_models import nudged_pose
 from robot.interface import ExecutionResult
-from robot.sim.kinematics import tool_yaw
-from robot.sim.primitives import SEAL_GAP
+from planning.arm.kinematics import tool_yaw
+from planning.arm.phases import SEAL_GAP
 from robot.ur.backend import UR5eRobot
 from robot.ur.envelope import SafetyEnvelope
 from robot.ur.loopback import LoopbackController

@@ -1,5 +1,5 @@
 """URScript programs for the two primitives, from the same timed phase plans the
-simulator executes (:func:`robot.sim.primitives.plan_action`).
+simulator executes (:func:`planning.arm.phases.plan_action`).
 
 A program is one ``def NAME():`` ... ``end`` block (the controller reports
 ``PROGRAM_XXX_STARTED NAME`` / ``PROGRAM_XXX_STOPPED NAME`` for it, which is how the
@@ -22,10 +22,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from robot.errors import NoIKSolutionError
-from robot.sim.kinematics import fk, ik, matrix_to_rotvec, tool_down_pose, tool_yaw
-from robot.sim.kinematics_batch import follow_path
-from robot.sim.motion import ToolWaypoint
-from robot.sim.primitives import ATTACH, MOVE, RELEASE, PhasePlan
+from planning.arm.kinematics import fk, ik, matrix_to_rotvec, tool_down_pose, tool_yaw
+from planning.arm.kinematics_batch import follow_path
+from planning.arm.tool_motion import ToolWaypoint
+from planning.arm.phases import ATTACH, MOVE, RELEASE, PhasePlan
 
 #: Program names the controller accepts (and reports back in key messages).
 PROGRAM_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,30}")
@@ -117,14 +117,14 @@ def action_program(name: str, phases: list[PhasePlan], T_flange_tcp: np.ndarray,
     Args:
         name: the program's name (``PROGRAM_NAME``); the driver waits for it in the
             controller's key messages.
-        phases: from :func:`robot.sim.primitives.plan_action`.
+        phases: from :func:`planning.arm.phases.plan_action`.
         T_flange_tcp: ``(4, 4)`` the suction-cup tip in the flange frame (m).
         suction: the output that switches the cup.
         q_start: ``(6,)`` joints (rad) the program starts from (the arm at home); the
             joint targets of the transits follow the IK branch from there. Required
             when a phase has a joint segment.
         start_yaw: the tool yaw (rad) at ``q_start`` in the phase plan's unwrapped yaws
-            (the home yaw :func:`robot.sim.primitives.plan_action` planned from); the
+            (the home yaw :func:`planning.arm.phases.plan_action` planned from); the
             transits' last wrist joint then turns by exactly the planned yaw change.
             ``None``: the yaw of the plan's last waypoint (its return home).
 

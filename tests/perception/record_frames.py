@@ -1,7 +1,7 @@
 """Record the replay-test frames in ``tests/data/frames/`` from the PyBullet mirror.
 
 This is a script, not a test. It builds six small cases by hand (seeded; shapes from
-:mod:`planning.shapes`), places each in :class:`robot.sim.backend.SimRobot` at its start
+:mod:`planning.generator.shapes`), places each in :class:`robot.sim.backend.SimRobot` at its start
 arrangement, takes one frame from the observe pose with ``SimRobot.capture()`` (848x480
 D455-like RGB-D, camera 0.58 m above the workspace centre looking down) and saves, per
 frame directory ``tests/data/frames/<name>/``:
@@ -38,7 +38,7 @@ import numpy as np
 from perception.frame_io import GroundTruth, save_frame
 from planning.case import PAPER_WORKSPACE, PICK_PLACE, PUSH, Case, ObjectSpec, Workspace
 from planning.case_io import load_case, save_case
-from planning.shapes import centre_on_suction_point, sample_footprint
+from planning.generator.shapes import centre_on_suction_point, sample_footprint
 
 WS = Workspace(*PAPER_WORKSPACE)
 GAP = 0.0005          # m between "touching" objects (the case loader rejects overlaps)

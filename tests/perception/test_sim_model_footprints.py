@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.truth_link import footprint_iou
+from app.run.truth_link import footprint_iou
 from perception.pipeline import perceive
 from perception.shape_model import estimate_shape
 from planning.case_io import case_from_dict

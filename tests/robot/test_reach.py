@@ -16,8 +16,8 @@ from planning.planners import PlannerOptions, run_planner
 from robot.errors import NoIKSolutionError, OutOfReachError
 from robot.reach import (REACH_EDGE_MARGIN, REACH_MIN_RADIUS, case_reach, check_case_reach,
                          check_plan_reach, ik_radius_limit, with_reach)
-from robot.sim.kinematics import ik, tool_down_pose
-from robot.sim.ur5e_urdf import TOOL_LENGTH, T_flange_tool
+from planning.arm.kinematics import ik, tool_down_pose
+from planning.arm.mounts import TOOL_LENGTH, T_flange_tool
 
 #: Distance (m) either side of the boundary at which IK must agree with the limit.
 BOUNDARY_PROBE = 1e-3
@@ -112,7 +112,7 @@ def test_every_target_generator_rejects_poses_beyond_reach():
     buffer grid: free poses beyond the arm's reach are not targets once the reach is set."""
     from planning.astar import AStarParams, AStarSearch
     from planning.moves import MoveChecker
-    from planning.rollout_scene import RolloutScene
+    from planning.pmmr.rollout_scene import RolloutScene
 
     wide, served, reach = _wide_served_case()
     state = wide.start
@@ -150,7 +150,7 @@ def test_home_or_observe_pose_beyond_reach_is_refused():
     """A configured home beyond the arm's reach, or an observe height it cannot lift the
     camera to, is refused naming the setting to change."""
     from robot.cell_poses import observe_pose
-    from robot.sim.camera import T_flange_camera
+    from planning.arm.mounts import T_flange_camera
 
     case = resolve_case("gen_4_a")
     far_home = RobotTimeModel(home=(1.2, 0.0, 0.45))

@@ -11,8 +11,8 @@ from calibration.procedure import run_calibration
 from planning.case import Case, Workspace
 from robot.interface import CalibrationMotions
 from robot.sim.backend import SimRobot
-from robot.sim.camera import T_flange_camera
-from robot.sim.ur5e_urdf import T_flange_tool
+from planning.arm.mounts import T_flange_camera
+from planning.arm.mounts import T_flange_tool
 
 #: Allowed error of the solved mount against the simulator's true one (mm, degrees); the
 #: renderer's corner positions are biased by about half a pixel (~0.6 mm at 0.5 m).
@@ -30,8 +30,9 @@ def test_calibration_recovers_the_simulated_mount():
     centre = np.array([0.03, -0.5, 0.0])
     with SimRobot(case) as robot:
         assert isinstance(robot, CalibrationMotions)
-        robot.add_calibration_board(target, board_on_table(target.size_m, centre[:2],
-                                                           table_z=0.001))
+        texture = target.texture()
+        robot.add_textured_quad(texture.image, texture.px_per_m, texture.origin_px,
+                                board_on_table(target.size_m, centre[:2], table_z=0.001))
         nominal = T_flange_camera().copy()
         nominal[:3, 3] += NOMINAL_OFFSET
         run = run_calibration(robot, target, centre, 12, np.random.default_rng(0), nominal,

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from robot.errors import NoIKSolutionError, OutOfReachError
-from robot.sim import kinematics as K
-from robot.sim.kinematics import fk, ik, tool_down_pose
+from planning.arm import kinematics as K
+from planning.arm.kinematics import fk, ik, tool_down_pose
 
 #: FK must reproduce the controller's TCP pose within this (m, and rad for the rotation);
 #: the recorded joint angles carry 4 decimals, the pose 5.
@@ -91,7 +91,7 @@ def test_pybullet_model_matches_fk():
     pb = pytest.importorskip("pybullet")
     from pybullet_utils import bullet_client
     from robot.sim.arm import Arm
-    from robot.sim.ur5e_urdf import T_flange_tool
+    from planning.arm.mounts import T_flange_tool
 
     client = bullet_client.BulletClient(connection_mode=pb.DIRECT)
     try:
@@ -115,8 +115,8 @@ def test_transit_keeps_the_branch_and_turns_the_wrist_as_planned():
     half a turn from home. The IK solution nearest home in the joints swings the shoulder
     over (another branch); the transit keeps home's branch, and with the planned yaw
     change the last wrist joint lands where the turn still fits its +-2 pi range."""
-    from robot.sim.kinematics import branch_of
-    from robot.sim.ur5e_urdf import T_flange_tool
+    from planning.arm.kinematics import branch_of
+    from planning.arm.mounts import T_flange_tool
 
     tool = T_flange_tool()
     q_home = ik(tool_down_pose(0.03, -0.50, 0.45, np.pi), [-1.6, -1.73, -2.2, -0.81, 1.6, 0.0],

@@ -7,8 +7,8 @@ import pytest
 from planning.actions import Action
 from planning.case_io import resolve_case
 from planning.cost import RobotTimeModel, cumulative_yaw
-from robot.sim.motion import ToolWaypoint, segment_samples, trapezoid_progress
-from robot.sim.primitives import MOVE, SEAL_GAP, plan_action
+from planning.arm.tool_motion import ToolWaypoint, segment_samples, trapezoid_progress
+from planning.arm.phases import MOVE, SEAL_GAP, plan_action
 
 
 def test_trapezoid_progress_is_monotone_rest_to_rest():

@@ -10,7 +10,7 @@ from planning.case_io import resolve_case
 from planning.cost import RobotTimeModel
 from robot.errors import ProtectiveStopError, RobotFault
 from robot.interface import CameraSource, Robot
-from robot.sim.kinematics import fk
+from planning.arm.kinematics import fk
 from planning.cell_layout import OBSERVE_CAMERA_HEIGHT
 from robot.ur.backend import UR5eRobot
 from robot.ur.loopback import LoopbackController

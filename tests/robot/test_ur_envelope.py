@@ -21,7 +21,7 @@ from planning.case_io import load_case
 from planning.cost import RobotTimeModel, trapezoid_time
 from planning.errors import BadInputError
 from robot.errors import EnvelopeViolation, RobotFault
-from robot.sim.kinematics import (
+from planning.arm.kinematics import (
     fk,
     ik,
     ik_all,
@@ -29,10 +29,10 @@ from robot.sim.kinematics import (
     rotvec_to_matrix,
     tool_down_pose,
 )
-from robot.sim.kinematics_batch import fk_frames, follow_path, ik_candidates, jacobian
-from robot.sim.motion import trapezoid_progress
-from robot.sim.primitives import plan_action
-from robot.sim.ur5e_urdf import T_flange_tool
+from planning.arm.kinematics_batch import fk_frames, follow_path, ik_candidates, jacobian
+from planning.arm.tool_motion import trapezoid_progress
+from planning.arm.phases import plan_action
+from planning.arm.mounts import T_flange_tool
 from robot.ur import primary
 from robot.ur.backend import UR5eRobot
 from robot.ur.envelope import (

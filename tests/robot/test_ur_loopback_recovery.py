@@ -8,7 +8,7 @@ import json
 import pytest
 
 from app.cli import main
-from app.recovery import Recovery, RecoveryFailed, RecoveryPolicy
+from app.run.recovery import Recovery, RecoveryFailed, RecoveryPolicy
 from planning.case_io import resolve_case
 from planning.cost import RobotTimeModel
 

@@ -1,0 +1,87 @@
+"""``remp-app record --robot sim|ur5e|ur5e-loopback [--case CASE] --out FRAME_DIR``:
+capture one RGB-D frame from the observe pose.
+
+Writes a ``remp-frame/1`` directory (:mod:`perception.frame_io`). On a simulated cell
+(``sim``, ``ur5e-loopback``) the case says what the table holds (default ``demo``,
+arranged at ``--state``), ``case.yaml`` is written beside the frame and the sidecar
+carries the true object poses. On the real cell (``ur5e``) the objects are whatever the
+user arranged: no case (the observe pose follows the configuration's ``cell.workspace``).
+This is how the goal of an image-defined task is recorded: arrange the goal, record it,
+scatter the objects, ``remp-app run --robot ur5e --goal-frame FRAME_DIR``.
+Exit codes: 0 written, 2 bad input, 3 robot fault.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from pathlib import Path
+
+from app.exit_codes import EXIT_OK
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``record`` on the CLI's subparsers."""
+    p = subparsers.add_parser("record", help="capture an RGB-D frame (with ground truth in sim)")
+    p.add_argument("--robot", default="sim", help="robot backend (default: sim)")
+    p.add_argument("--case", default=None,
+                   help="simulated cells: case file or packaged case name (default: demo); "
+                   "not on ur5e")
+    p.add_argument("--state", default="start", choices=("start", "goal"),
+                   help="arrangement to put the objects in (simulated cells; default: start)")
+    p.add_argument("--seed", type=int, default=0, help="backend seed (default 0)")
+    p.add_argument("--config", default=None, help="YAML configuration file (ur5e: the "
+                   "controller's address, the cell's workspace)")
+    p.add_argument("--out", required=True, help="frame directory to write")
+    from app.options import add_camera_option, add_host_option
+    add_host_option(p)
+    add_camera_option(p)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Capture and save one frame; returns the exit code. Raises RempError subclasses."""
+    import numpy as np
+    from rich.console import Console
+
+    from app.cell_check import camera_mount, checked_case
+    from app.options import camera_options, config_from
+    from perception.frame_io import CASE_FILE, GroundTruth, save_frame
+    from planning.case_io import resolve_case, save_case
+    from planning.errors import BadInputError
+    from robot.registry import capture_arrangement, create_robot
+
+    config = config_from(args)
+    camera = camera_options(args, config)  # --camera on the real cell: exit 2 here
+    out = Path(args.out)
+    console = Console()
+    if args.robot == "ur5e":
+        from app.run.image_task import cell_case
+
+        if args.case is not None or args.state != "start":
+            raise BadInputError("the real cell records what is on the table: no --case or "
+                                "--state", field="--case" if args.case else "--state")
+        robot = create_robot("ur5e", checked_case(cell_case(config.cell.workspace), "ur5e", config),
+                             time_model=config.robot_time, config=config,
+                             camera_mount=camera_mount("ur5e", config))
+        try:
+            robot.connect()
+            robot.home()
+            frame = robot.capture()
+        finally:
+            robot.close()
+        frame = dataclasses.replace(frame, name=out.name or frame.name)
+        save_frame(frame, out)
+        console.print(f"wrote {out} ({frame.intrinsics.width}x{frame.intrinsics.height}, "
+                      f"from the real cell)")
+        return EXIT_OK
+    case = checked_case(resolve_case(args.case or "demo"), args.robot, config, args.case)
+    poses = np.array(case.start if args.state == "start" else case.goal, dtype=float)
+    frame, truth = capture_arrangement(args.robot, case, poses, seed=args.seed,
+                                       time_model=config.robot_time, config=config, **camera)
+    frame = dataclasses.replace(frame, name=out.name or frame.name)
+    save_case(case, out / CASE_FILE)
+    gt = None if truth is None else GroundTruth(names=case.names, poses=truth, case=CASE_FILE)
+    save_frame(frame, out, ground_truth=gt)
+    console.print(f"wrote {out} ({frame.intrinsics.width}x{frame.intrinsics.height}, "
+                  f"{'with' if gt else 'without'} ground truth, {args.state} of {case.name})")
+    return EXIT_OK

@@ -1,0 +1,212 @@
+"""The image-defined task in a run: a case built from the robot's start frame and a goal
+frame (``remp-app run --goal-frame``, ``--shapes-from-image``).
+
+The robot captures the start arrangement at its observe pose; the case is built from that
+frame and the goal frame (:func:`perception.case_builder.build_case`); the loop then
+plans with the built case and perceives every observation against its shapes.
+
+In the simulator (and the loopback cell) the true case is known, so the same path is
+measurable (``--shapes-from-image``): the built case is linked to the true one
+(:mod:`app.run.truth_link`), execution moves the true objects (:class:`BuiltCaseRobot`), and
+the verdict and the errors reported use the true geometry.
+"""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from app.run.truth_link import (
+    TruthLink,
+    label_from_truth,
+    link_to_truth,
+    shape_report,
+    true_verdict,
+)
+from planning.actions import Action
+from planning.case import Case, Workspace
+from robot.interface import ExecutionResult, GroundTruth
+
+
+def cell_case(workspace) -> Case:
+    """A case without objects over ``workspace`` ``(x_min, x_max, y_min, y_max)`` (m): what
+    a real cell's backend needs to move to its observe pose before any case exists."""
+    return Case(name="cell", workspace=Workspace(*workspace), objects=(),
+                start=np.zeros((0, 3)), goal=np.zeros((0, 3)))
+
+
+class BuiltCaseRobot:
+    """A simulated backend that knows the truth, driven with a built case's actions.
+
+    The poses the backend reports (after an action, ``true_poses``) are carried to the
+    built frames. With ``readdress`` (the simulator, whose actions name its own objects)
+    action ``k`` is re-addressed to the true object ``link.world_index[k]``: the cup goes
+    where the built pose puts the suction point, which lies on the true object. Without
+    (the loopback cell, whose programs are made from the built case and whose world moves
+    whatever is under the cup) actions pass as they are. Everything else passes through.
+    """
+
+    def __init__(self, robot, link: TruthLink, readdress: bool = True):
+        self.robot = robot
+        self.link = link
+        self.readdress = bool(readdress)
+        self.name = robot.name
+
+    def connect(self) -> None:
+        self.robot.connect()
+
+    def home(self) -> float:
+        return self.robot.home()
+
+    def capture(self):
+        return self.robot.capture()
+
+    def stop(self) -> None:
+        self.robot.stop()
+
+    def close(self) -> None:
+        self.robot.close()
+
+    def world_poses(self) -> np.ndarray:
+        """``(n_true, 3)`` the true objects' poses."""
+        return np.asarray(self.robot.true_poses(), dtype=float)
+
+    def true_poses(self) -> np.ndarray:
+        """``(n_built, 3)`` the built objects' frames on their true objects."""
+        return self.link.to_built(self.world_poses())
+
+    def execute(self, action: Action) -> ExecutionResult:
+        world = Action(action.kind, int(self.link.world_index[action.obj]), action.path) \
+            if self.readdress else action
+        result = self.robot.execute(world)
+        after = None if result.poses_after is None else self.link.to_built(
+            np.asarray(result.poses_after, dtype=float))
+        return ExecutionResult(action=action, robot_time_s=result.robot_time_s,
+                               poses_after=after, phases=result.phases)
+
+
+@dataclasses.dataclass
+class ImageTask:
+    """What :func:`prepare_image_task` hands to the run loop.
+
+    Attributes:
+        robot: the backend to run the loop on (connected, at home).
+        case: the built case (saved as ``case.yaml`` in the run directory).
+        verdict: the true verdict at the end (simulated cells), or ``None``.
+        built: the :class:`perception.case_builder.BuiltCase`.
+        report: per object, the shape report against the truth (simulated cells).
+    """
+
+    robot: Any
+    case: Case
+    verdict: Callable[[], dict] | None
+    built: Any
+    report: dict | None = None
+
+    def describe(self) -> str:
+        """One line for the console."""
+        text = (f"built {self.case.n} objects from the start and goal frames "
+                f"({self.built.time_s:.2f} s, {self.built.reference_frame})")
+        if self.report:
+            ious = [r["start_iou"] for r in self.report.values()]
+            errs = [r["goal_error_mm"] for r in self.report.values()]
+            text += (f"; against the truth: median IoU {np.median(ious):.3f}, median goal "
+                     f"error {np.median(errs):.1f} mm")
+        if self.built.alike:
+            text += "; look alike: " + "; ".join(", ".join(g) for g in self.built.alike)
+        return text
+
+
+def prepare_image_task(args, config, world: Case, out: Path, recorder, segmenter) -> ImageTask:
+    """Capture the start frame, build the case, and set up the backend for the loop.
+
+    ``world`` is what the simulated cell holds (``--case``), or :func:`cell_case` on the
+    real cell. The goal frame is ``args.goal_frame`` or, with ``args.shapes_from_image``,
+    rendered from ``world``'s goal. Both frames, the built case and its overlay are saved
+    in ``out``; the ``case_built`` event records the build.
+
+    Raises:
+        CaseBuildError: the frames do not make a case (recorded as an ``error`` event).
+    """
+    from app.options import push_only_names
+    from app.render import render_built_case
+    from perception.case_builder import build_case
+    from perception.errors import CaseBuildError
+    from perception.frame_io import load_frame, save_frame
+    from planning.case_io import save_case
+    from app.options import camera_options
+    from robot.registry import capture_arrangement, create_robot
+
+    camera = camera_options(args, config)
+    options = dict(gui=args.gui, seed=args.seed, time_model=config.robot_time, config=config,
+                   **camera)
+    if args.shapes_from_image:
+        # seed + 1: the goal frame's noise is not the start frame's
+        goal_frame, _ = capture_arrangement(args.robot, world, world.goal, seed=args.seed + 1,
+                                            time_model=config.robot_time, config=config,
+                                            **camera)
+        goal_source = "goal rendered from the case"
+    else:
+        goal_frame = load_frame(args.goal_frame)
+        goal_source = str(args.goal_frame)
+    save_frame(goal_frame, out / "goal_frame")
+    robot = create_robot(args.robot, world, **options)
+    try:
+        robot.connect()
+        robot.home()
+        start_frame = robot.capture()
+        save_frame(start_frame, out / "start_frame")
+        truth = world.n > 0 and isinstance(robot, GroundTruth)
+        true_start = np.asarray(robot.true_poses(), dtype=float) if truth else None
+        workspace = world.workspace.bounds if world.n else config.cell.workspace
+        push_only = push_only_names(args.push_only)
+        name = f"{world.name}_from_images" if world.n else "from_images"
+        try:
+            built = build_case(start_frame, goal_frame, name=name, segmenter=segmenter,
+                               perception=config.perception, settings=config.case_building,
+                               push_only=push_only, push_only_above=args.push_only_above,
+                               workspace=workspace if start_frame.T_base_camera is not None
+                               else None, start_source="start frame", goal_source=goal_source)
+        except CaseBuildError as exc:
+            recorder.event("error", step=0, reason="case_build_failed", message=exc.one_line())
+            raise
+        case, link, report = built.case, None, None
+        if truth:
+            try:
+                link = link_to_truth(case, world, true_start)
+            except ValueError as exc:
+                raise CaseBuildError(f"the built objects do not map one to one onto the "
+                                     f"case's ({exc})", source="start frame",
+                                     field="objects") from None
+            if args.shapes_from_image:
+                case = label_from_truth(case, world, link)
+            report = shape_report(case, world, link)
+        save_case(case, out / "case.yaml")
+        built.case = case
+        render_built_case(built, out / "case_built.png")
+        recorder.event("case_built", case="case.yaml", objects=case.n, alike=built.alike,
+                       build_s=built.time_s, reference_frame=built.reference_frame,
+                       goal_frame=goal_source, shapes=report,
+                       goal_fit_iou={o.name: o.goal_fit for o in built.objects})
+    except BaseException:
+        robot.close()
+        raise
+    if args.robot == "sim" and link is not None:
+        task_robot = BuiltCaseRobot(robot, link, readdress=True)
+    else:
+        # the UR5e backends make their programs from the case: one for the built case
+        robot.close()
+        extra = {"world": world} if args.robot == "ur5e-loopback" else {}
+        fresh = create_robot(args.robot, case, **options, **extra)
+        task_robot = BuiltCaseRobot(fresh, link, readdress=False) if link is not None else fresh
+    verdict = None
+    if link is not None:
+        def verdict() -> dict:
+            result = true_verdict(world, task_robot.world_poses(),
+                                  config.case_building.symmetry_iou)
+            result["shapes"] = report
+            result["true_case"] = world.name
+            return result
+    return ImageTask(robot=task_robot, case=case, verdict=verdict, built=built, report=report)
