@@ -22,10 +22,10 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from calibration.charuco import TargetView
 from planning.errors import RempError
-from planning.arm.kinematics import matrix_to_rotvec, rotvec_to_matrix
 from planning.arm.kinematics import pose_error as kinematic_pose_error
 
 #: Views with fewer corners or a larger reprojection RMS (pixels) are rejected.
@@ -135,7 +135,7 @@ def park_martin(T_base_flange: list[np.ndarray], T_camera_target: list[np.ndarra
             B.append(T_camera_target[i] @ np.linalg.inv(T_camera_target[j]))
     M = np.zeros((3, 3))
     for a, b in zip(A, B):
-        M += np.outer(matrix_to_rotvec(b[:3, :3]), matrix_to_rotvec(a[:3, :3]))
+        M += np.outer(Rotation.from_matrix(b[:3, :3]).as_rotvec(), Rotation.from_matrix(a[:3, :3]).as_rotvec())
     w, V = np.linalg.eigh(M.T @ M)
     if w.min() < 1e-10 * max(w.max(), 1e-300):
         raise CalibrationError("the arm's rotations between views are (nearly) about "
@@ -162,7 +162,7 @@ def target_spread(T_base_flange: list[np.ndarray], T_camera_target: list[np.ndar
     mean = np.eye(4)
     mean[:3, :3], mean[:3, 3] = R, t
     mm = max(float(np.linalg.norm(p[:3, 3] - t)) for p in poses) * 1000.0
-    deg = max(float(np.degrees(np.linalg.norm(matrix_to_rotvec(R.T @ p[:3, :3]))))
+    deg = max(float(np.degrees(Rotation.from_matrix(R.T @ p[:3, :3]).magnitude()))
               for p in poses)
     return mean, mm, deg
 
@@ -179,6 +179,6 @@ def perturb(T: np.ndarray, rng: np.random.Generator, sigma_mm: float,
     """``T`` with Gaussian noise of ``sigma_mm`` per axis and a random rotation of
     ``sigma_deg`` per axis (for simulated measurement noise)."""
     out = np.array(T, dtype=float)
-    out[:3, :3] = out[:3, :3] @ rotvec_to_matrix(np.radians(rng.normal(0.0, sigma_deg, 3)))
+    out[:3, :3] = out[:3, :3] @ Rotation.from_rotvec(np.radians(rng.normal(0.0, sigma_deg, 3))).as_matrix()
     out[:3, 3] += rng.normal(0.0, sigma_mm / 1000.0, 3)
     return out

@@ -16,7 +16,7 @@ import numpy as np
 import shapely
 
 from planning.case import Case
-from planning.geometry import within_reach
+from planning.geometry import within_reach, wrap_angle
 
 #: Distance range (m) of a nudge's translation, and its largest turn (rad).
 NUDGE_DISTANCE = (0.03, 0.08)
@@ -61,7 +61,7 @@ def nudged_pose(case: Case, poses: np.ndarray, rng: np.random.Generator,
             dist = rng.uniform(*NUDGE_DISTANCE)
             turn = rng.uniform(-NUDGE_MAX_TURN, NUDGE_MAX_TURN)
             pose = poses[i] + np.array([dist * np.cos(angle), dist * np.sin(angle), turn])
-            pose[2] = float(np.angle(np.exp(1j * pose[2])))
+            pose[2] = wrap_angle(pose[2])
             if free_to_drop(case, poses, int(i), pose):
                 return int(i), pose
     return None

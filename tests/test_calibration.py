@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from calibration.charuco import CharucoTarget, TargetView, detect_target, render_view
 from calibration.hand_eye import (CalibrationError, park_martin, perturb, pose_error,
@@ -13,7 +14,6 @@ from calibration.poses import camera_poses as calibration_poses
 from calibration.poses import synthetic_views
 from perception.frame import D455_848x480
 from planning.arm.mounts import T_flange_camera
-from planning.arm.kinematics import rotvec_to_matrix
 
 #: Noise-free poses are recovered to this (mm, degrees).
 EXACT_TOL = (1e-6, 1e-6)
@@ -85,7 +85,7 @@ def test_parallel_rotation_axes_are_refused():
     cams = []
     for angle in (0.0, 0.3, 0.6, 0.9):
         T = base.copy()
-        T[:3, :3] = base[:3, :3] @ rotvec_to_matrix([0.0, 0.0, angle])
+        T[:3, :3] = base[:3, :3] @ Rotation.from_rotvec([0.0, 0.0, angle]).as_matrix()
         cams.append(T)
     G, C = views_for(cams)
     with pytest.raises(CalibrationError, match="parallel"):

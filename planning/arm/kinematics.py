@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from planning.arm.errors import NoIKSolutionError, OutOfReachError
 
@@ -75,38 +76,10 @@ def fk(q, dh: DH = UR5E, T_flange_tool: np.ndarray | None = None) -> np.ndarray:
     return T if T_flange_tool is None else T @ T_flange_tool
 
 
-def rotvec_to_matrix(rv) -> np.ndarray:
-    """Rotation vector (axis * angle, rad) -> ``(3, 3)`` rotation matrix (Rodrigues)."""
-    rv = np.asarray(rv, dtype=float)
-    th = float(np.linalg.norm(rv))
-    if th < 1e-12:
-        return np.eye(3)
-    k = rv / th
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + np.sin(th) * K + (1 - np.cos(th)) * K @ K
-
-
-def matrix_to_rotvec(R) -> np.ndarray:
-    """``(3, 3)`` rotation matrix -> rotation vector (rad), angle in [0, pi]."""
-    R = np.asarray(R, dtype=float)
-    c = np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)
-    th = float(np.arccos(c))
-    if th < 1e-9:
-        return np.zeros(3)
-    if np.pi - th < 1e-6:
-        # axis from the symmetric part: R = 2 k k^T - I
-        M = (R + np.eye(3)) / 2.0
-        i = int(np.argmax(np.diag(M)))
-        k = M[:, i] / np.sqrt(M[i, i])
-        return k * th
-    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    return w / (2.0 * np.sin(th)) * th
-
-
 def pose_error(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:
     """(position error m, rotation error rad) between two ``(4, 4)`` poses."""
     dp = float(np.linalg.norm(T_a[:3, 3] - T_b[:3, 3]))
-    dr = float(np.linalg.norm(matrix_to_rotvec(T_a[:3, :3].T @ T_b[:3, :3])))
+    dr = float(Rotation.from_matrix(T_a[:3, :3].T @ T_b[:3, :3]).magnitude())
     return dp, dr
 
 
@@ -119,7 +92,9 @@ def rigid_inverse(T: np.ndarray) -> np.ndarray:
     return out
 
 
-def _wrap(x):
+def wrap_joint(x):
+    """Joint angle(s) (rad, scalar or array) wrapped to [-pi, pi): the convention of the
+    analytic solutions before they are mapped onto the joint limits."""
     return (np.asarray(x) + np.pi) % (2 * np.pi) - np.pi
 
 
@@ -175,7 +150,7 @@ def ik_all(T_target: np.ndarray, dh: DH = UR5E, q6_default: float = 0.0,
                 T23 = dh_transform(th3, 0.0, a3, dh.alpha[2])
                 T34 = rigid_inverse(T12 @ T23) @ T14
                 th4 = np.arctan2(T34[1, 0], T34[0, 0])
-                q = _wrap(np.array([th1, th2, th3, th4, th5, th6]))
+                q = wrap_joint(np.array([th1, th2, th3, th4, th5, th6]))
                 if not verify or np.max(np.abs(fk(q, dh)[:3, :] - T[:3, :])) < IK_RESIDUAL_TOL:
                     sols.append(q)
     if not sols and not elbow_reachable:
@@ -191,8 +166,8 @@ def branch_of(q, dh: DH = UR5E) -> tuple[int, int, int]:
     T = fk(q, dh)
     p5 = T[:3, 3] - dh.d[5] * T[:3, 2]
     psi = np.arctan2(p5[1], p5[0])
-    shoulder = 1 if float(_wrap(q[0] - psi - np.pi / 2)) >= 0.0 else -1
-    elbow = 1 if float(_wrap(q[2])) >= 0.0 else -1
+    shoulder = 1 if float(wrap_joint(q[0] - psi - np.pi / 2)) >= 0.0 else -1
+    elbow = 1 if float(wrap_joint(q[2])) >= 0.0 else -1
     wrist = 1 if np.sin(q[4]) >= 0.0 else -1
     return shoulder, elbow, wrist
 
@@ -223,10 +198,10 @@ def ik(T_target: np.ndarray, seed, dh: DH = UR5E, T_flange_tool: np.ndarray | No
     sols = ik_all(T, dh, q6_default=float(seed[5]), verify=False)
     best, best_d = None, np.inf
     if sols:
-        Q = seed + _wrap(np.array(sols) - seed)
+        Q = seed + wrap_joint(np.array(sols) - seed)
         if yaw_turn is not None:
             want6 = seed[5] + (Q[:, 0] - seed[0]) - float(yaw_turn)
-            Q[:, 5] = want6 + _wrap(Q[:, 5] - want6)
+            Q[:, 5] = want6 + wrap_joint(Q[:, 5] - want6)
         # bring into the limits by whole turns when the nearest copy lies outside
         Q = np.where(Q > dh.upper + 1e-12, Q - 2 * np.pi, Q)
         Q = np.where(Q < dh.lower - 1e-12, Q + 2 * np.pi, Q)

@@ -19,7 +19,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from planning.arm.kinematics import DH, UR5E, WRIST_SINGULAR_EPS, rigid_inverse
+from planning.arm.kinematics import DH, UR5E, WRIST_SINGULAR_EPS, rigid_inverse, wrap_joint
 
 #: Largest residual (m, and rotation-matrix entries) of a solution in :func:`follow_path`.
 PATH_RESIDUAL_TOL = 1e-6
@@ -121,17 +121,13 @@ def ik_candidates(T_flange, dh: DH = UR5E) -> np.ndarray:
     th4 = np.arctan2(T34[:, 1, 0], T34[:, 0, 0])
     q = np.stack([np.repeat(th1.ravel(), 2), th2, th3, th4, np.repeat(th5.ravel(), 2),
                   np.repeat(th6.ravel(), 2)], axis=1)
-    return ((q + np.pi) % (2 * np.pi) - np.pi).reshape(len(T), 8, 6)
-
-
-def _wrap(x: np.ndarray) -> np.ndarray:
-    return (x + np.pi) % (2 * np.pi) - np.pi
+    return wrap_joint(q).reshape(len(T), 8, 6)
 
 
 def _distances(C: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Max-norm of the wrapped differences of candidates ``(..., 8, 6)`` to ``q``
     ``(..., 1, 6)`` or ``(6,)``: ``(..., 8)``, infinite for a missing branch."""
-    d = np.max(np.abs(_wrap(C - q)), axis=-1)
+    d = np.max(np.abs(wrap_joint(C - q)), axis=-1)
     return np.where(np.isnan(d), np.inf, d)
 
 
@@ -142,7 +138,7 @@ def _keep_branch(C: np.ndarray, q0: np.ndarray) -> np.ndarray | None:
     branch = C[:, j]
     if np.isnan(branch).any():
         return None
-    path = q0 + np.cumsum(_wrap(np.diff(np.vstack([q0, branch]), axis=0)), axis=0)
+    path = q0 + np.cumsum(wrap_joint(np.diff(np.vstack([q0, branch]), axis=0)), axis=0)
     previous = np.vstack([q0, path[:-1]])
     if np.any(np.argmin(_distances(C, previous[:, None, :]), axis=1) != j):
         return None
@@ -159,7 +155,7 @@ def _step_by_step(C: np.ndarray, q0: np.ndarray) -> np.ndarray | None:
         j = int(np.argmin(dist))
         if not np.isfinite(dist[j]):
             return None
-        q = path[k] = q + _wrap(C[k, j] - q)
+        q = path[k] = q + wrap_joint(C[k, j] - q)
     return path
 
 

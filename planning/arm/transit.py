@@ -18,6 +18,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from planning.geometry import wrap_angle
 from planning.case import Workspace
 from planning.cell_layout import workspace_azimuth
 from planning.arm.kinematics import ik, tool_down_pose
@@ -34,7 +35,7 @@ def home_seed(workspace: Workspace) -> np.ndarray:
     """``(6,)`` IK seed (rad) for home over ``workspace``: the paper's home posture with
     the shoulder pan turned by the workspace's azimuth."""
     q = np.array(PAPER_HOME_SEED, dtype=float)
-    q[0] += float(np.angle(np.exp(1j * (workspace_azimuth(workspace) - PAPER_AZIMUTH))))
+    q[0] += wrap_angle(workspace_azimuth(workspace) - PAPER_AZIMUTH)
     return q
 
 

@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from perception.frame import D455_848x480, Frame, Intrinsics
+from planning.geometry import wrap_angle
 from planning.actions import Action
 from planning.case import PICK_PLACE, Case
 from planning.cost import RobotTimeModel
@@ -640,7 +641,7 @@ class SimRobot:
         more than ``DISTURB_TOL`` / ``DISTURB_YAW_TOL`` since the action began."""
         now = self.scene.poses()
         d_xy = np.hypot(*(now[:, :2] - self._before[:, :2]).T)
-        d_yaw = np.abs(np.angle(np.exp(1j * (now[:, 2] - self._before[:, 2]))))
+        d_yaw = np.abs(wrap_angle(now[:, 2] - self._before[:, 2]))
         for k in np.flatnonzero((d_xy > DISTURB_TOL) | (d_yaw > DISTURB_YAW_TOL)):
             if k != acted:
                 raise UnexpectedCollisionError(

@@ -14,13 +14,15 @@ from pathlib import Path
 
 import numpy as np
 
+from planning.case_io import load_case, resolve_case
+from planning.geometry import wrap_angle
+from planning.planners import PlannerOptions, run_planner
+from robot.errors import RobotFault
+from robot.sim.backend import SimRobot
+
 
 def measure_case(case, planner: str = "astar", seed: int = 0) -> dict:
     """Plan ``case`` and execute the plan in a fresh :class:`SimRobot`; a dict of numbers."""
-    from planning.planners import PlannerOptions, run_planner
-    from robot.errors import RobotFault
-    from robot.sim.backend import SimRobot
-
     plan = run_planner(planner, case, PlannerOptions(seed=seed))
     out = {"case": case.name, "actions": len(plan.actions), "fault": None}
     with SimRobot(case, seed=seed) as robot:
@@ -39,7 +41,7 @@ def measure_case(case, planner: str = "astar", seed: int = 0) -> dict:
             walls.append(time.perf_counter() - t)
             d = res.poses_after[action.obj] - action.to_pose
             errs.append((float(np.hypot(d[0], d[1])) * 1000.0,
-                         float(abs(np.degrees(np.angle(np.exp(1j * d[2])))))))
+                         abs(np.degrees(wrap_angle(d[2])))))
         errs = np.array(errs)
         out.update(solved=bool(case.is_solved(robot.true_poses())),
                    max_err_mm=float(errs[:, 0].max()), max_err_deg=float(errs[:, 1].max()),
@@ -49,8 +51,6 @@ def measure_case(case, planner: str = "astar", seed: int = 0) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from planning.case_io import load_case, resolve_case
-
     ap = argparse.ArgumentParser(prog="python -m robot.sim.measure", description=__doc__.split("\n")[0])
     ap.add_argument("cases", nargs="*", default=["demo"])
     ap.add_argument("--planner", default="astar")

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 import shapely
 from shapely.geometry import Polygon
 
@@ -60,11 +61,6 @@ class ObjectBody:
     body: int
     com_offset: np.ndarray
     mass: float
-
-
-def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
-    """PyBullet quaternion ``(x, y, z, w)`` of a rotation by ``yaw`` (rad) about z."""
-    return (0.0, 0.0, float(np.sin(yaw / 2)), float(np.cos(yaw / 2)))
 
 
 def ccw(polygon) -> np.ndarray:
@@ -175,7 +171,7 @@ def _box(client, spec, density, rgba):
     h = float(spec.height)
     com = np.array([centre[0], centre[1], h / 2])
     half = [length / 2, width / 2, h / 2]
-    q = yaw_quaternion(yaw)
+    q = Rotation.from_euler("z", yaw).as_quat().tolist()
     col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, collisionFrameOrientation=q)
     vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, visualFrameOrientation=q,
                               rgbaColor=list(rgba))

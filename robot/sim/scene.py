@@ -17,9 +17,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from planning.case import Case, ObjectSpec, Workspace
-from robot.sim.object_models import create_object_body, yaw_quaternion
+from robot.sim.object_models import create_object_body
 
 #: Table top size (m) and thickness (m); the top is centred on the workspace.
 TABLE_SIZE = (1.5, 1.2)
@@ -139,7 +140,7 @@ class Scene:
         c, s = np.cos(yaw), np.sin(yaw)
         off = self.objects[i].com_offset
         pos = [x + c * off[0] - s * off[1], y + s * off[0] + c * off[1], self.table_z + off[2]]
-        return pos, yaw_quaternion(yaw)
+        return pos, Rotation.from_euler("z", yaw).as_quat().tolist()
 
     def set_poses(self, poses) -> None:
         """Place every object at ``poses`` ``(n, 3)`` on the table, at rest."""

@@ -8,6 +8,7 @@ metres, forces in newtons.
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from robot.errors import ObjectDroppedError, SuctionMissError
 
@@ -56,7 +57,7 @@ class Suction:
             raise SuctionMissError("no object under the suction cup", obj=name)
         T_tool = self.arm.tool_transform()
         T_tool_obj = np.linalg.inv(T_tool) @ self._body_T(body)
-        q = quat_from_matrix(T_tool_obj[:3, :3])
+        q = Rotation.from_matrix(T_tool_obj[:3, :3]).as_quat().tolist()
         p = self.client
         self.constraint = p.createConstraint(
             self.arm.body, self.arm.tool_link, body, -1, p.JOINT_FIXED, [0, 0, 0],
@@ -88,22 +89,3 @@ class Suction:
         self.constraint = None
         self.held = None
         self._T_tool_obj = None
-
-
-def quat_from_matrix(R: np.ndarray) -> list[float]:
-    """PyBullet quaternion ``[x, y, z, w]`` of a ``(3, 3)`` rotation matrix."""
-    R = np.asarray(R, dtype=float)
-    tr = np.trace(R)
-    if tr > 0:
-        s = np.sqrt(tr + 1.0) * 2
-        w, x, y, z = 0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s
-    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
-        s = np.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2]) * 2
-        w, x, y, z = (R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s
-    elif R[1, 1] > R[2, 2]:
-        s = np.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2]) * 2
-        w, x, y, z = (R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s
-    else:
-        s = np.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1]) * 2
-        w, x, y, z = (R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s
-    return [float(x), float(y), float(z), float(w)]

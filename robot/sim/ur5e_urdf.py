@@ -29,7 +29,7 @@ import re
 import tempfile
 from pathlib import Path
 
-import numpy as np
+from scipy.spatial.transform import Rotation
 
 from planning.arm.mounts import CUP_RADIUS, TOOL_LENGTH, T_flange_camera
 
@@ -84,14 +84,6 @@ def _shape(geometry: str, xyz, rpy, color: str) -> str:
             f'</visual><collision>{origin}<geometry>{geometry}</geometry></collision>')
 
 
-def _rpy(R: np.ndarray) -> tuple[float, float, float]:
-    """URDF roll-pitch-yaw (fixed axes x, y, z) of the rotation ``R`` ``(3, 3)``."""
-    pitch = math.asin(-max(-1.0, min(1.0, float(R[2, 0]))))
-    roll = math.atan2(float(R[2, 1]), float(R[2, 2]))
-    yaw = math.atan2(float(R[1, 0]), float(R[0, 0]))
-    return roll, pitch, yaw
-
-
 def tool_links(cup_radius: float = CUP_RADIUS) -> str:
     """URDF text of the camera housing, the cup (``cup_radius``, m) and the TCP, fixed
     under ``tool0``."""
@@ -102,7 +94,7 @@ def tool_links(cup_radius: float = CUP_RADIUS) -> str:
     cylinder = f'<cylinder radius="{cup_radius:.6f}" length="{TOOL_LENGTH}"/>'
     parts = [
         f'<link name="{CAMERA_LINK}">{_inertial(0.37, 0.1)}'
-        f'{_shape(box, centre, _rpy(T_cam[:3, :3]), _CAMERA_COLOR)}</link>',
+        f'{_shape(box, centre, Rotation.from_matrix(T_cam[:3, :3]).as_euler("xyz"), _CAMERA_COLOR)}</link>',
         f'<joint name="camera_fixed" type="fixed"><parent link="{FLANGE_LINK}"/>'
         f'<child link="{CAMERA_LINK}"/><origin xyz="0 0 0" rpy="0 0 0"/></joint>',
         f'<link name="{CUP_LINK}">{_inertial(0.05, TOOL_LENGTH)}'

@@ -36,10 +36,10 @@ from robot.errors import ConnectionLostError, RobotFault
 from planning.cell_layout import OBSERVE_CAMERA_HEIGHT
 from robot.cell_poses import home_pose, observe_height_of, observe_pose
 from robot.interface import CameraSource, ExecutionResult
-from planning.arm.mounts import T_flange_camera
 from planning.arm.kinematics import fk, ik, tool_yaw
+from planning.arm.mounts import T_flange_camera, T_flange_tool
 from planning.arm.phases import plan_action
-from planning.arm.mounts import T_flange_tool
+from planning.geometry import wrap_angle
 from robot.ur.dashboard import DashboardClient
 from robot.ur.envelope import SafetyEnvelope, check_program
 from robot.ur.primary import ROBOT_MODE_RUNNING
@@ -255,7 +255,7 @@ class UR5eRobot:
         T_now = fk(q_now) @ self.T_flange_tcp
         if np.max(np.abs(T_now[:3, :] - T_goal[:3, :])) < AT_POSE_TOL:
             return 0.0
-        turn = float(np.angle(np.exp(1j * (tool_yaw(T_goal) - tool_yaw(T_now)))))
+        turn = wrap_angle(tool_yaw(T_goal) - tool_yaw(T_now))
         q_goal = ik(T_goal, q_now, T_flange_tool=self.T_flange_tcp, keep_branch=True,
                     yaw_turn=turn)
         if np.max(np.abs(q_goal - q_now)) < AT_JOINTS_TOL:

@@ -75,11 +75,12 @@ import re
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from planning.cost import trapezoid_time
 from planning.errors import SettingError
 from robot.errors import EnvelopeViolation, NoIKSolutionError
-from planning.arm.kinematics import UR5E, fk, ik, matrix_to_rotvec, rotvec_to_matrix
+from planning.arm.kinematics import UR5E, fk, ik
 from planning.arm.kinematics_batch import fk_frames, follow_path, jacobian
 
 #: URScript's ``movel`` defaults: tool acceleration (m/s^2) and speed (m/s).
@@ -174,7 +175,7 @@ class PoseLiteral:
     def matrix(self) -> np.ndarray:
         """``(4, 4)`` the pose as a transform."""
         T = np.eye(4)
-        T[:3, :3] = rotvec_to_matrix(self.values[3:])
+        T[:3, :3] = Rotation.from_rotvec(self.values[3:]).as_matrix()
         T[:3, 3] = self.values[:3]
         return T
 
@@ -354,7 +355,7 @@ def _line_poses(T0: np.ndarray, T1: np.ndarray, n: int) -> tuple[np.ndarray, np.
     (linear m, angular rad; base frame)."""
     s = np.linspace(0.0, 1.0, n)
     dp = T1[:3, 3] - T0[:3, 3]
-    w = matrix_to_rotvec(T0[:3, :3].T @ T1[:3, :3])          # tool frame
+    w = Rotation.from_matrix(T0[:3, :3].T @ T1[:3, :3]).as_rotvec()  # tool frame
     poses = np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
     poses[:, :3, :3] = T0[:3, :3] @ _turns(w, s)
     poses[:, :3, 3] = T0[:3, 3] + s[:, None] * dp
@@ -372,7 +373,7 @@ def line_path(where: _Where, q0: np.ndarray, T0: np.ndarray, T1: np.ndarray,
             joint limits.
     """
     distance = float(np.linalg.norm(T1[:3, 3] - T0[:3, 3]))
-    turn = float(np.linalg.norm(matrix_to_rotvec(T0[:3, :3].T @ T1[:3, :3])))
+    turn = float(Rotation.from_matrix(T0[:3, :3].T @ T1[:3, :3]).magnitude())
     n = max(MIN_LINE_SAMPLES, math.ceil(distance / LINE_SAMPLE_DISTANCE) + 1,
             math.ceil(turn / LINE_SAMPLE_TURN) + 1)
     for _ in range(2):
@@ -525,7 +526,7 @@ class _Program:
             raise where.fault("not checkable: movel to a joint vector (send a pose)")
         T0, T1 = fk(self.q, T_flange_tool=self.tcp), m.target.matrix()
         distance = float(np.linalg.norm(T1[:3, 3] - T0[:3, 3]))
-        turn = float(np.linalg.norm(matrix_to_rotvec(T0[:3, :3].T @ T1[:3, :3])))
+        turn = float(Rotation.from_matrix(T0[:3, :3].T @ T1[:3, :3]).magnitude())
         if m.t == 0.0 and distance <= MOTION_EPS and turn > MOTION_EPS:
             raise where.fault("not checkable: an untimed movel that only turns the tool")
         timing = timed(m.t) if m.t > 0.0 else by_limits(distance, m.v, m.a)

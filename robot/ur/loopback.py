@@ -45,10 +45,11 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from planning.cost import trapezoid_time
 from robot.errors import NoIKSolutionError
-from planning.arm.kinematics import fk, ik, matrix_to_rotvec, rotvec_to_matrix
+from planning.arm.kinematics import fk, ik
 from robot.ur import primary, realtime
 
 #: A UR5e configuration with the tool pointing down over the table (rad).
@@ -104,7 +105,7 @@ class ControllerState:
     def tcp_pose(self) -> np.ndarray:
         """``(6,)`` TCP pose: position (m) and rotation vector (rad)."""
         T = self.tcp_matrix()
-        return np.concatenate([T[:3, 3], matrix_to_rotvec(T[:3, :3])])
+        return np.concatenate([T[:3, 3], Rotation.from_matrix(T[:3, :3]).as_rotvec()])
 
 
 @dataclass
@@ -354,7 +355,7 @@ class LoopbackController:
                                        motor_temperature=np.full(6, 30.0),
                                        joint_mode=np.full(6, 253))
             cart = primary.CartesianInfo(s.tcp_pose(), np.concatenate(
-                [s.T_flange_tcp[:3, 3], matrix_to_rotvec(s.T_flange_tcp[:3, :3])]))
+                [s.T_flange_tcp[:3, 3], Rotation.from_matrix(s.T_flange_tcp[:3, :3]).as_rotvec()]))
             board = primary.MasterboardData(0, s.standard_outputs, s.safety_mode)
         return primary.encode_robot_state(primary.RobotState(
             robot_mode=mode, joints=joints, cartesian=cart, masterboard=board))
@@ -596,7 +597,7 @@ class LoopbackController:
 def _pose_matrix(pose) -> np.ndarray:
     v = np.asarray(pose, dtype=float).reshape(6)
     T = np.eye(4)
-    T[:3, :3] = rotvec_to_matrix(v[3:])
+    T[:3, :3] = Rotation.from_rotvec(v[3:]).as_matrix()
     T[:3, 3] = v[:3]
     return T
 

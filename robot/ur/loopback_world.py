@@ -41,6 +41,7 @@ from robot.fault_models import nudged_pose
 from robot.interface import ExecutionResult
 from planning.arm.kinematics import tool_yaw
 from planning.arm.phases import SEAL_GAP
+from planning.geometry import wrap_angle
 from robot.ur.backend import UR5eRobot
 from robot.ur.envelope import SafetyEnvelope
 from robot.ur.loopback import LoopbackController
@@ -106,7 +107,7 @@ class LoopbackWorld:
             c, s = np.cos(d), np.sin(d)
             rel = pose0[:2] - tcp0[:2]
             xy = T_base_tcp[:2, 3] + np.array([c * rel[0] - s * rel[1], s * rel[0] + c * rel[1]])
-            self.poses[self.held] = (xy[0], xy[1], np.angle(np.exp(1j * (pose0[2] + d))))
+            self.poses[self.held] = (xy[0], xy[1], wrap_angle(pose0[2] + d))
 
 
     def nudge(self, rng: np.random.Generator) -> dict:

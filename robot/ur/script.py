@@ -20,9 +20,10 @@ import re
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from robot.errors import NoIKSolutionError
-from planning.arm.kinematics import fk, ik, matrix_to_rotvec, tool_down_pose, tool_yaw
+from planning.arm.kinematics import fk, ik, tool_down_pose, tool_yaw
 from planning.arm.kinematics_batch import follow_path
 from planning.arm.tool_motion import ToolWaypoint
 from planning.arm.phases import ATTACH, MOVE, RELEASE, PhasePlan
@@ -57,7 +58,7 @@ class SuctionIO:
 
 def urscript_pose(T: np.ndarray) -> str:
     """``p[x, y, z, rx, ry, rz]`` of a ``(4, 4)`` pose (m, rotation vector rad)."""
-    values = [*T[:3, 3], *matrix_to_rotvec(T[:3, :3])]
+    values = [*T[:3, 3], *Rotation.from_matrix(T[:3, :3]).as_rotvec()]
     return "p[" + ", ".join(f"{v:.{POSE_DECIMALS}f}" for v in values) + "]"
 
 

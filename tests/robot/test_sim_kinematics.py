@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from robot.errors import NoIKSolutionError, OutOfReachError
 from planning.arm import kinematics as K
@@ -25,16 +26,8 @@ TCP_POSE = [-0.14397, -0.43562, 0.20203, -0.00122, 3.11628, 0.03889]
 def test_fk_matches_the_controller_test_vector():
     T = K.fk(Q_ACTUAL)
     assert np.allclose(T[:3, 3], TCP_POSE[:3], atol=FK_FIXTURE_TOL)
-    R_ref = K.rotvec_to_matrix(TCP_POSE[3:])
-    assert np.linalg.norm(K.matrix_to_rotvec(R_ref.T @ T[:3, :3])) < FK_FIXTURE_TOL
-
-
-def test_rotvec_round_trip():
-    rng = np.random.default_rng(3)
-    for _ in range(50):
-        rv = rng.normal(size=3)
-        rv *= rng.uniform(0.0, np.pi - 1e-3) / np.linalg.norm(rv)
-        assert np.allclose(K.matrix_to_rotvec(K.rotvec_to_matrix(rv)), rv, atol=1e-9)
+    R_ref = Rotation.from_rotvec(TCP_POSE[3:]).as_matrix()
+    assert Rotation.from_matrix(R_ref.T @ T[:3, :3]).magnitude() < FK_FIXTURE_TOL
 
 
 def test_ik_fk_round_trip_on_random_configurations():

@@ -11,6 +11,7 @@ import re
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -25,8 +26,6 @@ from planning.arm.kinematics import (
     fk,
     ik,
     ik_all,
-    matrix_to_rotvec,
-    rotvec_to_matrix,
     tool_down_pose,
 )
 from planning.arm.kinematics_batch import fk_frames, follow_path, ik_candidates, jacobian
@@ -413,7 +412,7 @@ def _numbers(text: str) -> np.ndarray:
 
 def _matrix(pose: np.ndarray) -> np.ndarray:
     T = np.eye(4)
-    T[:3, :3] = rotvec_to_matrix(pose[3:])
+    T[:3, :3] = Rotation.from_rotvec(pose[3:]).as_matrix()
     T[:3, 3] = pose[:3]
     return T
 
@@ -421,9 +420,9 @@ def _matrix(pose: np.ndarray) -> np.ndarray:
 def _line_joints(T0, T1, q0, tcp, n=_SAMPLES) -> np.ndarray:
     """Joints at ``n`` points of the straight line from ``T0`` to ``T1`` (the rotation
     about one axis), each the analytic solution nearest to the previous one."""
-    w = matrix_to_rotvec(T0[:3, :3].T @ T1[:3, :3])
+    w = Rotation.from_matrix(T0[:3, :3].T @ T1[:3, :3]).as_rotvec()
     s = np.linspace(0, 1, n)
-    poses = np.stack([np.block([[T0[:3, :3] @ rotvec_to_matrix(si * w),
+    poses = np.stack([np.block([[T0[:3, :3] @ Rotation.from_rotvec(si * w).as_matrix(),
                                  (T0[:3, 3] + si * (T1[:3, 3] - T0[:3, 3]))[:, None]],
                                 [np.zeros((1, 3)), np.ones((1, 1))]]) for si in s])
     C = ik_candidates(poses @ np.linalg.inv(tcp))
