@@ -56,7 +56,7 @@ from planning.case import PAPER_WORKSPACE
 from planning.cell_layout import OBSERVE_CAMERA_HEIGHT
 from planning.cost import RobotTimeModel
 from planning.errors import BadInputError
-from planning.input_numbers import is_finite
+from planning.input_numbers import NON_NEGATIVE, integer_problem, is_finite_number, number_problem
 from robot.sim.depth_camera_noise import DepthCameraNoise
 from robot.suction_model import SuctionModel
 from robot.ur.envelope import SafetyEnvelope
@@ -131,6 +131,10 @@ def _short(value: Any, limit: int = 40) -> str:
     return text if len(text) <= limit else text[:limit] + "..."
 
 
+#: The reason a float field's value is refused (any problem: a template of ``value``).
+_NON_NEGATIVE = "expected a non-negative number, got {value!r}"
+
+
 def _coerce(value: Any, default: Any, source: str, name: str, type_hint: str = "") -> Any:
     """``value`` checked against the field's default (its type) or, for optional fields
     (default ``None``), the annotation ``type_hint``; errors name ``source`` and ``name``.
@@ -142,40 +146,36 @@ def _coerce(value: Any, default: Any, source: str, name: str, type_hint: str = "
             raise BadInputError(f"expected true or false, got {value!r}", source=source, field=name)
         return value
     if isinstance(default, int):
-        if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < INT_LIMIT:
+        if integer_problem(value, low=0, below=INT_LIMIT) is not None:
             raise BadInputError(f"expected an integer from 0 to {INT_LIMIT - 1}, got "
                                 f"{_short(value)}", source=source, field=name)
         return value
     if isinstance(default, float):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                or not is_finite(value) or value < 0:
-            raise BadInputError(f"expected a non-negative number, got {value!r}", source=source,
-                                field=name)
+        problem = number_problem(value, NON_NEGATIVE, not_a_number=_NON_NEGATIVE,
+                                 wrong_sign=_NON_NEGATIVE)
+        if problem is not None:
+            raise BadInputError(problem, source=source, field=name)
         return float(value)
     if isinstance(default, tuple):
         if not isinstance(value, list) or len(value) != len(default):
             raise BadInputError(f"expected a list of {len(default)} numbers, got {value!r}",
                                 source=source, field=name)
-        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and is_finite(v)
-                   for v in value):
+        if not all(is_finite_number(v) for v in value):
             raise BadInputError(f"expected finite numbers, got {value!r}", source=source,
                                 field=name)
         return tuple(float(v) for v in value)
     if default is None and "tuple" in type_hint:
         # optional coordinates (cell.home, robot_time.home)
-        numbers = isinstance(value, list) and value and all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) and is_finite(v)
-            for v in value)
-        if not numbers:
+        if not isinstance(value, list) or not value or not all(is_finite_number(v)
+                                                                for v in value):
             raise BadInputError(f"expected a list of finite numbers, got {value!r}",
                                 source=source, field=name)
         return tuple(float(v) for v in value)
     if default is None and "float" in type_hint:
         # optional numbers of any sign (cell.home_yaw_deg)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                or not is_finite(value):
-            raise BadInputError(f"expected a finite number, got {value!r}", source=source,
-                                field=name)
+        problem = number_problem(value)
+        if problem is not None:
+            raise BadInputError(problem, source=source, field=name)
         return float(value)
     if default is None:
         # optional strings without a default (paths, the controller's address)

@@ -8,7 +8,6 @@ and dataset image pairs (:mod:`perception.dataset_frames`). Every rejection is a
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +16,7 @@ import numpy as np
 
 from perception.errors import FrameFormatError
 from perception.frame import Intrinsics
+from planning.input_numbers import POSITIVE, number_problem
 
 
 def read_json_object(path: Path) -> dict:
@@ -36,16 +36,12 @@ def read_json_object(path: Path) -> dict:
 
 
 def check_number(value: Any, src: str, fld: str, positive: bool = False) -> float:
-    """``value`` as a float when it is a finite number (and positive if asked); else a
+    """``value`` as a float when it is a finite number (and positive if asked:
+    :func:`planning.input_numbers.number_problem` with its default messages); else a
     :class:`FrameFormatError` naming ``src`` and ``fld``."""
-    try:
-        finite = isinstance(value, (int, float)) and math.isfinite(float(value))
-    except OverflowError:  # an integer beyond the range of a float
-        finite = False
-    if isinstance(value, bool) or not finite:
-        raise FrameFormatError(f"expected a finite number, got {value!r}", source=src, field=fld)
-    if positive and value <= 0:
-        raise FrameFormatError(f"must be positive, got {value!r}", source=src, field=fld)
+    problem = number_problem(value, POSITIVE if positive else None)
+    if problem is not None:
+        raise FrameFormatError(problem, source=src, field=fld)
     return float(value)
 
 

@@ -42,6 +42,7 @@ from perception.errors import FrameFormatError
 from perception.dataset_frames import is_image_pair, load_image_pair
 from perception.frame import Frame, Intrinsics
 from perception.frame_files import check_number, read_color_depth, read_json_object
+from planning.input_numbers import is_finite_number
 
 FORMAT = "remp-frame/1"
 COLOR_FILE = "color.png"
@@ -137,14 +138,14 @@ def _intrinsics(data: dict, src: str) -> Intrinsics:
 
 
 def _pose_matrix(raw: Any, src: str) -> np.ndarray:
+    # numpy alone would also take "1" and true as numbers
     numbers = isinstance(raw, list) and all(
-        isinstance(row, list) and all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                                      for v in row) for row in raw)
-    try:  # numpy alone would also take "1" and true as numbers
+        isinstance(row, list) and all(is_finite_number(v) for v in row) for row in raw)
+    try:
         T = np.array(raw, dtype=float) if numbers else None
-    except (TypeError, ValueError, OverflowError):
+    except ValueError:  # rows of different lengths
         T = None
-    if T is None or T.shape != (4, 4) or not np.all(np.isfinite(T)):
+    if T is None or T.shape != (4, 4):
         raise FrameFormatError("expected a 4 x 4 matrix of finite numbers", source=src,
                                field="T_base_camera")
     R = T[:3, :3]

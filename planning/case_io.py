@@ -6,7 +6,6 @@ one line naming the file, the object and the field (``case-format.md``).
 from __future__ import annotations
 
 import ast
-import math
 import re
 from importlib import resources
 from pathlib import Path
@@ -20,6 +19,7 @@ from planning.case import (PAPER_WORKSPACE, PRIMITIVES, PICK_PLACE, PUSH, Case, 
 from planning.errors import CaseFormatError
 from planning.geometry import (inside_workspace, is_simple_polygon, overlap_matrix,
                                signed_area)
+from planning.input_numbers import POSITIVE, integer_problem, number_problem
 from planning.object_models import parse_model
 
 FORMAT = "remp-case/1"
@@ -43,15 +43,16 @@ class _Checker:
     def fail(self, reason: str, obj: str | None = None, field: str | None = None):
         raise CaseFormatError(reason, source=self.source, obj=obj, field=field)
 
-    def number(self, value: Any, obj: str | None, field: str) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            self.fail(f"expected a number, got {value!r}", obj, field)
-        try:
-            finite = math.isfinite(float(value))
-        except OverflowError:  # an integer beyond the range of a float
-            finite = False
-        if not finite:
-            self.fail(f"number is not finite: {value!r}", obj, field)
+    def number(self, value: Any, obj: str | None, field: str, sign: str | None = None,
+               wrong_sign: str = "must be positive, got {number}") -> float:
+        """``value`` as a float when it is a finite number of the asked ``sign``
+        (:func:`planning.input_numbers.number_problem`; ``wrong_sign`` is the template of
+        its reason); else the case error naming ``obj`` and ``field``."""
+        problem = number_problem(value, sign, not_a_number="expected a number, got {value!r}",
+                                 not_finite="number is not finite: {value!r}",
+                                 wrong_sign=wrong_sign)
+        if problem is not None:
+            self.fail(problem, obj, field)
         return float(value)
 
     def vector(self, value: Any, length: int, obj: str | None, field: str) -> list[float]:
@@ -158,10 +159,7 @@ def _tolerance(chk: _Checker, raw: Any) -> Tolerance:
     values = {}
     for key in ("position", "angle_deg"):
         if key in raw:
-            v = chk.number(raw[key], None, f"tolerance.{key}")
-            if v <= 0.0:
-                chk.fail(f"must be positive, got {v}", field=f"tolerance.{key}")
-            values[key] = v
+            values[key] = chk.number(raw[key], None, f"tolerance.{key}", POSITIVE)
     return Tolerance(**values)
 
 
@@ -193,12 +191,8 @@ def _object(chk: _Checker, raw: Any, index: int) -> tuple[ObjectSpec, list[float
     primitives = tuple(p for p in PRIMITIVES if p in prims)
 
     polygon = _polygon(chk, raw["polygon"], name)
-    height = chk.number(raw.get("height", 0.05), name, "height")
-    if height <= 0.0:
-        chk.fail(f"must be positive, got {height}", obj=name, field="height")
-    symmetry = raw.get("symmetry", 1)
-    if isinstance(symmetry, bool) or not isinstance(symmetry, int) or symmetry < 1:
-        chk.fail(f"must be a positive integer, got {symmetry!r}", obj=name, field="symmetry")
+    height = chk.number(raw.get("height", 0.05), name, "height", POSITIVE)
+    symmetry = _symmetry(chk, raw.get("symmetry", 1), name)
     color = raw.get("color")
     if color is not None:
         color = tuple(chk.vector(color, 3, name, "color"))
@@ -209,14 +203,21 @@ def _object(chk: _Checker, raw: Any, index: int) -> tuple[ObjectSpec, list[float
         model = parse_model(chk, raw["model"], name, polygon, height)
     mass = None
     if raw.get("mass") is not None:
-        mass = chk.number(raw["mass"], name, "mass")
-        if mass <= 0.0:
-            chk.fail(f"must be positive (kg), got {mass}", obj=name, field="mass")
+        mass = chk.number(raw["mass"], name, "mass", POSITIVE,
+                          wrong_sign="must be positive (kg), got {number}")
     start = chk.vector(raw["start"], 3, name, "start")
     goal = chk.vector(raw["goal"], 3, name, "goal")
     spec = ObjectSpec(name=name, primitives=primitives, polygon=polygon, height=height,
                       symmetry=symmetry, color=color, model=model, mass=mass)
     return spec, start, goal
+
+
+def _symmetry(chk: _Checker, raw: Any, name: str) -> int:
+    """The object's rotational symmetry order: an integer >= 1 (1: none)."""
+    problem = integer_problem(raw, low=1, problem="must be a positive integer, got {value!r}")
+    if problem is not None:
+        chk.fail(problem, obj=name, field="symmetry")
+    return raw
 
 
 def _polygon(chk: _Checker, raw: Any, name: str) -> np.ndarray:

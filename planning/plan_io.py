@@ -12,7 +12,7 @@ from planning.actions import Action
 from planning.case import PICK_PLACE, PRIMITIVES, Case
 from planning.cost import RobotTimeModel, action_cost
 from planning.errors import PlanFormatError
-from planning.input_numbers import is_finite
+from planning.input_numbers import is_finite_number, number_problem
 
 FORMAT = "remp-plan/1"
 
@@ -106,8 +106,7 @@ def _fail(source: str, reason: str, index: int | None = None, obj: str | None = 
 
 def _pose_field(value: Any, source: str, index: int, obj: str, name: str) -> np.ndarray:
     if (not isinstance(value, (list, tuple)) or len(value) != 3
-            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
-            or not all(is_finite(v) for v in value)):
+            or not all(is_finite_number(v) for v in value)):
         _fail(source, f"expected a pose [x, y, yaw] of 3 finite numbers, got {value!r}",
               index, obj, name)
     return np.asarray(value, dtype=float)
@@ -138,10 +137,9 @@ def actions_from_dict(doc: Any, case: Case, source: str = "<plan>") -> list[Acti
         if name not in case.names:
             _fail(source, f"no object {name!r} in case {case.name}", k, None, "object")
         obj = case.index(name)
-        cost = entry.get("cost", 0.0)
-        if isinstance(cost, bool) or not isinstance(cost, (int, float)) \
-                or not is_finite(cost):
-            _fail(source, f"expected a finite number, got {cost!r}", k, name, "cost")
+        problem = number_problem(entry.get("cost", 0.0))   # checked, not used
+        if problem is not None:
+            _fail(source, problem, k, name, "cost")
         if kind == PICK_PLACE:
             src = _pose_field(entry.get("from"), source, k, name, "from")
             dst = _pose_field(entry.get("to"), source, k, name, "to")

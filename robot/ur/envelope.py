@@ -79,6 +79,7 @@ from scipy.spatial.transform import Rotation
 
 from planning.cost import trapezoid_time
 from planning.errors import SettingError
+from planning.input_numbers import finite_number, is_finite
 from robot.errors import EnvelopeViolation, NoIKSolutionError
 from planning.arm.kinematics import UR5E, fk, ik
 from planning.arm.kinematics_batch import fk_frames, follow_path, jacobian
@@ -156,12 +157,12 @@ class SafetyEnvelope:
                 raise EnvelopeSettingError("box", f"{_BOX_NAMES[2 * axis]} {lo} must be below "
                                                   f"{_BOX_NAMES[2 * axis + 1]} {hi}")
         object.__setattr__(self, "box", box)
-        if not (math.isfinite(self.min_tool_height) and self.min_tool_height >= 0.0):
+        if not (is_finite(self.min_tool_height) and self.min_tool_height >= 0.0):
             raise EnvelopeSettingError("min_tool_height", f"expected a number >= 0, got "
                                                           f"{self.min_tool_height!r}")
         for name in ("max_tool_speed", "max_tool_accel", "max_joint_speed"):
             value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
+            if not (is_finite(value) and value > 0.0):
                 raise EnvelopeSettingError(name, f"expected a number > 0, got {value!r}")
 
 
@@ -219,14 +220,8 @@ def _literal(node: ast.AST):
         values = ast.literal_eval(node.args[0]) if len(node.args) == 1 else None
         if not isinstance(values, list) or len(values) != 6:
             raise ValueError("a pose needs 6 numbers")
-        return PoseLiteral(tuple(_number(v) for v in values))
+        return PoseLiteral(tuple(finite_number(v) for v in values))
     return ast.literal_eval(node)
-
-
-def _number(value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"expected a finite number, got {value!r}")
-    return float(value)
 
 
 def _statement(where: _Where, code: str) -> Statement:
@@ -475,7 +470,7 @@ def _motion_args(where: _Where, stmt: Statement, defaults: tuple[float, float]) 
     if "target" not in values:
         raise where.fault(f"not checkable: {stmt.fn} without a target")
     try:
-        a, v, t, r = (_number(values.get(k, d)) for k, d in
+        a, v, t, r = (finite_number(values.get(k, d)) for k, d in
                       zip(_MOTION_PARAMS, (defaults[0], defaults[1], 0.0, 0.0)))
     except ValueError as exc:
         raise where.fault(f"not checkable: {exc}") from None
@@ -539,7 +534,7 @@ class _Program:
             q1 = self._solve(where, m.target.matrix())
         else:
             try:
-                q1 = np.array([_number(v) for v in m.target], dtype=float)
+                q1 = np.array([finite_number(v) for v in m.target], dtype=float)
             except (TypeError, ValueError):
                 q1 = np.zeros(0)
             if q1.shape != (6,):
@@ -556,7 +551,8 @@ class _Program:
 
     def sleep(self, where: _Where, stmt: Statement) -> None:
         try:
-            seconds = _number(stmt.args[0]) if len(stmt.args) == 1 and not stmt.kwargs else -1.0
+            seconds = finite_number(stmt.args[0]) if len(stmt.args) == 1 and not stmt.kwargs \
+                else -1.0
         except ValueError:
             seconds = -1.0
         if seconds < 0.0:
