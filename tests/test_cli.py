@@ -279,14 +279,28 @@ def test_calibrate_in_simulation_writes_the_mount(tmp_path, capsys):
     assert T.shape == (4, 4) and mm < 3.0 and deg < 0.5
     assert doc["error_vs_true_mount"]["mm"] == pytest.approx(mm, abs=1e-3)
     assert len(doc["views"]["used"]) + len(doc["views"]["rejected"]) == 8
-    # the UR5e backend takes the written mount through its settings
+    # the application reads the written mount (ur5e.calibration) and hands it to the UR5e
+    # backend, which reads no calibration file itself
+    import argparse
+
+    from app.config import load_config
+    from app.options import camera_options
     from planning.case_io import resolve_case
     from robot.ur.backend import UR5eRobot
     from robot.ur.settings import UR5eSettings
 
-    robot = UR5eRobot(resolve_case("demo"), settings=UR5eSettings(host="127.0.0.1",
-                                                                  calibration=str(out)))
+    config_path = tmp_path / "cell.yaml"
+    config_path.write_text(yaml.safe_dump({"ur5e": {"host": "127.0.0.1",
+                                                    "calibration": str(out)}}))
+    config = load_config(str(config_path))
+    options = camera_options(argparse.Namespace(robot="ur5e", camera=None), config)
+    np.testing.assert_allclose(options["camera_mount"], T, atol=1e-9)
+    robot = UR5eRobot(resolve_case("demo"), settings=config.ur5e,
+                      T_flange_cam=options["camera_mount"])
     np.testing.assert_allclose(robot.T_flange_cam, T, atol=1e-9)
+    nominal = UR5eRobot(resolve_case("demo"), settings=UR5eSettings(host="127.0.0.1",
+                                                                    calibration=str(out)))
+    np.testing.assert_allclose(nominal.T_flange_cam, T_flange_camera(), atol=0.0)
     capsys.readouterr()
     assert main(["calibrate", "--robot", "ur5e"]) == 2
     assert main(["calibrate", "--views", "4", "--board-centre", "2", "2",
