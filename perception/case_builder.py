@@ -256,62 +256,21 @@ def build_case(start_frame: Frame, goal_frame: Frame, *, name: str = "from_frame
     starts = start_source or start_frame.name
     goals = goal_source or goal_frame.name
     above = cfg.push_only_above if push_only_above is None else float(push_only_above)
-    if (start_frame.T_base_camera is None) != (goal_frame.T_base_camera is None):
-        raise CaseBuildError("one frame has a camera pose and the other has not",
-                             source=f"{starts} / {goals}", field="T_base_camera")
-    seg_ws = None
-    if start_frame.T_base_camera is not None:
-        seg_ws = tuple(workspace) if workspace is not None else PAPER_WORKSPACE
-    from perception.segmenters import FootprintSegmenter
-    seg = segmenter or FootprintSegmenter()
-    min_area = float(getattr(seg, "min_area", 0.0))
-    # segment down to specks, so that small objects are reported rather than dropped
-    low = dataclasses.replace(seg, min_area=min(cfg.speck_area, min_area)) \
-        if dataclasses.is_dataclass(seg) and hasattr(seg, "min_area") else seg
+    seg_ws = _segmentation_workspace(start_frame, goal_frame, workspace, starts, goals)
+    seg, low, min_area = _segmenters(segmenter, cfg)
     start = _perceive(start_frame, "start", starts, low, pcfg, seg_ws)
     goal = _perceive(goal_frame, "goal", goals, low, pcfg, seg_ws)
-    if start.reference_frame == TABLE_PLANE:
-        d, ang = _camera_moved(start, goal)
-        if d > CAMERA_MOVE_TOL[0] or ang > CAMERA_MOVE_TOL[1]:
-            raise CaseBuildError(f"the camera moved {d * 1000:.0f} mm / {ang:.1f} deg between "
-                                 f"the frames; frames without a camera pose need a fixed "
-                                 f"camera", source=f"{starts} / {goals}", field="T_base_camera")
+    _check_fixed_camera(start, goal, starts, goals)
     ws = _workspace(start, workspace)
-    start_objs, start_small = _split_small(start, min_area)
-    goal_objs, goal_small = _split_small(goal, min_area)
-    _check_small(start_small, start_objs, start, cfg, min_area, starts, "start")
-    _check_small(goal_small, goal_objs, goal, cfg, min_area, goals, "goal")
+    start_objs = _objects_to_model(start, cfg, min_area, starts, "start")
+    goal_objs = _objects_to_model(goal, cfg, min_area, goals, "goal")
     start_shapes = _shapes(start_objs, start, pcfg, cfg, starts, "start")
     goal_shapes = _shapes(goal_objs, goal, pcfg, cfg, goals, "goal")
-    weights = MatchWeights()
-    _check_count(start_shapes, goal_shapes, starts, goals, weights, cfg)
-    if not start_shapes:
-        raise CaseBuildError("no object on the table", source=starts, field="objects")
-    pairing: Pairing = pair_objects(start_shapes, goal_shapes, weights, cfg.shape_scale,
-                                    cfg.alike_cost)
-    for i, c in enumerate(pairing.cost):
-        if c > cfg.max_match_cost:
-            s = start_shapes[i]
-            raise CaseBuildError(f"the start object at ({s.pose[0]:.3f}, {s.pose[1]:.3f}) has no "
-                                 f"counterpart in the goal frame (best pair costs {c:.1f} > "
-                                 f"{cfg.max_match_cost})", source=goals, field="objects")
-    order = sorted(range(len(start_shapes)),
-                   key=lambda i: (-round(start_shapes[i].area, 6), start_shapes[i].pose[0]))
-    names = {i: f"obj{k}" for k, i in enumerate(order)}
-    unknown = sorted(set(push_only) - set(names.values()))
-    if unknown:
-        raise CaseBuildError(f"no object called {', '.join(unknown)} (objects: obj0 .. "
-                             f"obj{len(order) - 1})", source="--push-only")
-    objects = []
-    for i in order:
-        shape = start_shapes[i]
-        j = int(pairing.goal_of[i])
-        goal_pose, fit = _register(shape, goal, goal_objs[j].mask, pcfg)
-        heavy = names[i] in push_only or shape.area > above
-        objects.append(BuiltObject(name=names[i], shape=shape, start=shape.pose.copy(),
-                                   goal=goal_pose, start_index=i, goal_index=j,
-                                   match_cost=float(pairing.cost[i]), goal_fit=fit,
-                                   push_only=heavy))
+    pairing = _pair(start_shapes, goal_shapes, cfg, starts, goals)
+    order, names = _names(start_shapes, push_only)
+    objects = [_built_object(i, names[i], start_shapes[i], pairing, goal, goal_objs, pcfg,
+                             names[i] in push_only or start_shapes[i].area > above)
+               for i in order]
     if ws is None:
         ws = _table_workspace(start, goal, objects)
     _check_sizes(objects, ws, starts, goals)
@@ -321,6 +280,108 @@ def build_case(start_frame: Frame, goal_frame: Frame, *, name: str = "from_frame
     return BuiltCase(case=case, objects=objects, start_scene=start, goal_scene=goal,
                      alike=alike, reference_frame=start.reference_frame,
                      time_s=time.perf_counter() - t0)
+
+
+def _segmentation_workspace(start_frame: Frame, goal_frame: Frame, workspace, starts: str,
+                            goals: str) -> tuple[float, float, float, float] | None:
+    """The ``(x_min, x_max, y_min, y_max)`` (m, base frame) both frames are perceived over:
+    ``workspace``, default the paper's, for frames with camera poses; ``None`` (the visible
+    table) for frames without.
+
+    Raises:
+        CaseBuildError: one frame has a camera pose and the other has not.
+    """
+    if (start_frame.T_base_camera is None) != (goal_frame.T_base_camera is None):
+        raise CaseBuildError("one frame has a camera pose and the other has not",
+                             source=f"{starts} / {goals}", field="T_base_camera")
+    if start_frame.T_base_camera is None:
+        return None
+    return tuple(workspace) if workspace is not None else PAPER_WORKSPACE
+
+
+def _segmenters(segmenter, cfg: CaseBuildingConfig) -> tuple[object, object, float]:
+    """The segmenter (default the footprint segmenter), the copy of it that segments down
+    to specks (``min_area`` lowered to ``cfg.speck_area``, m^2, so that small objects are
+    reported rather than dropped; the segmenter itself when it has no ``min_area``), and
+    the segmenter's own ``min_area`` (m^2; 0 without one)."""
+    from perception.segmenters import FootprintSegmenter
+    seg = segmenter or FootprintSegmenter()
+    min_area = float(getattr(seg, "min_area", 0.0))
+    low = dataclasses.replace(seg, min_area=min(cfg.speck_area, min_area)) \
+        if dataclasses.is_dataclass(seg) and hasattr(seg, "min_area") else seg
+    return seg, low, min_area
+
+
+def _check_fixed_camera(start: SceneResult, goal: SceneResult, starts: str, goals: str) -> None:
+    """In the table frame (no camera poses) both frames' poses are relative to the camera:
+    raise when it moved more than ``CAMERA_MOVE_TOL`` (m, degrees) between them."""
+    if start.reference_frame != TABLE_PLANE:
+        return
+    d, ang = _camera_moved(start, goal)
+    if d > CAMERA_MOVE_TOL[0] or ang > CAMERA_MOVE_TOL[1]:
+        raise CaseBuildError(f"the camera moved {d * 1000:.0f} mm / {ang:.1f} deg between "
+                             f"the frames; frames without a camera pose need a fixed "
+                             f"camera", source=f"{starts} / {goals}", field="T_base_camera")
+
+
+def _objects_to_model(result: SceneResult, cfg: CaseBuildingConfig, min_area: float,
+                      source: str, role: str) -> list:
+    """The result's objects at least ``min_area`` (m^2) large (:func:`_split_small`), after
+    :func:`_check_small` found no isolated smaller object that is not a speck."""
+    kept, small = _split_small(result, min_area)
+    _check_small(small, kept, result, cfg, min_area, source, role)
+    return kept
+
+
+def _pair(start: list[ShapeEstimate], goal: list[ShapeEstimate], cfg: CaseBuildingConfig,
+          starts: str, goals: str) -> Pairing:
+    """Pair every start object with a goal object (step 3 of the module docstring).
+
+    Raises:
+        CaseBuildError: different counts (:func:`_check_count`), no object at all, or a
+            start object whose best pair costs more than ``cfg.max_match_cost``.
+    """
+    weights = MatchWeights()
+    _check_count(start, goal, starts, goals, weights, cfg)
+    if not start:
+        raise CaseBuildError("no object on the table", source=starts, field="objects")
+    pairing: Pairing = pair_objects(start, goal, weights, cfg.shape_scale, cfg.alike_cost)
+    for i, c in enumerate(pairing.cost):
+        if c > cfg.max_match_cost:
+            s = start[i]
+            raise CaseBuildError(f"the start object at ({s.pose[0]:.3f}, {s.pose[1]:.3f}) has no "
+                                 f"counterpart in the goal frame (best pair costs {c:.1f} > "
+                                 f"{cfg.max_match_cost})", source=goals, field="objects")
+    return pairing
+
+
+def _names(shapes: list[ShapeEstimate], push_only: tuple[str, ...]
+           ) -> tuple[list[int], dict[int, str]]:
+    """The start objects' order in the case (by decreasing footprint area, m^2 rounded to
+    1e-6, then by x, m) and their names ``obj<k>`` by start index.
+
+    Raises:
+        CaseBuildError: a ``push_only`` name that is not one of them.
+    """
+    order = sorted(range(len(shapes)), key=lambda i: (-round(shapes[i].area, 6), shapes[i].pose[0]))
+    names = {i: f"obj{k}" for k, i in enumerate(order)}
+    unknown = sorted(set(push_only) - set(names.values()))
+    if unknown:
+        raise CaseBuildError(f"no object called {', '.join(unknown)} (objects: obj0 .. "
+                             f"obj{len(order) - 1})", source="--push-only")
+    return order, names
+
+
+def _built_object(i: int, name: str, shape: ShapeEstimate, pairing: Pairing,
+                  goal: SceneResult, goal_objs: list, perception: PerceptionConfig,
+                  push_only: bool) -> BuiltObject:
+    """Start object ``i`` with its goal pose (its polygon registered to the paired goal
+    mask, :func:`_register`; poses ``[x, y, yaw]`` in m, rad)."""
+    j = int(pairing.goal_of[i])
+    goal_pose, fit = _register(shape, goal, goal_objs[j].mask, perception)
+    return BuiltObject(name=name, shape=shape, start=shape.pose.copy(), goal=goal_pose,
+                       start_index=i, goal_index=j, match_cost=float(pairing.cost[i]),
+                       goal_fit=fit, push_only=push_only)
 
 
 def _check_sizes(objects: list[BuiltObject], ws, starts: str, goals: str) -> None:

@@ -229,73 +229,139 @@ def perceive(frame: Frame, case=None, segmenter: Segmenter | None = None,
     if workspace is None and case is not None:
         workspace = case.workspace.bounds
     view = observe(frame, cfg, None if workspace is None else workspace_bounds(workspace, cfg))
-    hm, plane, grid = view.heightmap, view.plane, view.grid
+    masks = _object_masks(view, seg, case)
+    polys = [mask_polygon(m, view.grid) for m in masks]
+    obs = [_observation(m, view.heightmap, cfg) for m in masks]
+    if case is None:
+        objects = [_unnamed_object(masks[i], polys[i], obs[i], f"obj{i}")
+                   for i in range(len(masks))]
+        return SceneResult(frame=frame.name, objects=objects, time_s=time.perf_counter() - t0,
+                           heightmap=view.heightmap, plane=view.plane, segmenter=seg.name,
+                           reference_frame=view.reference_frame, view=view)
+
+    ref = _reference_poses(case, reference, frame.name)
+    assigned, extra, missing = match_objects(obs, case.objects, source=frame.name,
+                                             strict=strict, reference=ref)
+    objects, rejected = _fit_assigned(view, case, assigned, masks, polys, obs, ref, cfg,
+                                      strict, frame.name)
+    extra += [i for i, _ in rejected]
+    missing += [j for _, j in rejected]
+    unmatched = [_unnamed_object(masks[i], polys[i], obs[i], f"obj{i}") for i in sorted(extra)]
+    missing_names = [case.objects[j].name for j in sorted(missing)]
+    outside = _check_workspace(objects, case, cfg, frame.name, strict)
+    return SceneResult(frame=frame.name, objects=objects, unmatched=unmatched,
+                       missing=missing_names, time_s=time.perf_counter() - t0,
+                       heightmap=view.heightmap, plane=view.plane, case=case.name,
+                       segmenter=seg.name, off_workspace=outside,
+                       reference_frame=view.reference_frame, view=view)
+
+
+def _object_masks(view: SceneView, seg: Segmenter, case) -> list[np.ndarray]:
+    """The objects' ``(rows, cols)`` bool masks on ``view``'s heightmap grid: the
+    segmenter's (:func:`segment`); with a case and fewer regions than its objects (touching
+    objects of the same colour and height), regions cut by the case's footprints
+    (:func:`_split_merged`) for segmenters with a ``min_area`` (m^2) and no watershed."""
     masks = segment(view, seg)
     if (case is not None and len(masks) < case.n and hasattr(seg, "min_area")
             and not getattr(seg, "watershed", False)):
         # Too few regions: touching objects of the same colour and height.
-        masks = _split_merged(masks, case, grid, seg.min_area)
-    polys = [mask_polygon(m, grid) for m in masks]
-    obs = [_observation(m, hm, cfg) for m in masks]
+        masks = _split_merged(masks, case, view.grid, seg.min_area)
+    return masks
 
-    def unnamed(i: int, name: str) -> SceneObject:
-        m = masks[i]
-        c = obs[i].centre
-        yaw = principal_yaw(m)
-        R = np.array([[np.cos(yaw), np.sin(yaw)], [-np.sin(yaw), np.cos(yaw)]])
-        local = (polys[i] - c) @ R.T
-        return SceneObject(name=name, pose=np.array([c[0], c[1], yaw]), polygon=local,
-                           height=obs[i].height, score=1.0, mask=m)
 
-    if case is None:
-        objects = [unnamed(i, f"obj{i}") for i in range(len(masks))]
-        return SceneResult(frame=frame.name, objects=objects, time_s=time.perf_counter() - t0,
-                           heightmap=hm, plane=plane, segmenter=seg.name,
-                           reference_frame=view.reference_frame, view=view)
+def _unnamed_object(mask: np.ndarray, polygon: np.ndarray, ob: Observation,
+                    name: str) -> SceneObject:
+    """A perceived object that no case object names: pose ``[x, y, yaw]`` (m, rad) at the
+    mask's centroid ``ob.centre`` with the mask's principal axis (yaw modulo pi), and the
+    ``(m, 2)`` outline ``polygon`` (m) moved from the heightmap's frame into that pose's
+    object frame."""
+    c = ob.centre
+    yaw = principal_yaw(mask)
+    R = np.array([[np.cos(yaw), np.sin(yaw)], [-np.sin(yaw), np.cos(yaw)]])
+    local = (polygon - c) @ R.T
+    return SceneObject(name=name, pose=np.array([c[0], c[1], yaw]), polygon=local,
+                       height=ob.height, score=1.0, mask=mask)
 
+
+def _reference_poses(case, reference: np.ndarray | None, source: str) -> np.ndarray:
+    """``(n, 3)`` float poses ``[x, y, yaw]`` (m, rad) where the case's objects are
+    believed to be: ``reference``, default the case's start.
+
+    Raises:
+        BadInputError: (naming ``source``) not ``case.n`` finite poses.
+    """
     ref = np.asarray(case.start if reference is None else reference, dtype=float)
     if ref.shape != (case.n, 3) or not np.all(np.isfinite(ref)):
         raise BadInputError(f"reference must be {case.n} finite poses [x, y, yaw], got shape "
-                            f"{ref.shape}", source=frame.name, field="reference")
-    assigned, extra, missing = match_objects(obs, case.objects, source=frame.name,
-                                             strict=strict, reference=ref)
+                            f"{ref.shape}", source=source, field="reference")
+    return ref
+
+
+def _fit_assigned(view: SceneView, case, assigned: dict[int, int], masks: list[np.ndarray],
+                  polys: list[np.ndarray], obs: list[Observation], ref: np.ndarray,
+                  cfg: PerceptionConfig, strict: bool, source: str
+                  ) -> tuple[list[SceneObject], list[tuple[int, int]]]:
+    """Fit each case object's polygon to the mask assigned to it (``assigned``: mask
+    index -> case object index), in the case's order.
+
+    Returns:
+        The matched objects (pose ``[x, y, yaw]`` in m, rad; the observed outline
+        ``polys[i]`` in the view's frame, m), and the ``(mask, case object)`` index pairs
+        whose fit overlaps less than ``cfg.min_score`` (IoU; only when not ``strict``).
+
+    Raises:
+        ObjectCountError: (``strict``) a fit below ``cfg.min_score``.
+    """
     by_spec = {j: i for i, j in assigned.items()}
-    objects = []
+    objects, rejected = [], []
     for j, spec in enumerate(case.objects):
         if j not in by_spec:
             continue
         i = by_spec[j]
-        # Prisms have flat tops: pixels far from the top height are not evidence, nor
-        # are the pixels a footprint took over from unknown space.
-        seen = masks[i] & hm.valid
-        off_top = seen & (np.abs(np.nan_to_num(hm.height, nan=0.0) - obs[i].height)
-                          > cfg.top_tolerance)
-        fit_mask = seen & ~off_top
-        if fit_mask.sum() < 0.5 * seen.sum():
-            fit_mask, off_top = seen, np.zeros_like(off_top)
-        fit = fit_pose(fit_mask, grid, spec.polygon, spec.symmetry,
-                       cfg.coarse_step_deg, cfg.fine_step_deg, known=hm.valid & ~off_top,
-                       viewpoint=view.T_frame_camera[:2, 3])
-        pose = nearest_equivalent(fit.pose, spec.polygon, spec.symmetry,
-                                  _yaw_ambiguities(spec), ref[j, 2])
-        if fit.score < cfg.min_score:
+        pose, score = _fit_case_object(view, masks[i], obs[i].height, spec, ref[j, 2], cfg)
+        if score < cfg.min_score:
             if strict:
                 raise ObjectCountError(
                     f"the object found at ({obs[i].centre[0]:.3f}, {obs[i].centre[1]:.3f}) "
-                    f"does not look like it (overlap {fit.score:.2f} < {cfg.min_score})",
-                    source=frame.name, obj=spec.name, field="objects")
-            extra.append(i)
-            missing.append(j)
+                    f"does not look like it (overlap {score:.2f} < {cfg.min_score})",
+                    source=source, obj=spec.name, field="objects")
+            rejected.append((i, j))
             continue
         objects.append(SceneObject(name=spec.name, pose=pose, polygon=polys[i],
-                                   height=obs[i].height, score=fit.score, mask=masks[i]))
-    unmatched = [unnamed(i, f"obj{i}") for i in sorted(extra)]
-    missing_names = [case.objects[j].name for j in sorted(missing)]
-    outside = _check_workspace(objects, case, cfg, frame.name, strict)
-    return SceneResult(frame=frame.name, objects=objects, unmatched=unmatched,
-                       missing=missing_names, time_s=time.perf_counter() - t0, heightmap=hm,
-                       plane=plane, case=case.name, segmenter=seg.name,
-                       off_workspace=outside, reference_frame=view.reference_frame, view=view)
+                                   height=obs[i].height, score=score, mask=masks[i]))
+    return objects, rejected
+
+
+def _fit_case_object(view: SceneView, mask: np.ndarray, top: float, spec, ref_yaw: float,
+                     cfg: PerceptionConfig) -> tuple[np.ndarray, float]:
+    """The pose ``[x, y, yaw]`` (m, rad) of case object ``spec`` registered to its
+    ``(rows, cols)`` ``mask`` (:func:`~perception.pose_fit.fit_pose` on the flat top's
+    pixels, :func:`_top_evidence`; ``top`` is the object's top height, m), the yaw taken
+    among those the camera cannot tell apart closest to ``ref_yaw`` (rad); and the fit's
+    IoU."""
+    hm = view.heightmap
+    fit_mask, off_top = _top_evidence(mask, hm, top, cfg)
+    fit = fit_pose(fit_mask, view.grid, spec.polygon, spec.symmetry,
+                   cfg.coarse_step_deg, cfg.fine_step_deg, known=hm.valid & ~off_top,
+                   viewpoint=view.T_frame_camera[:2, 3])
+    pose = nearest_equivalent(fit.pose, spec.polygon, spec.symmetry,
+                              _yaw_ambiguities(spec), ref_yaw)
+    return pose, fit.score
+
+
+def _top_evidence(mask: np.ndarray, hm: Heightmap, top: float, cfg: PerceptionConfig
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """The pixels of ``mask`` a pose fit may use, and those it must treat as unknown: both
+    ``(rows, cols)`` bool. Prisms have flat tops: seen pixels farther than
+    ``cfg.top_tolerance`` (m) from the top height ``top`` (m) are not evidence, nor are the
+    pixels a footprint took over from unknown space; when that would drop more than half
+    the seen pixels, all seen pixels are used (and none is unknown)."""
+    seen = mask & hm.valid
+    off_top = seen & (np.abs(np.nan_to_num(hm.height, nan=0.0) - top) > cfg.top_tolerance)
+    fit_mask = seen & ~off_top
+    if fit_mask.sum() < 0.5 * seen.sum():
+        fit_mask, off_top = seen, np.zeros_like(off_top)
+    return fit_mask, off_top
 
 
 def _check_workspace(objects: list[SceneObject], case, cfg: PerceptionConfig, source: str,
