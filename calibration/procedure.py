@@ -17,6 +17,9 @@ from calibration.charuco import CharucoTarget, detect_target
 from calibration.hand_eye import MIN_VIEWS, CalibrationError, HandEyeResult, solve_hand_eye
 from calibration.poses import camera_poses
 from robot.errors import NoIKSolutionError
+from pathlib import Path
+import yaml
+from planning.errors import BadInputError
 
 #: The format tag of the files ``remp-app calibrate`` writes.
 CALIBRATION_FORMAT = "remp-calibration/1"
@@ -78,11 +81,6 @@ def load_mount(path) -> np.ndarray:
     """``T_flange_camera`` ``(4, 4)`` from a ``remp-calibration/1`` file written by
     ``remp-app calibrate``; raises :class:`~planning.errors.BadInputError` naming the file
     and the field when it is not one, or its matrix is not a rigid transform."""
-    from pathlib import Path
-
-    import yaml
-
-    from planning.errors import BadInputError
 
     source = str(path)
     try:

@@ -25,6 +25,8 @@ from scipy.optimize import least_squares
 
 from perception.heightmap import Grid
 from perception.polygons import polygon_centroid
+from shapely import affinity
+from shapely.geometry import Polygon
 
 #: Sub-pixel precision of the rasterised polygon (cv2.fillPoly ``shift`` bits).
 _SHIFT = 4
@@ -304,8 +306,6 @@ def yaw_ambiguities(polygon: np.ndarray, min_iou: float = 0.96, step_deg: float 
     decagon gives ten; an L gives {0}. ``min_iou`` = 0.96: on 2 mm pixels with depth noise,
     masks of a 9 cm decagon 36 degrees apart (self-IoU 0.968) were measured to be confused
     (paper case_8_4, o1)."""
-    from shapely import affinity
-    from shapely.geometry import Polygon
 
     poly = Polygon(np.asarray(polygon, dtype=float))
     c = poly.centroid

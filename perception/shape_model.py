@@ -30,6 +30,7 @@ from shapely.geometry import Polygon
 
 from perception.heightmap import Heightmap
 from perception.pose_fit import principal_yaw
+from shapely.ops import polylabel
 
 #: The centroid is the suction point when its distance to the outline is at least this
 #: share of the largest distance any inner point has.
@@ -97,7 +98,6 @@ def outline(mask: np.ndarray, heightmap: Heightmap, tolerance: float) -> Polygon
 def suction_point(poly: Polygon) -> np.ndarray:
     """``(2,)`` the object frame's origin for outline ``poly`` (module docstring), in the
     outline's frame (m)."""
-    from shapely.ops import polylabel
 
     centroid = poly.centroid
     pole = polylabel(poly, tolerance=1e-4)

@@ -14,6 +14,7 @@ from planning.case import Case
 from planning.errors import BadInputError
 from planning.moves import DEFAULT_MARGIN
 from planning.plan_io import Plan
+import dataclasses
 
 
 @dataclass(frozen=True)
@@ -88,7 +89,6 @@ def split_planner(spec: str) -> tuple[str, str]:
 def variant_options(spec: str, options: PlannerOptions) -> tuple[str, PlannerOptions]:
     """The planner of ``spec`` (``PLANNER[:VARIANT]``) and ``options`` with its variant's
     settings; a setting the user gave that the variant contradicts is a BadInputError."""
-    import dataclasses
 
     name, variant = split_planner(spec)
     fixed = VARIANTS[name][variant]

@@ -5,6 +5,7 @@ import importlib
 from typing import Any
 
 from planning.errors import BadInputError
+from robot.interface import GroundTruth
 
 #: backend name -> "module:factory"; the factory takes ``(case, **options)``.
 BACKENDS: dict[str, str] = {
@@ -50,7 +51,6 @@ def capture_arrangement(name: str, case: Any, poses, **options: Any):
 
     Returns ``(frame, true_poses or None)``; the backend is closed again.
     """
-    from robot.interface import GroundTruth
 
     robot = create_robot(name, case, start=poses, **options)
     try:

@@ -27,6 +27,7 @@ import shapely
 
 from planning.case import BOWL, ObjectSpec
 from planning.errors import SettingError
+from planning.object_models import bowl_geometry
 
 #: Standard gravity (m/s^2).
 GRAVITY = 9.81
@@ -100,7 +101,6 @@ def seal_region(spec: ObjectSpec) -> shapely.Geometry:
     """The flat top the cup may seal on, in the object frame (m): the polygon, or a
     bowl's inside floor (a disc about the suction point)."""
     if spec.model is not None and spec.model.type == BOWL:
-        from planning.object_models import bowl_geometry
 
         return shapely.Point(0.0, 0.0).buffer(bowl_geometry(spec).floor, quad_segs=32)
     return shapely.Polygon(spec.polygon)

@@ -10,6 +10,7 @@ from perception.config import SEGMENTERS
 from perception.segmenters.base import Segmenter, clean_mask
 from perception.segmenters.footprint import FootprintSegmenter
 from perception.segmenters.height import HeightSegmenter
+from planning.errors import BadInputError
 
 __all__ = ["Segmenter", "FootprintSegmenter", "HeightSegmenter", "SEGMENTERS", "clean_mask",
            "create_segmenter"]
@@ -23,7 +24,6 @@ def create_segmenter(name: str, config=None, **options) -> Segmenter:
     model type and prompt grid; ``options`` override any field.
     Raises :class:`~planning.errors.BadInputError` (field ``--segmenter``) for other names.
     """
-    from planning.errors import BadInputError
 
     if name == "footprint":
         return FootprintSegmenter(**options)

@@ -34,6 +34,7 @@ import numpy as np
 
 from perception.segmenters.base import disjoint, grow_labels
 from perception.segmenters.image_regions import ImageRegionParams, image_regions
+import shapely
 
 
 def _disk(radius_px: int) -> np.ndarray:
@@ -202,7 +203,6 @@ class FootprintSegmenter:
 
     def _on_table_image(self, view) -> np.ndarray:
         """``(H, W)`` bool image pixels whose point lies over the table hull."""
-        import shapely
 
         pts = view.points
         ok = view.valid.copy()

@@ -23,6 +23,7 @@ from planning.case import Workspace
 from planning.cell_layout import workspace_azimuth
 from planning.arm.kinematics import ik, tool_down_pose
 from planning.arm.mounts import TOOL_LENGTH
+from planning.arm.kinematics import fk
 
 #: Home joints (rad) of the paper's cell (workspace centre at ``PAPER_AZIMUTH``): elbow up,
 #: wrist down, the shoulder turned towards the table.
@@ -77,7 +78,6 @@ TOOL_SPEED_SAMPLES = 32
 
 @lru_cache(maxsize=4096)
 def _tool_rate(q0: tuple, q1: tuple, tool_length: float) -> float:
-    from planning.arm.kinematics import fk
 
     T_tool = np.eye(4)
     T_tool[2, 3] = tool_length

@@ -46,6 +46,8 @@ from planning.greedy import towards_goal_poses
 from planning.hbfs.params import Episode
 from planning.moves import MoveChecker
 from planning.sampling import EXPANSION_COUNTS, around, buffer_candidates, uniform
+from planning.motion.ompl_path import plan_rrt_connect
+from planning.motion.push_planner import MarginPolicy
 
 #: ``HBFSParams.push_check="rrt"``: RRT-Connect's time limit per candidate push (s), the
 #: upper end of the paper's 0.1-0.3 s (DESIGN.md).
@@ -154,8 +156,6 @@ class PaperHBFSEpisode:
         feasibility check under ``RRT_CHECK_TIMEOUT_S`` as the paper's code makes it: a
         push RRT-Connect does not solve in time counts as infeasible."""
         if self.checker.uses_push(obj) and self.params.push_check == "rrt":
-            from planning.motion.ompl_path import plan_rrt_connect
-            from planning.motion.push_planner import MarginPolicy
 
             spec = self.case.objects[obj]
             obstacles = [fp for k, fp in enumerate(self.case.footprints(state)) if k != obj]

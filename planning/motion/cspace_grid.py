@@ -48,6 +48,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from planning.geometry import wrap_angle
+import time
 
 #: 6-connectivity in (yaw, y, x).
 _STRUCTURE_6 = ndimage.generate_binary_structure(3, 1)
@@ -296,7 +297,6 @@ def build_cspace(kernels: FootprintKernels, obstacles: Sequence, margin: float,
         A :class:`CSpaceGrid`; about 10-20 ms for the paper's workspace at 5 mm, 36 yaws.
         :func:`compose_cspace` builds the same grid from cached per-obstacle layers.
     """
-    import time
 
     t0 = time.perf_counter()
     occ_map = rasterise_obstacles(kernels.spec, obstacles, margin, wall_inset)
@@ -373,7 +373,6 @@ def compose_cspace(spec: GridSpec, border: np.ndarray,
                    layers: Sequence[ObstacleLayer | None]) -> CSpaceGrid:
     """Label the C-space whose C-obstacles are ``border`` (:func:`border_occupancy`) and
     the union of ``layers`` (:func:`obstacle_layer`, one per fixed obstacle)."""
-    import time
 
     t0 = time.perf_counter()
     occupied = border.copy()
@@ -391,7 +390,6 @@ def compose_cspace(spec: GridSpec, border: np.ndarray,
 def label_free(spec: GridSpec, free: np.ndarray) -> CSpaceGrid:
     """Label the free cells ``(yaw_bins, ny, nx)`` bool: 6-connected components in
     (yaw, y, x), merged across the yaw wrap-around."""
-    import time
 
     t0 = time.perf_counter()
     labels, n = ndimage.label(free, structure=_STRUCTURE_6)

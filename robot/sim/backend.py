@@ -59,6 +59,7 @@ from robot.sim.scene import Scene
 from robot.sim.suction import Suction
 from planning.arm.mounts import T_flange_tool
 from robot.suction_model import SuctionModel
+from robot.sim.textured_quad import add_textured_quad
 
 #: Physics time step (s) and solver iterations.
 PHYSICS_DT = 1.0 / 240.0
@@ -349,7 +350,6 @@ class SimRobot:
                           origin_px: tuple[float, float], T_base_quad: np.ndarray) -> None:
         """Lay a flat picture (e.g. a printed calibration board) in the cell, render only
         (:func:`robot.sim.textured_quad.add_textured_quad` gives the arguments' meaning)."""
-        from robot.sim.textured_quad import add_textured_quad
 
         self.connect()
         self._quads.append(add_textured_quad(self.client, image, px_per_m, origin_px,

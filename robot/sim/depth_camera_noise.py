@@ -42,6 +42,7 @@ import numpy as np
 
 from perception.depth_noise import add_flying_pixels
 from perception.frame import Frame
+from planning.errors import SettingError
 
 #: Camera models of the configuration's ``sim_camera.model`` and ``--camera``.
 CAMERA_MODELS = ("d455", "ideal")
@@ -87,7 +88,6 @@ class DepthCameraNoise:
     extrinsic_translation_m: float = 0.001
 
     def __post_init__(self) -> None:
-        from planning.errors import SettingError
 
         if self.model not in CAMERA_MODELS:
             raise SettingError("model", f"unknown camera model {self.model!r} (one of "

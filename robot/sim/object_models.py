@@ -41,6 +41,7 @@ from shapely.geometry import Polygon
 from planning.case import BOWL, BOX, CYLINDER, ObjectSpec
 from planning.object_models import bowl_geometry, rectangle_fit, round_fit
 from robot.sim.convex import convex_pieces
+from scipy.spatial import ConvexHull, HalfspaceIntersection
 
 #: Wall segments (and sides of the bottom piece) of a bowl's collision compound.
 BOWL_PIECES = 24
@@ -210,7 +211,6 @@ def inset_convex(vertices: np.ndarray, distance: float) -> np.ndarray:
     """Vertices of the convex hull of ``vertices`` ``(k, 3)`` with every face moved inwards
     by ``distance`` (m): Bullet grows a convex hull by its collision margin on all sides,
     so the inset piece with that margin is the piece (edges rounded)."""
-    from scipy.spatial import ConvexHull, HalfspaceIntersection
 
     hull = ConvexHull(vertices)
     eq = hull.equations.copy()                  # n . x + d <= 0 inside, |n| = 1
@@ -221,7 +221,6 @@ def inset_convex(vertices: np.ndarray, distance: float) -> np.ndarray:
 
 def _piece_faces(vertices: np.ndarray) -> list[list[int]]:
     """Faces of a convex piece: its convex hull's triangles (outward)."""
-    from scipy.spatial import ConvexHull
 
     hull = ConvexHull(vertices)
     faces = []

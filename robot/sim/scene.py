@@ -21,6 +21,7 @@ from scipy.spatial.transform import Rotation
 
 from planning.case import Case, ObjectSpec, Workspace
 from robot.sim.object_models import create_object_body
+from planning.object_models import solid_volume
 
 #: Table top size (m) and thickness (m); the top is centred on the workspace.
 TABLE_SIZE = (1.5, 1.2)
@@ -109,7 +110,6 @@ class Scene:
     def _add_object(self, index: int, spec: ObjectSpec) -> SceneObject:
         p = self.client
         if spec.mass is not None:  # the case says what it weighs
-            from planning.object_models import solid_volume
 
             density = spec.mass / solid_volume(spec)
         else:

@@ -46,6 +46,7 @@ from robot.ur.primary import ROBOT_MODE_RUNNING
 from robot.ur.primary_client import PrimaryClient
 from robot.ur.script import SuctionIO, action_program, movej_joints, urscript_pose
 from robot.ur.settings import UR5eSettings
+from robot.ur.primary import ROBOT_MODE_NAMES
 
 #: Joint speed (rad/s) and acceleration (rad/s^2) of :meth:`UR5eRobot.reach`.
 MOVEJ_SPEED = 1.05
@@ -141,7 +142,6 @@ class UR5eRobot:
     def controller_state(self) -> dict:
         """The robot mode and program state the controller reports now: ``robot_mode``
         (a name), ``power_on``, ``protective_stopped``, ``program_running``."""
-        from robot.ur.primary import ROBOT_MODE_NAMES
 
         self.connect()
         mode = self.primary.state.robot_mode
