@@ -9,9 +9,17 @@ reach annulus set, so the planners sample buffers only where the arm reaches.
 """
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
+from calibration.procedure import load_mount
+from planning.arm.mounts import T_flange_camera, T_flange_tool
 from planning.case import Case
+from planning.errors import BadInputError
+from robot.cell_poses import observe_height_of, observe_pose
+from robot.reach import check_case_reach
+from robot.suction_model import SuctionModel, primitives_from_mass
 
 #: Backends that are the real cell (their camera mount may come from a calibration file).
 REAL_CELLS = ("ur5e",)
@@ -19,12 +27,8 @@ REAL_CELLS = ("ur5e",)
 
 def camera_mount(robot: str, config) -> np.ndarray:
     """``(4, 4)`` camera-in-flange transform of the cell ``robot`` names (m)."""
-    from planning.arm.mounts import T_flange_camera
-
     calibration = getattr(getattr(config, "ur5e", None), "calibration", None)
     if robot in REAL_CELLS and calibration:
-        from calibration.procedure import load_mount
-
         return load_mount(calibration)
     return T_flange_camera()
 
@@ -32,10 +36,6 @@ def camera_mount(robot: str, config) -> np.ndarray:
 def checked_case(case: Case, robot: str, config, source: str | None = None) -> Case:
     """``case`` with ``Workspace.reach`` set, or :class:`BadInputError` (exit 2) when a
     start or goal pose, home or the observe pose is out of the arm's reach."""
-    from robot.cell_poses import observe_height_of, observe_pose
-    from robot.reach import check_case_reach
-    from planning.arm.mounts import T_flange_tool
-
     T_tool = T_flange_tool()
     case = primitives_by_mass(case, config, source)
     observe = observe_pose(case.workspace, config.robot_time, T_tool, camera_mount(robot, config),
@@ -48,11 +48,6 @@ def primitives_by_mass(case: Case, config, source: str | None = None) -> Case:
     suction cup cannot lift (:func:`robot.suction_model.primitives_from_mass`); objects
     without a mass keep their primitives. An object left with none is a
     :class:`BadInputError` naming it and its ``mass``."""
-    import dataclasses
-
-    from planning.errors import BadInputError
-    from robot.suction_model import SuctionModel, primitives_from_mass
-
     model = getattr(config, "suction", None) or SuctionModel()
     accel = config.robot_time.tool_accel
     objects = []

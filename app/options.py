@@ -1,4 +1,6 @@
-"""Turning command-line arguments and the configuration into planner options."""
+"""Turning parsed command-line arguments and the configuration into planner options, the
+configuration and a simulated camera (the options themselves:
+:mod:`app.commands.common_options`)."""
 from __future__ import annotations
 
 import argparse
@@ -9,32 +11,11 @@ from app.cell_check import camera_mount
 from app.config import AppConfig, load_config
 from planning.errors import BadInputError
 from planning.planners import PlannerOptions, check_options, split_planner
-from robot.sim.depth_camera_noise import CAMERA_MODELS
-
-
-def add_push_only_options(p: argparse.ArgumentParser, prefix: str = "") -> None:
-    """``--push-only NAMES`` and ``--push-only-above M2``: which objects of a case built
-    from frames may only be pushed (help texts start with ``prefix``)."""
-    p.add_argument("--push-only", default="",
-                   help=f"{prefix}comma-separated built objects (obj0, obj1, ...) to make "
-                   "push-only")
-    p.add_argument("--push-only-above", type=float, default=None, metavar="M2",
-                   help=f"{prefix}footprint area (m^2) above which a built object is push-only "
-                   "(default: case_building.push_only_above of the configuration, 0.02)")
 
 
 def push_only_names(text: str) -> tuple[str, ...]:
     """The names of ``--push-only``."""
     return tuple(n.strip() for n in (text or "").split(",") if n.strip())
-
-
-def add_camera_option(p: argparse.ArgumentParser) -> None:
-    """``--camera d455|ideal``: the simulated wrist camera's model."""
-    p.add_argument("--camera", choices=CAMERA_MODELS, default=None,
-                   help="simulated cells: d455 (depth noise, stereo shadows, dropouts on "
-                   "dark and shiny surfaces, a small mount error; the default, see "
-                   "docs/sim-camera.md) or ideal (the renderer's frame as it is); default: "
-                   "sim_camera.model of the configuration")
 
 
 def camera_options(args: argparse.Namespace, config: AppConfig) -> dict:
@@ -62,13 +43,6 @@ def check_positive(value, flag: str, allow_zero: bool = False) -> None:
     if value < 0 or (value == 0 and not allow_zero):
         raise BadInputError(f"must be {'non-negative' if allow_zero else 'positive'}, got {value}",
                             field=flag)
-
-
-def add_variant_option(p: argparse.ArgumentParser) -> None:
-    """``--variant NAME``: the variant of every ``--planner`` named without one."""
-    p.add_argument("--variant", default=None,
-                   help="the variant of the planner(s) named without one: paper (hbfs:paper, "
-                   "pmmr:paper) or ours (the default); same as --planner PLANNER:VARIANT")
 
 
 def apply_variant(args: argparse.Namespace) -> None:
@@ -183,9 +157,3 @@ def config_from(args: argparse.Namespace) -> AppConfig:
         config = dataclasses.replace(config, ur5e=dataclasses.replace(config.ur5e, host=host))
     return config
 
-
-def add_host_option(p: argparse.ArgumentParser) -> None:
-    """``--host``: the UR controller's address (overrides ``ur5e.host``; no default)."""
-    p.add_argument("--host", default=None,
-                   help="the UR controller's address for --robot ur5e (overrides ur5e.host; "
-                   "there is no default)")

@@ -26,7 +26,7 @@ import statistics
 import sys
 from pathlib import Path
 
-from app.bench.runner import collect_cases
+from app.bench.jobs import collect_cases
 from app.cell_check import checked_case
 from app.config import AppConfig
 from planning.hbfs.search import plan_hbfs

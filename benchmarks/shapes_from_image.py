@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from app.bench.runner import collect_cases
+from app.bench.jobs import collect_cases
 from app.cli import main as remp_app
 from planning.case_io import save_case
 

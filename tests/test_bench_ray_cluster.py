@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from app.bench.runner import benchmark_jobs, plan_job
+from app.bench.jobs import benchmark_jobs, plan_job
 from app.bench.ray_executor import LOOPBACK_ENV, RayExecutor
 from app.config import load_config
 from planning.case_io import resolve_case

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from app.bench.runner import read_finished_rows
+from app.bench.results import read_finished_rows
 from app.bench.ray_executor import LOOPBACK_ENV
 
 # Ray reads this when it is imported: the instances of these tests use loopback only.

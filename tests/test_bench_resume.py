@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from app.bench.runner import COLUMNS
+from app.bench.jobs import COLUMNS
 from app.cli import main
 
 #: The benchmark of these tests: 2 cases x 1 planner x 3 trials = 6 rows.

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from app.bench.runner import failed_row
+from app.bench.jobs import failed_row
 from app.cli import main
 from app.bench.paper_results import load_paper_results
 from app.bench.reproduce import reproduce_jobs, targets
@@ -163,7 +163,7 @@ def test_targets_share_their_rows_and_a_row_without_a_plan_runs_again(tmp_path, 
 
 
 def test_the_all_rows_actions_count_an_unsolved_trial_at_the_releases_step_cap():
-    from app.bench.runner import Row
+    from app.bench.jobs import Row
     from app.bench.reproduce_report import UNSOLVED_STEPS, row_stats, table_markdown
 
     def row(trial, solved, actions):

@@ -10,7 +10,7 @@ executor does) the moment the task finishes, in whatever order they finish.
 - A task whose worker dies (killed, out of memory, its node lost) is run again once by
   Ray (``max_retries=1``); a second death is recorded as a failed row whose ``error``
   says why (:func:`_collect`), never dropped. A task that raises is not retried (the
-  planner's own exceptions are already rows, see :func:`app.bench.runner.plan_one`).
+  planner's own exceptions are already rows, see :func:`app.bench.jobs.plan_one`).
 - Ctrl-C cancels the tasks in flight (politely, then by force), leaves every row written
   so far in place (``--resume`` goes on from them) and raises ``KeyboardInterrupt``; so
   does any other error of the driver's (a row that cannot be written, say).
@@ -35,7 +35,7 @@ from typing import Callable
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-from app.bench.runner import Job, Row, failed_row, plan_job
+from app.bench.jobs import Job, Row, failed_row, plan_job
 from app.config import AppConfig
 from planning.errors import BadInputError
 
@@ -174,7 +174,7 @@ class RayExecutor:
         """Run ``jobs`` as Ray tasks and ``record`` each one as it finishes.
 
         Args:
-            jobs: the jobs still to run (:func:`app.bench.runner.benchmark_jobs`).
+            jobs: the jobs still to run (:func:`app.bench.jobs.benchmark_jobs`).
             config: the configuration every task plans and validates with.
             record: called in this process for each finished job, in finishing order,
                 with the job, its row and its plan document (``None`` for a failed row).

@@ -1,4 +1,5 @@
-"""``remp-app reproduce table1|table2|fig5|all``: the paper's protocol, its numbers beside ours.
+"""The paper's protocol of ``remp-app reproduce table1|table2|fig5|all``, its numbers beside
+ours (the subcommand: :mod:`app.commands.reproduce`).
 
 The rows of each target (:data:`TARGETS`):
 
@@ -26,23 +27,24 @@ and ``per_case.png`` (actions and robot time per case and row, like the paper's 
 """
 from __future__ import annotations
 
-import argparse
 import contextlib
 import dataclasses
 import hashlib
 import json
-import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from rich.console import Console
 
-from app.bench.runner import (Job, Row, collect_cases, executor_from_args, read_finished_rows,
-                       row_key, run_jobs)
-from app.cell_check import checked_case
-from app.options import check_positive, config_from
-from app.bench.paper_results import PaperResults, load_paper_results
+from app.bench.executors import run_jobs
+from app.bench.jobs import Job, Row, row_key
+from app.bench.paper_results import PaperResults
+from app.bench.ray_executor import RayExecutor
+from app.bench.reproduce_report import write_reports
+from app.bench.results import read_finished_rows
+from app.config import AppConfig
+from planning.case import Case
 from planning.errors import BadInputError
 from planning.planners import PlannerOptions, check_options, variant_options
 
@@ -112,6 +114,16 @@ def targets(paper: PaperResults) -> dict[str, list[ReproRow]]:
     return out
 
 
+def target_rows(paper: PaperResults, target: str) -> list[ReproRow]:
+    """The rows of ``target``; a row whose options are not its planner's, or disagree with
+    its variant, is a BadInputError."""
+    rows = targets(paper)[target]
+    for row in rows:   # a row's options must be its planner's, and agree with its variant
+        check_options([row.planner], row.options)
+        variant_options(row.planner, PlannerOptions(extra=dict(row.options)))
+    return rows
+
+
 def paper_cases_dir(given: str | None) -> Path:
     """``--cases``, else ``$REMP_PAPER_CASES``, else :data:`DEFAULT_CASES`; a
     BadInputError naming ``--cases`` when none of them is a directory."""
@@ -160,11 +172,12 @@ def _same_budget(a: float | None, b: float | None) -> bool:
     return abs(a - b) <= 1e-4 * max(1.0, abs(b))
 
 
-def _protocol(args, base: PlannerOptions, config, cases) -> dict:
+def _protocol(budget_scale: float, base: PlannerOptions, config: AppConfig,
+              cases: list[Case]) -> dict:
     """The settings rows of one ``--out`` share (``PROTOCOL_KEYS``)."""
     digest = hashlib.sha256(json.dumps(dataclasses.asdict(config), sort_keys=True,
                                        default=str).encode()).hexdigest()[:16]
-    return {"budget_scale": args.budget_scale, "seed": base.seed, "workers": base.workers,
+    return {"budget_scale": budget_scale, "seed": base.seed, "workers": base.workers,
             "max_actions": base.max_actions, "margin": base.margin, "config": digest,
             "cases": sorted(c.name for c in cases)}
 
@@ -222,71 +235,35 @@ def _rerunnable(rows: list[Row]) -> list[Row]:
     return [r for r in rows if not (r.params == "{}" and r.error)]
 
 
-def cmd_reproduce(args: argparse.Namespace) -> int:
-    from app.bench.reproduce_report import write_reports
+def run_target(target: str, rows: list[ReproRow], paper: PaperResults, cases: list[Case],
+               cases_dir: Path, *, base: PlannerOptions, config: AppConfig,
+               budget_scale: float, trials: int, out: Path,
+               ray_executor: RayExecutor | None, console: Console, command: str) -> list[Row]:
+    """Run the ``rows`` of ``target`` (:func:`target_rows`) on ``cases`` into ``out`` and
+    write the target's tables; returns the target's rows of ``results.csv`` (trials below
+    ``trials``).
 
-    config = config_from(args)
-    check_positive(args.trials, "--trials")
-    check_positive(args.workers, "--workers")
-    if not math.isfinite(args.budget_scale):
-        raise BadInputError(f"must be a finite number, got {args.budget_scale}",
-                            field="--budget-scale")
-    check_positive(args.budget_scale, "--budget-scale")
-    ray_executor = executor_from_args(args)
-    paper = load_paper_results()
-    rows = targets(paper)[args.target]
-    base = PlannerOptions(seed=args.seed, workers=args.workers,
-                          max_actions=config.planning.max_actions, margin=config.planning.margin)
-    for row in rows:   # a row's options must be its planner's, and agree with its variant
-        check_options([row.planner], row.options)
-        variant_options(row.planner, PlannerOptions(extra=dict(row.options)))
-    cases_dir = paper_cases_dir(args.cases)
-    cases = [checked_case(c, "sim", config) for c in collect_cases([str(cases_dir)])]
-    out = Path(args.out)
-    protocol = _protocol(args, base, config, cases)
-    console = Console(stderr=True)
+    Holds ``out``'s lock, checks that ``out`` was started with the same protocol, keeps its
+    finished rows (less those that produced no plan), records the protocol and ``command``
+    in ``reproduce.json`` and runs the missing rows (``budget_scale`` times the paper's
+    budgets, trial ``t`` with seed ``base.seed + t``) on the local executor
+    (``ray_executor`` ``None``) or on Ray."""
+    protocol = _protocol(budget_scale, base, config, cases)
     with _exclusive(out):
         _check_resume(out, protocol)
         finished: list[Row] = (_rerunnable(read_finished_rows(out / "results.csv"))
                                if (out / "results.csv").is_file() else [])
-        jobs, _ = reproduce_jobs(rows, cases, args.trials, base, args.budget_scale, finished)
+        jobs, _ = reproduce_jobs(rows, cases, trials, base, budget_scale, finished)
         if finished:
             console.print(f"continuing {out}: {len(finished)} rows kept (all targets), "
-                          f"{len(jobs)} to run for {args.target}")
+                          f"{len(jobs)} to run for {target}")
         (out / "reproduce.json").write_text(json.dumps(
-            {**protocol, "cases_dir": str(cases_dir),
-             "command": "remp-app " + " ".join(getattr(args, "_argv", ["reproduce"]))},
-            indent=2) + "\n")
+            {**protocol, "cases_dir": str(cases_dir), "command": command}, indent=2) + "\n")
         # rows of other targets or trials stay in results.csv; this target reads its own
         run_jobs(jobs, out, finished, config, ray_executor, console,
                  len(finished) + len(jobs), base.workers)
     wanted = {r.label for r in rows}
-    mine = [r for r in finished if r.label in wanted and r.trial < args.trials]
-    written = write_reports(args.target, targets(paper), mine, paper, protocol, out)
+    mine = [r for r in finished if r.label in wanted and r.trial < trials]
+    written = write_reports(target, targets(paper), mine, paper, protocol, out)
     console.print("wrote " + ", ".join(str(p) for p in written))
-    return 0 if all(r.valid for r in mine) else 1
-
-
-def add_parser(sub) -> None:
-    """The ``reproduce`` subcommand."""
-    p = sub.add_parser("reproduce", help="run the paper's protocol and put its tables beside "
-                       "ours (table1.md, table2.md, fig5.md, fig5.png)")
-    p.add_argument("target", choices=("table1", "table2", "fig5", "all"),
-                   help="the paper's Table I, Table II, Fig. 5, or all of them")
-    p.add_argument("--trials", type=int, default=5, help="trials per case and row (default 5)")
-    p.add_argument("--budget-scale", type=float, default=1.0, metavar="S",
-                   help="multiply the paper's budgets (PMMR seconds per step, HBFS total; "
-                   "set on 10 cores) by S (default 1)")
-    p.add_argument("--workers", type=int, default=1,
-                   help="worker processes of each row's planner (default 1)")
-    p.add_argument("--seed", type=int, default=0, help="base seed; trial t uses seed + t")
-    p.add_argument("--cases", default=None, metavar="DIR",
-                   help="the paper's cases (default: $REMP_PAPER_CASES, else "
-                   f"{DEFAULT_CASES})")
-    p.add_argument("--executor", choices=("local", "ray"), default="local",
-                   help="local (default): rows one after the other; ray: one Ray task per row")
-    p.add_argument("--ray-address", default=None, metavar="auto|HOST:PORT",
-                   help="with --executor ray: the cluster to join (default: a local one)")
-    p.add_argument("--config", default=None, help="YAML configuration file")
-    p.add_argument("--out", required=True, metavar="DIR",
-                   help="output directory; an existing one from the same protocol goes on")
+    return mine

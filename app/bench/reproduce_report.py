@@ -21,7 +21,8 @@ from pathlib import Path
 
 from rich.console import Console
 
-from app.bench.runner import Row, plot_per_case
+from app.bench.jobs import Row
+from app.bench.report import plot_per_case
 from app.bench.paper_results import PaperResults
 
 #: The distance from the paper's numbers we state (issue #17): a gap over it is listed for

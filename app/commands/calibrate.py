@@ -16,40 +16,46 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+import numpy as np
+import yaml
+from rich.console import Console
+
+from app.cell_check import checked_case
+from app.commands.common_options import (
+    add_config_option,
+    add_out_option,
+    add_robot_option,
+    add_seed_option,
+)
 from app.exit_codes import EXIT_OK
+from app.options import config_from
+from calibration.charuco import CharucoTarget
+from calibration.hand_eye import pose_error
+from calibration.poses import board_on_table
+from calibration.procedure import CALIBRATION_FORMAT, run_calibration
+from planning.arm.mounts import T_flange_camera, T_flange_tool
+from planning.case import Case, Workspace
+from planning.cell_layout import workspace_centre
+from planning.errors import BadInputError
+
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Register ``calibrate`` on the CLI's subparsers."""
     p = subparsers.add_parser("calibrate", help="eye-in-hand calibration of the wrist camera")
-    p.add_argument("--robot", default="sim", help="robot backend (default: sim; only sim yet)")
+    add_robot_option(p, "robot backend (default: sim; only sim yet)")
     p.add_argument("--views", type=int, default=15, help="planned views (default 15)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the view planner (default 0)")
+    add_seed_option(p, "seed of the view planner (default 0)")
     p.add_argument("--board-centre", type=float, nargs=2, metavar=("X", "Y"), default=None,
                    help="where the board lies (m, base frame; default: the centre of the "
                    "configured cell.workspace)")
-    p.add_argument("--config", default=None, help="YAML configuration file (its cell section)")
-    p.add_argument("--out", default="calibration.yaml", help="YAML file to write")
+    add_config_option(p, "its cell section")
+    add_out_option(p, "YAML file to write", default="calibration.yaml")
     return p
 
 
-def run(args: argparse.Namespace) -> int:
+def cmd_calibrate(args: argparse.Namespace) -> int:
     """Calibrate and write the result; returns the exit code. Raises RempError subclasses."""
-    import numpy as np
-    import yaml
-    from rich.console import Console
-
-    from calibration.charuco import CharucoTarget
-    from calibration.hand_eye import pose_error
-    from calibration.poses import board_on_table
-    from app.cell_check import checked_case
-    from app.options import config_from
-    from calibration.procedure import CALIBRATION_FORMAT, run_calibration
-    from planning.cell_layout import workspace_centre
-    from planning.case import Case, Workspace
-    from planning.errors import BadInputError
-    from robot.sim.backend import SimRobot
-    from planning.arm.mounts import T_flange_camera
-    from planning.arm.mounts import T_flange_tool
+    from robot.sim.backend import SimRobot  # the simulator: only when calibrating
 
     if args.robot != "sim":
         raise BadInputError("calibration runs only on the simulated cell for now (the UR5e "

@@ -1,12 +1,52 @@
-"""``remp-app cases import|validate|show|generate``."""
+"""``remp-app cases import|validate|show|generate|from-frames``: convert, check, draw and
+generate cases (``from-frames``: :mod:`app.commands.cases_from_frames`).
+
+Exit codes: 0 ok, 2 bad input (``validate``: some file does not load).
+"""
 from __future__ import annotations
 
 import argparse
 import sys
 from pathlib import Path
 
+from app.commands import cases_from_frames
+from app.commands.common_options import add_out_option, add_seed_option
 from planning.case_io import import_paper_case, load_case, resolve_case, save_case
 from planning.errors import BadInputError, CaseFormatError
+from planning.generator.hard import DIFFICULTIES
+from planning.generator.random_cases import GeneratorParams, generate_cases
+from planning.generator.workspaces import MIXED
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``cases`` and its subcommands on the CLI's subparsers."""
+    cases = subparsers.add_parser("cases", help="import, validate, show and generate cases")
+    # the subcommands parse like the top parser (a usage error: one line, exit 2)
+    csub = cases.add_subparsers(dest="cases_command", required=True, parser_class=type(cases))
+    c = csub.add_parser("import", help="convert the paper's .txt cases to remp-case/1 YAML")
+    c.add_argument("sources", nargs="+")
+    add_out_option(c, "output directory", required=True)
+    c = csub.add_parser("validate", help="check case files against every loading rule")
+    c.add_argument("files", nargs="+")
+    c = csub.add_parser("show", help="draw start and goal side by side")
+    c.add_argument("case")
+    add_out_option(c, "PNG path", required=True)
+    c = csub.add_parser("generate", help="generate random feasible, non-trivial cases")
+    c.add_argument("--objects", type=int, required=True)
+    c.add_argument("--count", type=int, required=True)
+    add_seed_option(c)
+    c.add_argument("--workspace", nargs="+", metavar="WS", default=None,
+                   help="four bounds X0 X1 Y0 Y1 in metres (default: the paper's table), or "
+                        "mixed: one of six tables drawn per case (docs/case-generator.md)")
+    c.add_argument("--models", choices=("prism", "mixed"), default="prism",
+                   help="prism: extruded polygons (default); mixed: cylinders, boxes and bowls "
+                        "with their `model` (docs/object-models.md)")
+    c.add_argument("--difficulty", default="normal", metavar="{normal,hard}",
+                   help="normal (default) or hard: dependency cycles that force buffer moves, "
+                        "push-only swaps, the fill of the paper's real-robot cases")
+    add_out_option(c, "output directory", required=True)
+    cases_from_frames.add_parser(csub)
+    return cases
 
 
 def cmd_import(args: argparse.Namespace) -> int:
@@ -34,7 +74,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_show(args: argparse.Namespace) -> int:
-    from app.render import render_case
+    from app.render import render_case  # matplotlib: only for the picture
     case = resolve_case(args.case)
     render_case(case, args.out)
     print(f"wrote {args.out}")
@@ -43,7 +83,6 @@ def cmd_show(args: argparse.Namespace) -> int:
 
 def _workspace_arg(values: list[str]) -> tuple[float, float, float, float] | str:
     """``--workspace``: four bounds in metres, or the word ``mixed``."""
-    from planning.generator.workspaces import MIXED
     if values == [MIXED]:
         return MIXED
     try:
@@ -60,8 +99,6 @@ def _workspace_arg(values: list[str]) -> tuple[float, float, float, float] | str
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
-    from planning.generator.random_cases import GeneratorParams, generate_cases
-    from planning.generator.hard import DIFFICULTIES
     if args.objects < 1 or args.count < 1:
         raise BadInputError("must be at least 1", field="--objects" if args.objects < 1 else "--count")
     difficulty = getattr(args, "difficulty", "normal")
@@ -84,9 +121,9 @@ def cmd_generate(args: argparse.Namespace) -> int:
     return 0
 
 
-def dispatch(args: argparse.Namespace) -> int:
+def cmd_cases(args: argparse.Namespace) -> int:
+    """Run the ``cases`` subcommand ``args.cases_command``; returns its exit code."""
     if args.cases_command == "from-frames":
-        from app.commands.cases_from_frames import cmd_from_frames
-        return cmd_from_frames(args)
+        return cases_from_frames.cmd_from_frames(args)
     return {"import": cmd_import, "validate": cmd_validate, "show": cmd_show,
             "generate": cmd_generate}[args.cases_command](args)

@@ -9,9 +9,23 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+from app.commands.common_options import (
+    add_config_option,
+    add_out_option,
+    add_push_only_options,
+    add_segmenter_option,
+)
 from app.exit_codes import EXIT_OK
-from app.options import add_push_only_options
-from perception.config import SEGMENTERS
+from app.options import config_from, push_only_names
+from perception.case_builder import build_case
+from perception.frame_io import load_frame
+from perception.segmenters import create_segmenter
+from planning.case_io import NAME_RE, load_case, save_case
+from planning.errors import BadInputError
 
 
 def add_parser(csub) -> argparse.ArgumentParser:
@@ -20,32 +34,21 @@ def add_parser(csub) -> argparse.ArgumentParser:
     c.add_argument("start_frame", metavar="START_FRAME",
                    help="remp-frame/1 directory, or a dataset frame PREFIX (PREFIX-color.png)")
     c.add_argument("goal_frame", metavar="GOAL_FRAME", help="the goal arrangement, likewise")
-    c.add_argument("--out", required=True, help="case file to write (.yaml)")
+    add_out_option(c, "case file to write (.yaml)", required=True)
     c.add_argument("--name", default=None, help="case name (default: the output file's stem)")
     add_push_only_options(c)
-    c.add_argument("--segmenter", default=SEGMENTERS[0], choices=SEGMENTERS,
-                   help="mask source (default: footprint)")
+    add_segmenter_option(c, "mask source (default: footprint)")
     c.add_argument("--workspace", type=float, nargs=4, metavar=("X0", "X1", "Y0", "Y1"),
                    default=None, help="workspace (m; default: cell.workspace of the "
                    "configuration for robot frames, what the camera saw otherwise)")
     c.add_argument("--overlay", default=None, metavar="PNG",
                    help="draw both frames with each object's polygon, name and arrow")
-    c.add_argument("--config", default=None, help="YAML configuration file")
+    add_config_option(c)
     return c
 
 
 def cmd_from_frames(args: argparse.Namespace) -> int:
-    import numpy as np
-    from rich.console import Console
-    from rich.table import Table
-
-    from app.options import config_from, push_only_names
-    from perception.case_builder import build_case
-    from perception.frame_io import load_frame
-    from perception.segmenters import create_segmenter
-    from planning.case_io import NAME_RE, load_case, save_case
-    from planning.errors import BadInputError
-
+    """Build the case, write it and print its objects; returns the exit code."""
     config = config_from(args)
     out = Path(args.out)
     name = args.name or out.stem
@@ -89,6 +92,6 @@ def cmd_from_frames(args: argparse.Namespace) -> int:
         console.print(f"look alike: {', '.join(group)}: paired with their goals by least travel")
     console.print(f"wrote {out}")
     if args.overlay:
-        from app.render import render_built_case
+        from app.render import render_built_case  # matplotlib: only for the overlay
         console.print(f"wrote {render_built_case(built, args.overlay)}")
     return EXIT_OK

@@ -10,8 +10,19 @@ import argparse
 import json
 from pathlib import Path
 
+import numpy as np
+from rich.console import Console
+
+from app.commands.common_options import add_json_option, add_out_option, add_segmenter_option
 from app.exit_codes import EXIT_NOT_SOLVED, EXIT_OK
-from perception.config import SEGMENTERS
+from perception.config import PerceptionConfig
+from perception.frame_io import load_frame, load_ground_truth
+from perception.overlay import save_overlay
+from perception.pipeline import perceive
+from perception.pose_fit import equivalent_pose
+from perception.segmenters import create_segmenter
+from planning.case import yaw_error
+from planning.case_io import resolve_case
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -20,27 +31,18 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("frame_dir", metavar="FRAME_DIR", help="a remp-frame/1 directory")
     p.add_argument("--case", default=None,
                    help="case file or packaged name: name the objects and fit their poses")
-    p.add_argument("--segmenter", default=SEGMENTERS[0], choices=SEGMENTERS,
-                   help="mask source (default: footprint; sam needs the 'sam' extra)")
+    add_segmenter_option(p, "mask source (default: footprint; sam needs the 'sam' extra)")
     p.add_argument("--sam-checkpoint", default=None,
                    help="segment-anything checkpoint (.pth); without it SAM has random weights")
     p.add_argument("--sam-model", default=None,
                    help="segment-anything model type: vit_b (default), vit_l or vit_h")
-    p.add_argument("--json", dest="json_out", default=None, help="write remp-scene/1 JSON here")
-    p.add_argument("--out", default=None, help="write an overlay picture (PNG) here")
+    add_json_option(p, "write remp-scene/1 JSON here")
+    add_out_option(p, "write an overlay picture (PNG) here")
     return p
 
 
-def run(args: argparse.Namespace) -> int:
+def cmd_perceive(args: argparse.Namespace) -> int:
     """Run ``perceive``; returns the exit code. Raises RempError subclasses on failure."""
-    from rich.console import Console
-
-    from perception.config import PerceptionConfig
-    from perception.frame_io import load_frame, load_ground_truth
-    from perception.pipeline import perceive
-    from perception.segmenters import create_segmenter
-    from planning.case_io import resolve_case
-
     frame = load_frame(args.frame_dir)
     case = resolve_case(args.case) if args.case else None
     options = {}
@@ -73,7 +75,6 @@ def run(args: argparse.Namespace) -> int:
         path.write_text(json.dumps(result.to_dict(), indent=1) + "\n")
         console.print(f"wrote {path}")
     if args.out:
-        from perception.overlay import save_overlay
         console.print(f"wrote {save_overlay(result, args.out, case)}")
     if case is not None and not result.complete:
         return EXIT_NOT_SOLVED  # not every object found
@@ -87,11 +88,6 @@ def _truth(gt, case) -> dict:
 
 
 def _error_text(o, true_pose, case) -> str:
-    import numpy as np
-
-    from perception.pose_fit import equivalent_pose
-    from planning.case import yaw_error
-
     spec = case.objects[case.index(o.name)]
     same = equivalent_pose(o.pose, spec.polygon, spec.symmetry, true_pose[2])
     d = (same[:2] - true_pose[:2]) * 1000

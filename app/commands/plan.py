@@ -1,4 +1,8 @@
-"""``remp-app plan`` and ``remp-app validate``."""
+"""``remp-app plan CASE``: plan one case, print the plan, check it and optionally write its
+``remp-plan/1`` JSON (``--json``) and a picture (``--out``).
+
+Exit codes: 0 solved with a valid plan, 1 not solved or an invalid plan, 2 bad input.
+"""
 from __future__ import annotations
 
 import argparse
@@ -7,13 +11,30 @@ import sys
 from rich.console import Console
 
 from app.cell_check import checked_case
+from app.commands.common_options import (
+    CELL_HELP,
+    add_json_option,
+    add_out_option,
+    add_planner_options,
+    add_robot_option,
+)
 from app.options import config_from, planner_options
 from app.plan_report import print_plan
 from planning.case_io import resolve_case
-from planning.plan_io import actions_from_dict, read_plan_document, write_plan
+from planning.plan_io import write_plan
 from planning.planners import run_planner
-from planning.validator import validate_actions, validate_plan_document
-from robot.reach import check_plan_reach
+from planning.validator import validate_actions
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``plan`` on the CLI's subparsers."""
+    p = subparsers.add_parser("plan", help="plan one case and print the plan")
+    p.add_argument("case", help="case file (.yaml or the paper's .txt) or packaged name (demo)")
+    add_planner_options(p)
+    add_robot_option(p, CELL_HELP)
+    add_json_option(p, "write the remp-plan/1 JSON here")
+    add_out_option(p, "write a picture of the plan (PNG)")
+    return p
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
@@ -32,23 +53,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         write_plan(plan, case, config.robot_time, args.json_out)
         console.print(f"wrote {args.json_out}")
     if args.out:
-        from app.render import render_plan
+        from app.render import render_plan  # matplotlib: only when a picture is asked for
         render_plan(case, plan.actions, args.out)
         console.print(f"wrote {args.out}")
     return 0 if (plan.solved and report.valid) else 1
-
-
-def cmd_validate(args: argparse.Namespace) -> int:
-    config = config_from(args)
-    case = checked_case(resolve_case(args.case), args.robot, config, args.case)
-    doc = read_plan_document(args.plan)
-    actions = actions_from_dict(doc, case, source=args.plan)
-    check_plan_reach(case, actions, case.workspace.reach, source=args.plan)
-    report = validate_plan_document(case, doc, actions)
-    if report.valid:
-        print(f"{args.plan}: valid, {len(actions)} actions, "
-              f"{'solved' if report.solved else 'NOT solved'}")
-        return 0 if report.solved else 1
-    for err in report.errors:
-        print(f"{args.plan}: {err}", file=sys.stderr)
-    return 1

@@ -16,47 +16,51 @@ import argparse
 import dataclasses
 from pathlib import Path
 
+import numpy as np
+from rich.console import Console
+
+from app.cell_check import camera_mount, checked_case
+from app.commands.common_options import (
+    add_camera_option,
+    add_config_option,
+    add_host_option,
+    add_out_option,
+    add_robot_option,
+    add_seed_option,
+)
 from app.exit_codes import EXIT_OK
+from app.options import camera_options, config_from
+from app.run.image_task import cell_case
+from perception.frame_io import CASE_FILE, GroundTruth, save_frame
+from planning.case_io import resolve_case, save_case
+from planning.errors import BadInputError
+from robot.registry import capture_arrangement, create_robot
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Register ``record`` on the CLI's subparsers."""
     p = subparsers.add_parser("record", help="capture an RGB-D frame (with ground truth in sim)")
-    p.add_argument("--robot", default="sim", help="robot backend (default: sim)")
+    add_robot_option(p)
     p.add_argument("--case", default=None,
                    help="simulated cells: case file or packaged case name (default: demo); "
                    "not on ur5e")
     p.add_argument("--state", default="start", choices=("start", "goal"),
                    help="arrangement to put the objects in (simulated cells; default: start)")
-    p.add_argument("--seed", type=int, default=0, help="backend seed (default 0)")
-    p.add_argument("--config", default=None, help="YAML configuration file (ur5e: the "
-                   "controller's address, the cell's workspace)")
-    p.add_argument("--out", required=True, help="frame directory to write")
-    from app.options import add_camera_option, add_host_option
+    add_seed_option(p, "backend seed (default 0)")
+    add_config_option(p, "ur5e: the controller's address, the cell's workspace")
+    add_out_option(p, "frame directory to write", required=True)
     add_host_option(p)
     add_camera_option(p)
     return p
 
 
-def run(args: argparse.Namespace) -> int:
+def cmd_record(args: argparse.Namespace) -> int:
     """Capture and save one frame; returns the exit code. Raises RempError subclasses."""
-    import numpy as np
-    from rich.console import Console
-
-    from app.cell_check import camera_mount, checked_case
-    from app.options import camera_options, config_from
-    from perception.frame_io import CASE_FILE, GroundTruth, save_frame
-    from planning.case_io import resolve_case, save_case
-    from planning.errors import BadInputError
-    from robot.registry import capture_arrangement, create_robot
-
     config = config_from(args)
     camera = camera_options(args, config)  # --camera on the real cell: exit 2 here
     out = Path(args.out)
     console = Console()
     if args.robot == "ur5e":
-        from app.run.image_task import cell_case
-
         if args.case is not None or args.state != "start":
             raise BadInputError("the real cell records what is on the table: no --case or "
                                 "--state", field="--case" if args.case else "--state")

@@ -13,22 +13,37 @@ from pathlib import Path
 from rich.console import Console
 
 from app.cell_check import checked_case
-from app.exit_codes import EXIT_NOT_SOLVED, EXIT_OK, EXIT_ROBOT_FAULT
-from app.options import (
+from app.commands.common_options import (
+    add_budget_option,
     add_camera_option,
+    add_config_option,
     add_host_option,
+    add_max_actions_option,
+    add_out_option,
+    add_planner_option,
     add_push_only_options,
+    add_robot_option,
+    add_secondary_option,
+    add_seed_option,
+    add_segmenter_option,
     add_variant_option,
-    camera_options,
-    check_positive,
-    config_from,
-    planner_options,
+    add_workers_option,
 )
+from app.exit_codes import EXIT_NOT_SOLVED, EXIT_OK, EXIT_ROBOT_FAULT
+from app.options import camera_options, check_positive, config_from, planner_options
+from app.run.fault_injection import Injector, check_kinds, parse_inject
+from app.run.image_task import ImageTask, cell_case, prepare_image_task
 from app.run.loop import Episode, RgbdObserver, RunSettings, TruthObserver
 from app.run.record import RunRecorder
-from perception.config import SEGMENTERS
-from planning.case_io import resolve_case
+from app.run.resume import read_resume_point
+from perception.frame_io import save_frame
+from perception.pipeline import perceive, poses_for_case
+from perception.segmenters import create_segmenter
+from planning.case import Case
+from planning.case_io import load_case, resolve_case, save_case
 from planning.errors import BadInputError
+from robot.errors import RobotFault
+from robot.registry import capture_arrangement, create_robot, injectable_kinds
 
 PERCEPTION_MODES = ("truth", "rgbd")
 
@@ -36,20 +51,17 @@ PERCEPTION_MODES = ("truth", "rgbd")
 def add_parser(sub) -> argparse.ArgumentParser:
     """Register ``run`` on the CLI's subparsers."""
     p = sub.add_parser("run", help="observe, plan and act on a robot until the goal is reached")
-    p.add_argument("--robot", default="sim", help="robot backend (default: sim)")
+    add_robot_option(p)
     p.add_argument("--case", default=None,
                    help="case file or packaged case name (default: demo); with --goal-frame "
                    "on sim or ur5e-loopback, the objects the simulated cell holds (on ur5e "
                    "the table holds them: no case)")
-    p.add_argument("--planner", default="astar",
-                   help="astar, hbfs, pmmr or greedy, as PLANNER[:VARIANT] (default: astar)")
+    add_planner_option(p, "astar, hbfs, pmmr or greedy, as PLANNER[:VARIANT] (default: astar)")
     add_variant_option(p)
-    p.add_argument("--budget", type=float, default=None,
-                   help="planning budget in seconds (HBFS/A*: per plan; PMMR: per step)")
-    p.add_argument("--workers", type=int, default=1, help="planner worker processes (default 1)")
-    p.add_argument("--secondary", choices=("cost", "robot_time"), default=None,
-                   help="A* tie-break after the action count: cost (default) or robot_time")
-    p.add_argument("--seed", type=int, default=0, help="seed of planner and simulator (default 0)")
+    add_budget_option(p, "planning budget in seconds (HBFS/A*: per plan; PMMR: per step)")
+    add_workers_option(p, "planner worker processes (default 1)")
+    add_secondary_option(p, "A* tie-break after the action count: cost (default) or robot_time")
+    add_seed_option(p, "seed of planner and simulator (default 0)")
     p.add_argument("--perception", default="rgbd", choices=PERCEPTION_MODES,
                    help="rgbd: the RGB-D pipeline on the wrist camera's frames (default); "
                    "truth: poses read from the simulator")
@@ -68,19 +80,17 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    "them); verdict and errors use the true geometry")
     add_push_only_options(p, prefix="with --goal-frame: ")
     add_camera_option(p)
-    p.add_argument("--segmenter", default=SEGMENTERS[0], choices=SEGMENTERS,
-                   help="segmenter of --perception rgbd (default: footprint)")
+    add_segmenter_option(p, "segmenter of --perception rgbd (default: footprint)")
     p.add_argument("--replan", default="every", choices=("every", "never"),
                    help="every: observe after each action and replan when the rest of the "
                    "plan no longer holds from the observed state (PMMR: a new search every "
                    "action) (default); never: plan once and verify at the end")
-    p.add_argument("--max-actions", type=int, default=None,
-                   help="stop unsolved after this many actions (default 20)")
+    add_max_actions_option(p)
     p.add_argument("--gui", action="store_true", help="show the simulator's window")
-    p.add_argument("--out", default=None, help="run directory (default: runs/<case>-<time>)")
+    add_out_option(p, "run directory (default: runs/<case>-<time>)")
     p.add_argument("--no-images", action="store_true",
                    help="skip the per-step pictures and the GIF")
-    p.add_argument("--config", default=None, help="YAML configuration file")
+    add_config_option(p)
     p.add_argument("--inject", default=None, metavar="KIND@N[,...]|random:P",
                    help="inject faults (sim: suction_miss, drop, nudge; ur5e-loopback: "
                    "suction_miss, nudge, protective_stop, disconnect) during the N-th action "
@@ -95,7 +105,6 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 
 def _segmenter(args: argparse.Namespace, config):
-    from perception.segmenters import create_segmenter
     return create_segmenter(args.segmenter, config=config.perception)
 
 
@@ -120,12 +129,6 @@ def goal_from_image(case, args, config, out: Path):
     objects at ``case.goal``); the frame is saved under ``out/goal_frame`` and perceived
     with the case's shapes. Returns ``(case, details)``.
     """
-    from dataclasses import replace
-
-    from perception.frame_io import save_frame
-    from perception.pipeline import perceive, poses_for_case
-    from robot.registry import capture_arrangement
-
     if args.robot != "sim":
         raise BadInputError("a goal image can only be rendered with --robot sim for now",
                             source="--goal-from-image")
@@ -139,7 +142,7 @@ def goal_from_image(case, args, config, out: Path):
     goal = poses_for_case(result, case)
     errors = {name: {"dx": float(goal[i, 0] - case.goal[i, 0]),
                      "dy": float(goal[i, 1] - case.goal[i, 1])} for i, name in enumerate(case.names)}
-    return replace(case, goal=goal), {"goal_frame": "goal_frame", "perceived_goal_errors": errors,
+    return dataclasses.replace(case, goal=goal), {"goal_frame": "goal_frame", "perceived_goal_errors": errors,
                                        "perception_s": result.time_s}
 
 
@@ -162,12 +165,10 @@ def _check_image_flags(args: argparse.Namespace) -> None:
         check_positive(args.push_only_above, "--push-only-above")
 
 
-def _prepare_image_task(args, config, case, out: Path, recorder: RunRecorder, console):
+def _prepare_image_task(args, config, case, out: Path, recorder: RunRecorder,
+                        console) -> ImageTask:
     """:func:`app.run.image_task.prepare_image_task`; when it fails (frames that make no case,
     a robot fault while capturing) the run directory still gets its ``summary.json``."""
-    from app.run.image_task import prepare_image_task
-    from robot.errors import RobotFault
-
     try:
         with console.status(f"{case.name}: building the case from the start and goal frames"):
             task = prepare_image_task(args, config, case, out, recorder, _segmenter(args, config))
@@ -192,63 +193,97 @@ def _prepare_image_task(args, config, case, out: Path, recorder: RunRecorder, co
 
 def _camera_model(args: argparse.Namespace, config) -> str | None:
     """The simulated camera's model name for the record, ``None`` on the real cell."""
-    options = camera_options(args, config)
-    return options["camera_noise"].model if options else None
+    noise = camera_options(args, config).get("camera_noise")
+    return noise.model if noise is not None else None
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from robot.registry import create_robot
-
+    """Run ``run``: a new run, or (``--resume``) the rest of a killed one; returns the exit
+    code. Everything refused as bad input is refused before the robot moves."""
     config = config_from(args)
     if args.resume:
         if args.inject:
             raise BadInputError("a resumed run injects no faults", field="--inject")
         return _resume(args, config)
-    inject = None
-    if args.inject:
-        from app.run.fault_injection import check_kinds, parse_inject
-        from robot.registry import injectable_kinds
-        inject = parse_inject(args.inject)
-        check_kinds(inject, args.robot, injectable_kinds(args.robot))
+    inject = _inject_spec(args)
     check_positive(args.max_actions, "--max-actions")
     _planner_defaults(args)
     options = planner_options(args, config)
     camera = camera_options(args, config)  # --camera on the real cell: exit 2 here
     image_task = bool(args.goal_frame or args.shapes_from_image)
     _check_image_flags(args)
+    case = _run_case(args, config, image_task)
+    out = _new_run_dir(args, case)
+    console = Console(stderr=True)
+    recorder = RunRecorder(out)
+    robot, case, verdict = _set_up_task(args, config, case, camera, image_task, out, recorder,
+                                        console)
+    settings = RunSettings(planner=args.planner, options=options, replan=args.replan,
+                           max_actions=options.max_actions, camera=_camera_model(args, config))
+    summary = _run_episode(args, config, robot, case, settings, recorder, console, inject,
+                           verdict)
+    return _report(summary, out, args, console)
+
+
+def _inject_spec(args: argparse.Namespace):
+    """``--inject`` parsed and its fault kinds checked against ``--robot``, or ``None``."""
+    if not args.inject:
+        return None
+    inject = parse_inject(args.inject)
+    check_kinds(inject, args.robot, injectable_kinds(args.robot))
+    return inject
+
+
+def _run_case(args: argparse.Namespace, config, image_task: bool) -> Case:
+    """The case of the run (``--case``, default ``demo``; a real cell's image task: the
+    empty cell), checked against the arm's reach: a case the arm cannot serve is exit 2
+    before anything moves, with no run directory."""
     if args.case is None and image_task and args.robot == "ur5e":
-        from app.run.image_task import cell_case
         case = cell_case(config.cell.workspace)
     else:
         case = resolve_case(args.case or "demo")
-    # before anything moves: a case the arm cannot serve is exit 2, no run directory
-    case = checked_case(case, args.robot, config, args.case)
-    max_actions = options.max_actions
+    return checked_case(case, args.robot, config, args.case)
+
+
+def _new_run_dir(args: argparse.Namespace, case: Case) -> Path:
+    """``--out``, default ``runs/<case>-<time>``; one that holds a finished run is a
+    BadInputError."""
     out = Path(args.out) if args.out else Path("runs") / f"{case.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     if out.exists() and (out / "summary.json").exists():
         raise BadInputError("run directory already holds a finished run; choose another --out",
                             source=str(out))
-    console = Console(stderr=True)
-    recorder = RunRecorder(out)
+    return out
+
+
+def _set_up_task(args: argparse.Namespace, config, case: Case, camera: dict, image_task: bool,
+                 out: Path, recorder: RunRecorder, console: Console):
+    """The robot the loop runs on, the case it plans with and the true verdict of an image
+    task on a simulated cell (else ``None``).
+
+    Without an image task ``case`` is saved as ``case.yaml`` (the case of record, for
+    ``--resume``), its goal replaced by the perceived one with ``--goal-from-image``, and
+    the backend created for it; an image task builds the case from the frames
+    (:func:`_prepare_image_task`, which writes the case it built)."""
     if not image_task:
-        # the case of record, for --resume (an image task writes the case it built)
-        from planning.case_io import save_case
         save_case(case, out / "case.yaml")
     if args.goal_from_image:
         with console.status(f"{case.name}: perceiving the goal image"):
             case, details = goal_from_image(case, args, config, out)
         recorder.event("goal_perceived", goal={n: case.goal[i] for i, n in enumerate(case.names)},
                        **details)
-    verdict = None
     if image_task:
         task = _prepare_image_task(args, config, case, out, recorder, console)
-        robot, case, verdict = task.robot, task.case, task.verdict
         console.print(task.describe())
-    else:
-        robot = create_robot(args.robot, case, gui=args.gui, seed=args.seed,
-                             time_model=config.robot_time, config=config, **camera)
-    settings = RunSettings(planner=args.planner, options=options, replan=args.replan,
-                           max_actions=max_actions, camera=_camera_model(args, config))
+        return task.robot, task.case, task.verdict
+    robot = create_robot(args.robot, case, gui=args.gui, seed=args.seed,
+                         time_model=config.robot_time, config=config, **camera)
+    return robot, case, None
+
+
+def _run_episode(args: argparse.Namespace, config, robot, case: Case, settings: RunSettings,
+                 recorder: RunRecorder, console: Console, inject, verdict) -> dict:
+    """Run the loop (:class:`app.run.loop.Episode`) under a status line, with the
+    ``--inject`` faults; returns its summary. The recorder is closed however it ends."""
     status = console.status(f"{case.name}: starting the {args.robot} robot")
     status.start()
 
@@ -259,16 +294,14 @@ def cmd_run(args: argparse.Namespace) -> int:
     try:
         injector = None
         if inject is not None:
-            from app.run.fault_injection import Injector
             injector = Injector(inject, robot, args.seed, case.name)
         episode = Episode(robot, case, settings, _observer(args, config), recorder,
                           config.robot_time, on_step=on_step, draw_steps=not args.no_images,
                           verdict=verdict, recovery=config.recovery, injector=injector)
-        summary = episode.run()
+        return episode.run()
     finally:
         status.stop()
         recorder.close()
-    return _report(summary, out, args, console)
 
 
 def _report(summary: dict, out: Path, args: argparse.Namespace, console: Console) -> int:
@@ -299,11 +332,6 @@ def _resume(args: argparse.Namespace, config) -> int:
     """``run --resume RUN_DIR``: the killed run's case and settings, its finished actions
     kept (:mod:`app.run.resume`); a simulated cell starts from the true poses after the
     last finished action. The summary covers the whole run."""
-    from planning.case_io import load_case
-    from robot.registry import create_robot
-
-    from app.run.resume import read_resume_point
-
     out = Path(args.resume)
     if not (out / "case.yaml").is_file():
         raise BadInputError("no case.yaml in the run directory (written by runs since the "

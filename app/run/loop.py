@@ -37,8 +37,11 @@ from typing import Callable, Protocol
 
 import numpy as np
 
-from app.run.recovery import RECOVERABLE, Recovery, RecoveryFailed, RecoveryPolicy, fault_kind
+from app.run.recovery import Recovery, RecoveryFailed, RecoveryPolicy, fault_kind
 from app.run.record import RunRecorder
+from perception.errors import PerceptionError
+from perception.overlay import draw_overlay
+from perception.pipeline import perceive, poses_for_case
 from planning.actions import Action
 from planning.case import Case, yaw_error
 from planning.cost import RobotTimeModel
@@ -93,8 +96,6 @@ class RgbdObserver:
         self.last: tuple | None = None
 
     def observe(self, robot, case: Case, expected: np.ndarray) -> tuple[np.ndarray, dict]:
-        from perception.pipeline import perceive, poses_for_case
-
         frame = robot.capture()
         result = perceive(frame, case, segmenter=self.segmenter, config=self.config,
                           reference=expected)
@@ -243,13 +244,11 @@ class Episode:
     def _draw_step(self, state: np.ndarray) -> None:
         """``steps/step_KK.png``: the plot of ``state`` and, after an RGB-D observation,
         the camera's colour image and the perceived masks beside it."""
-        from app.render import render_step
+        from app.render import render_step  # matplotlib: only when steps are drawn
 
         camera = masks = None
         last = getattr(self.observer, "last", None)
         if last is not None:
-            from perception.overlay import draw_overlay
-
             frame, result = last
             camera, masks = frame.color, draw_overlay(result, self.case)
         render_step(self.case, state, self.rec.step_image_path(self.step),
@@ -482,7 +481,6 @@ class Episode:
         except RobotFault as exc:
             reason, error = "robot_fault", f"{type(exc).__name__}: {exc.one_line()}"
         except RempError as exc:
-            from perception.errors import PerceptionError
             if not isinstance(exc, PerceptionError):
                 raise
             reason, error = "perception_failed", f"{type(exc).__name__}: {exc}"

@@ -16,6 +16,7 @@ import math
 import numpy as np
 from shapely.geometry import Polygon
 
+from perception.pose_fit import nearest_equivalent, yaw_ambiguities
 from planning.case import Case, yaw_error
 from planning.geometry import se2_compose, se2_inverse, transform_vertices
 
@@ -109,8 +110,6 @@ def true_verdict(truth: Case, world_poses: np.ndarray, look_alike_iou: float = 0
     (``solved``, ``final_errors``); ``solved_exact_yaw`` and ``dyaw_exact_deg`` hold the
     case's literal goal test, which an image-defined task cannot be held to.
     """
-    from perception.pose_fit import nearest_equivalent, yaw_ambiguities
-
     errors = {}
     equivalent_goal = np.array(truth.goal, dtype=float)
     for i, obj in enumerate(truth.objects):
