@@ -410,66 +410,16 @@ class Episode:
 
     # -- the loop --------------------------------------------------------------
     def run(self) -> dict:
+        """Run the episode to its end; returns the ``remp-run/1`` summary (also written,
+        with the ``stop`` event and, when steps are drawn, the GIF). A robot fault that is
+        not recovered, a perception failure or Ctrl-C ends it with that stop reason; the
+        robot is stopped and closed however it ends."""
         s = self.settings
         online = s.replan == "every" and split_planner(s.planner)[0] in ONLINE_PLANNERS
-        if self.resume is None:
-            self.rec.event("start", case=self.case.name, robot=self.robot.name,
-                           planner=s.planner, perception=self.observer.name, replan=s.replan,
-                           max_actions=s.max_actions, seed=s.options.seed,
-                           **({} if s.camera is None else {"camera": s.camera}))
-        else:
-            self.rec.event("resumed", step=self.step, actions_kept=len(self.executed),
-                           in_flight=self.resume.in_flight)
+        self._record_start()
         reason, error = "not_solved", None
         try:
-            self.robot.connect()
-            self.robot_time_s += float(self.robot.home() or 0.0)
-            self.rec.robot_time_s = self.robot_time_s
-            state = self._observe_recovering()
-            plan_queue: list[Action] = []
-            planned_once = False
-            while True:
-                if self.case.is_solved(state):
-                    reason = "solved"
-                    break
-                if len(self.executed) >= s.max_actions:
-                    reason = "max_actions"
-                    break
-                if not plan_queue:
-                    if s.replan == "never" and planned_once:
-                        reason = "not_solved"
-                        break
-                    plan = self._plan(state, online)
-                    planned_once = True
-                    if not plan.actions:
-                        reason = "no_plan"
-                        break
-                    plan_queue = list(plan.actions[:1] if s.replan == "every" else plan.actions)
-                    self.rest = list(plan.actions[1:])
-                action = plan_queue.pop(0)
-                try:
-                    injected = self._execute(action)
-                except RobotFault as fault:
-                    self._robot_fault(fault, len(self.executed))
-                    # plan again from what is seen; the failed action is not executed
-                    plan_queue, self.rest, planned_once = [], [], False
-                    self.step += 1
-                    state = self._observe_recovering()
-                    continue
-                self.step += 1
-                belief = self.expected.copy()
-                state = self._observe_recovering()
-                off = self._off_pose(belief, state)
-                if off:
-                    kind = injected.get("kind") if injected and "skipped" not in injected \
-                        else None
-                    self._on_fault("off_pose", len(self.executed) - 1,
-                                   f"{len(off)} object(s) off the expected pose: "
-                                   + ", ".join(f"{n} {1000 * math.hypot(e['dx'], e['dy']):.0f} mm "
-                                               f"{e['dyaw_deg']:.0f} deg" for n, e in off.items()),
-                                   kind, objects=off)
-                    plan_queue, self.rest, planned_once = [], [], False
-                    self.expected = state.copy()
+            reason = self._act_until_done(online)
         except KeyboardInterrupt:
             reason, error = "interrupted", "interrupted by the user (Ctrl-C)"
         except RecoveryFailed as exc:
@@ -490,6 +440,86 @@ class Episode:
                     self._verdict = self.verdict()
             finally:
                 self._safe_stop()
+        return self._finish(reason, error)
+
+    def _record_start(self) -> None:
+        """The ``start`` event of a new run, or the ``resumed`` event of a resumed one."""
+        s = self.settings
+        if self.resume is None:
+            self.rec.event("start", case=self.case.name, robot=self.robot.name,
+                           planner=s.planner, perception=self.observer.name, replan=s.replan,
+                           max_actions=s.max_actions, seed=s.options.seed,
+                           **({} if s.camera is None else {"camera": s.camera}))
+        else:
+            self.rec.event("resumed", step=self.step, actions_kept=len(self.executed),
+                           in_flight=self.resume.in_flight)
+
+    def _act_until_done(self, online: bool) -> str:
+        """Connect, home and observe, then plan, act and observe until the goal test or a
+        limit ends the run; returns the stop reason (``solved``, ``max_actions``,
+        ``no_plan``, ``not_solved``). Faults that are not recovered propagate."""
+        s = self.settings
+        self.robot.connect()
+        self.robot_time_s += float(self.robot.home() or 0.0)
+        self.rec.robot_time_s = self.robot_time_s
+        state = self._observe_recovering()
+        plan_queue: list[Action] = []
+        planned_once = False
+        while True:
+            if self.case.is_solved(state):
+                return "solved"
+            if len(self.executed) >= s.max_actions:
+                return "max_actions"
+            if not plan_queue:
+                if s.replan == "never" and planned_once:
+                    return "not_solved"
+                plan = self._plan(state, online)
+                planned_once = True
+                if not plan.actions:
+                    return "no_plan"
+                plan_queue = list(plan.actions[:1] if s.replan == "every" else plan.actions)
+                self.rest = list(plan.actions[1:])
+            state, replan = self._act(plan_queue.pop(0))
+            if replan:
+                plan_queue, planned_once = [], False
+
+    def _act(self, action: Action) -> tuple[np.ndarray, bool]:
+        """Execute ``action`` and observe: the ``(n, 3)`` observed state, and whether the
+        loop must plan again from it (a robot fault during the action, recovered, after
+        which the action is not executed; objects observed off their expected poses)."""
+        try:
+            injected = self._execute(action)
+        except RobotFault as fault:
+            self._robot_fault(fault, len(self.executed))
+            # plan again from what is seen; the failed action is not executed
+            self.rest = []
+            self.step += 1
+            return self._observe_recovering(), True
+        self.step += 1
+        belief = self.expected.copy()
+        state = self._observe_recovering()
+        off = self._off_pose(belief, state)
+        if not off:
+            return state, False
+        self._off_pose_fault(off, injected)
+        self.rest = []
+        self.expected = state.copy()
+        return state, True
+
+    def _off_pose_fault(self, off: dict, injected: dict | None) -> None:
+        """Record (and recover from) the ``off_pose`` fault of the last executed action:
+        the objects ``off`` their expected poses (:meth:`_off_pose`), attributed to the
+        fault ``injected`` into the action, if one was and it was not skipped."""
+        kind = injected.get("kind") if injected and "skipped" not in injected else None
+        self._on_fault("off_pose", len(self.executed) - 1,
+                       f"{len(off)} object(s) off the expected pose: "
+                       + ", ".join(f"{n} {1000 * math.hypot(e['dx'], e['dy']):.0f} mm "
+                                   f"{e['dyaw_deg']:.0f} deg" for n, e in off.items()),
+                       kind, objects=off)
+
+    def _finish(self, reason: str, error: str | None) -> dict:
+        """Record the end of the run (its ``error`` and ``stop`` events, the summary and
+        the GIF); returns the summary."""
         if error:
             self.rec.event("error", step=self.step, reason=reason, message=error)
         summary = self.summary(reason, error)
