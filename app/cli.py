@@ -9,17 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from app.commands import (
-    bench,
-    calibrate,
-    cases,
-    perceive,
-    plan,
-    record,
-    reproduce,
-    run,
-    validate,
-)
+from app.commands import bench, calibrate, cases, perceive, plan, record, reproduce, run, validate
 from app.exit_codes import EXIT_BAD_INPUT, EXIT_NOT_SOLVED, EXIT_ROBOT_FAULT
 from app.options import apply_variant
 from planning.errors import BadInputError, RempError

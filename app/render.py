@@ -14,7 +14,9 @@ from typing import Sequence
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
-from matplotlib.patches import FancyArrowPatch, Polygon as PolygonPatch, Rectangle
+from matplotlib.patches import FancyArrowPatch
+from matplotlib.patches import Polygon as PolygonPatch
+from matplotlib.patches import Rectangle
 from shapely.geometry import Polygon
 
 from planning.actions import Action

@@ -15,12 +15,12 @@ from __future__ import annotations
 import argparse
 from collections import Counter
 
+from planning.arm.mounts import T_flange_tool
+from planning.arm.phases import plan_action
 from planning.cost import RobotTimeModel
 from planning.generator.random_cases import generate_case
 from planning.planners import PlannerOptions, run_planner
 from robot.errors import RobotFault
-from planning.arm.phases import plan_action
-from planning.arm.mounts import T_flange_tool
 from robot.ur.envelope import SafetyEnvelope, check_program
 from robot.ur.script import action_program
 

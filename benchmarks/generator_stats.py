@@ -48,10 +48,10 @@ from planning.case_io import import_paper_case
 from planning.dependency_cycles import count_simple_cycles
 from planning.errors import BadInputError
 from planning.generator.random_cases import GeneratorParams, case_seed, generate_case
-from planning.lower_bound import action_lower_bound, dependency_graph, strongly_connected_components
-from planning.robust_dependency import robust_lower_bound
 from planning.generator.shapes import area
 from planning.generator.workspaces import MIXED
+from planning.lower_bound import action_lower_bound, dependency_graph, strongly_connected_components
+from planning.robust_dependency import robust_lower_bound
 
 HEADER = ("| difficulty | objects | bound mean [min-med-max] | MFVS mean (value:count) | "
           "robust MFVS mean (value:count) | cycles mean [median, max] | with a cycle | "

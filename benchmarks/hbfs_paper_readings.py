@@ -29,8 +29,8 @@ from pathlib import Path
 from app.bench.jobs import collect_cases
 from app.cell_check import checked_case
 from app.config import AppConfig
-from planning.hbfs.search import plan_hbfs
 from planning.hbfs.params import HBFSParams
+from planning.hbfs.search import plan_hbfs
 from planning.lower_bound import action_lower_bound
 from planning.validator import validate_actions
 

@@ -25,8 +25,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from calibration.charuco import TargetView
-from planning.errors import RempError
 from planning.arm.kinematics import pose_error as kinematic_pose_error
+from planning.errors import RempError
 
 #: Views with fewer corners or a larger reprojection RMS (pixels) are rejected.
 MIN_VIEW_CORNERS = 8

@@ -10,16 +10,16 @@ with the flange pose the robot reports after the move (not the commanded one).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
+import yaml
 
 from calibration.charuco import CharucoTarget, detect_target
 from calibration.hand_eye import MIN_VIEWS, CalibrationError, HandEyeResult, solve_hand_eye
 from calibration.poses import camera_poses
-from robot.errors import NoIKSolutionError
-from pathlib import Path
-import yaml
 from planning.errors import BadInputError
+from robot.errors import NoIKSolutionError
 
 #: The format tag of the files ``remp-app calibrate`` writes.
 CALIBRATION_FORMAT = "remp-calibration/1"

@@ -167,8 +167,9 @@ def _check_count(start: list[ShapeEstimate], goal: list[ShapeEstimate], starts: 
     """Different counts: name the objects without a counterpart (best assignment)."""
     if len(start) == len(goal):
         return
-    from perception.correspondence import cost_matrix
     from scipy.optimize import linear_sum_assignment
+
+    from perception.correspondence import cost_matrix
 
     if not start or not goal:
         raise CaseBuildError(f"{len(start)} objects in the start frame, {len(goal)} in the "

@@ -38,8 +38,8 @@ from typing import Any
 import cv2
 import numpy as np
 
-from perception.errors import FrameFormatError
 from perception.dataset_frames import is_image_pair, load_image_pair
+from perception.errors import FrameFormatError
 from perception.frame import Frame, Intrinsics
 from perception.frame_files import check_number, read_color_depth, read_json_object
 from planning.input_numbers import is_finite_number

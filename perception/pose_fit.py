@@ -22,11 +22,11 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 from scipy.optimize import least_squares
+from shapely import affinity
+from shapely.geometry import Polygon
 
 from perception.heightmap import Grid
 from perception.polygons import polygon_centroid
-from shapely import affinity
-from shapely.geometry import Polygon
 
 #: Sub-pixel precision of the rasterised polygon (cv2.fillPoly ``shift`` bits).
 _SHIFT = 4

@@ -27,10 +27,10 @@ import cv2
 import numpy as np
 from shapely import affinity
 from shapely.geometry import Polygon
+from shapely.ops import polylabel
 
 from perception.heightmap import Heightmap
 from perception.pose_fit import principal_yaw
-from shapely.ops import polylabel
 
 #: The centroid is the suction point when its distance to the outline is at least this
 #: share of the largest distance any inner point has.

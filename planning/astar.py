@@ -73,9 +73,9 @@ from planning.motion.push_planner import PushMotion
 from planning.moves import DEFAULT_MARGIN, MoveChecker
 from planning.plan_io import Plan
 from planning.plan_shortening import shorten
+from planning.pmmr.targeted_rollout import targeted_checker, targeted_plan
 from planning.process_context import worker_context
 from planning.sampling import AXIS_GOAL_VARIANT_ROWS, goal_variants
-from planning.pmmr.targeted_rollout import targeted_checker, targeted_plan
 from planning.validator import validate_actions
 
 #: Spacing (m) of the buffer grid over the workspace.

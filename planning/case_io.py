@@ -14,11 +14,10 @@ from typing import Any
 import numpy as np
 import yaml
 
-from planning.case import (PAPER_WORKSPACE, PRIMITIVES, PICK_PLACE, PUSH, Case, ObjectSpec,
+from planning.case import (PAPER_WORKSPACE, PICK_PLACE, PRIMITIVES, PUSH, Case, ObjectSpec,
                            Tolerance, Workspace, normalise_state)
 from planning.errors import CaseFormatError
-from planning.geometry import (inside_workspace, is_simple_polygon, overlap_matrix,
-                               signed_area)
+from planning.geometry import inside_workspace, is_simple_polygon, overlap_matrix, signed_area
 from planning.input_numbers import POSITIVE, integer_problem, number_problem
 from planning.object_models import parse_model
 

@@ -23,8 +23,8 @@ from typing import Any
 import numpy as np
 from shapely.geometry import Polygon
 
-from planning.case import (BOWL, BOX, CYLINDER, MODEL_DEFAULTS, MODEL_TYPES, PRISM,
-                           ObjectModel, ObjectSpec)
+from planning.case import (BOWL, BOX, CYLINDER, MODEL_DEFAULTS, MODEL_TYPES, PRISM, ObjectModel,
+                           ObjectSpec)
 
 #: Largest distance (m) of a round polygon's outline (vertices and edges) inside the circle
 #: of its circumradius about its area centroid.

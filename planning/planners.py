@@ -6,6 +6,7 @@ lazily, so naming one planner never loads the others.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from importlib import import_module
 from typing import Any, Callable
@@ -14,7 +15,6 @@ from planning.case import Case
 from planning.errors import BadInputError
 from planning.moves import DEFAULT_MARGIN
 from planning.plan_io import Plan
-import dataclasses
 
 
 @dataclass(frozen=True)

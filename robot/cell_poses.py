@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from planning.arm.kinematics import tool_down_pose
 from planning.case import Workspace
 from planning.cell_layout import OBSERVE_CAMERA_HEIGHT, workspace_centre
 from planning.cost import RobotTimeModel
-from planning.arm.kinematics import tool_down_pose
 
 
 def home_pose(model: RobotTimeModel, workspace: Workspace) -> np.ndarray:

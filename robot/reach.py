@@ -29,13 +29,13 @@ from functools import lru_cache
 
 import numpy as np
 
+from planning.arm.kinematics import ik, ik_all, tool_down_pose
+from planning.arm.phases import SEAL_GAP
 from planning.case import Case
 from planning.cost import RobotTimeModel
 from planning.errors import BadInputError
 from planning.geometry import segment_distance_to_origin
 from robot.errors import NoIKSolutionError, OutOfReachError
-from planning.arm.kinematics import ik, ik_all, tool_down_pose
-from planning.arm.phases import SEAL_GAP
 
 #: Smallest distance (m) of the cup tip from the base axis the planners may use.
 REACH_MIN_RADIUS = 0.20

@@ -15,8 +15,8 @@ from pathlib import Path
 import pytest
 
 from app.bench.jobs import COLUMNS, benchmark_jobs, plan_job
-from app.bench.results import read_finished_rows
 from app.bench.ray_executor import LOOPBACK_ENV, RayExecutor
+from app.bench.results import read_finished_rows
 from app.cli import main
 from app.config import load_config
 from planning.case_io import resolve_case

@@ -17,8 +17,8 @@ from pathlib import Path
 
 import pytest
 
-from app.bench.results import read_finished_rows
 from app.bench.ray_executor import LOOPBACK_ENV
+from app.bench.results import read_finished_rows
 
 # Ray reads this when it is imported: the instances of these tests use loopback only.
 os.environ.setdefault(LOOPBACK_ENV, "0")

@@ -7,8 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from calibration.charuco import CharucoTarget, TargetView, detect_target, render_view
-from calibration.hand_eye import (CalibrationError, park_martin, perturb, pose_error,
-                                  solve_hand_eye)
+from calibration.hand_eye import CalibrationError, park_martin, perturb, pose_error, solve_hand_eye
 from calibration.poses import board_on_table
 from calibration.poses import camera_poses as calibration_poses
 from calibration.poses import synthetic_views

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import yaml
 
-from planning.case_io import (case_from_dict, case_to_dict, dump_case, import_paper_case,
-                              load_case, resolve_case, save_case)
+from planning.case_io import (case_from_dict, case_to_dict, dump_case, import_paper_case, load_case,
+                              resolve_case, save_case)
 from planning.errors import CaseFormatError
 
 #: Poses must survive import and YAML round trips to this precision (m, rad).

@@ -10,7 +10,6 @@ import yaml
 from app.cli import main
 from planning.case_io import load_case
 
-
 #: Shift (m) along y that puts the small case where the arm reaches it (0.25-0.65 m in
 #: front of the base; the fixture's own table starts at the base axis).
 REACHABLE_SHIFT_Y = -0.65

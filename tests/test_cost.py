@@ -4,7 +4,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 import pytest
 
 from planning.actions import Action
@@ -86,9 +85,9 @@ def test_transits_are_slowed_to_the_tool_speed_floor():
     """A transit that swings the cup far from the base: at its duration and the worst
     rest-to-rest progress rate (2 / t), the tip never exceeds ``max_transit_tool_speed``;
     a slower limit lengthens it."""
-    from planning.arm.transit import tool_down_joints
     from planning.arm.kinematics import fk
     from planning.arm.mounts import T_flange_tool
+    from planning.arm.transit import tool_down_joints
 
     ws = resolve_case("demo").workspace
     model = RobotTimeModel()

@@ -10,13 +10,15 @@ from planning.actions import Action
 from planning.case import PAPER_WORKSPACE, PICK_PLACE, PUSH
 from planning.case_io import builtin_case_names, case_from_dict, dump_case, resolve_case
 from planning.errors import BadInputError
-from planning.generator.random_cases import (GeneratorParams, generate_case, generate_case_with_witness,
-                                generate_cases, is_push_only, nontrivial, params_from_meta,
-                                witness_from_meta)
+from planning.generator.random_cases import (GeneratorParams, generate_case,
+                                             generate_case_with_witness, generate_cases,
+                                             is_push_only, nontrivial, params_from_meta,
+                                             witness_from_meta)
+from planning.generator.shapes import (FAMILIES, area, diameter, is_convex, min_width,
+                                       sample_footprint)
 from planning.geometry import any_collision, inflate, inside_workspace
 from planning.lower_bound import dependency_graph
 from planning.motion.sweep import path_is_free
-from planning.generator.shapes import FAMILIES, area, diameter, is_convex, min_width, sample_footprint
 from planning.validator import validate_actions
 
 #: Planner inflation (m) the witness must respect along pushes and at placements.

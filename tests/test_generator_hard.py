@@ -9,16 +9,17 @@ from planning.case import PUSH
 from planning.case_io import dump_case
 from planning.dependency_cycles import count_simple_cycles
 from planning.errors import BadInputError
-from planning.generator.random_cases import (GeneratorParams, generate_case, generate_case_with_witness,
-                                nontrivial, params_from_meta, witness_from_meta)
 from planning.generator.density import density_scales, heaviest
 from planning.generator.hard import HardParams, plan_cycles
+from planning.generator.random_cases import (GeneratorParams, generate_case,
+                                             generate_case_with_witness, nontrivial,
+                                             params_from_meta, witness_from_meta)
+from planning.generator.shapes import area, diameter, min_width
 from planning.geometry import any_collision, inflate, inside_workspace
 from planning.lower_bound import action_lower_bound, strongly_connected_components
 from planning.motion.sweep import path_is_free
 from planning.object_models import solid_volume
 from planning.robust_dependency import robust_dependency_graph, robust_lower_bound
-from planning.generator.shapes import area, diameter, min_width
 from planning.validator import validate_actions
 
 HARD = GeneratorParams(difficulty="hard")

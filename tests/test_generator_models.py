@@ -10,11 +10,12 @@ import yaml
 
 from app.cli import main
 from planning.case_io import case_from_dict, dump_case, load_case, resolve_case
-from planning.generator.random_cases import (GeneratorParams, generate_case, generate_case_with_witness,
-                                is_push_only, params_from_meta)
 from planning.generator.models import ModelMix
-from planning.object_models import rectangle_fit, round_fit, solid_volume
+from planning.generator.random_cases import (GeneratorParams, generate_case,
+                                             generate_case_with_witness, is_push_only,
+                                             params_from_meta)
 from planning.generator.shapes import area, diameter
+from planning.object_models import rectangle_fit, round_fit, solid_volume
 from planning.validator import validate_actions
 
 MIXED = GeneratorParams(models="mixed")

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from planning.case import Tolerance
-from planning.geometry import footprint, overlaps_elementwise
 from planning.generator.random_cases import GeneratorParams, generate_case
+from planning.geometry import footprint, overlaps_elementwise
 from planning.lower_bound import action_lower_bound, dependency_graph
-from planning.robust_dependency import (RobustOverlap, robust_dependency_graph,
-                                        robust_lower_bound, robust_overlap)
+from planning.robust_dependency import (RobustOverlap, robust_dependency_graph, robust_lower_bound,
+                                        robust_overlap)
 
 SQUARE = np.array([[-0.05, -0.05], [0.05, -0.05], [0.05, 0.05], [-0.05, 0.05]])
 NARROW = np.array([[-0.10, -0.02], [0.10, -0.02], [0.10, 0.02], [-0.10, 0.02]])

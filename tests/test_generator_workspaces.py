@@ -6,16 +6,16 @@ from collections import Counter
 import numpy as np
 import pytest
 
+from planning.arm.mounts import T_flange_tool
 from planning.case import PAPER_WORKSPACE
 from planning.cost import RobotTimeModel
 from planning.errors import BadInputError
-from planning.generator.random_cases import GeneratorParams, generate_case, generate_cases, params_from_meta
+from planning.generator.random_cases import (GeneratorParams, generate_case, generate_cases,
+                                             params_from_meta)
 from planning.generator.workspaces import (HARD_AREA_PER_OBJECT, MAX_CORNER_RADIUS, MIN_NEAR_RADIUS,
-                                 NORMAL_AREA_PER_OBJECT,
-                                 WORKSPACES, corner_radii, draw_workspace, eligible_workspaces,
-                                 workspace_area)
+                                           NORMAL_AREA_PER_OBJECT, WORKSPACES, corner_radii,
+                                           draw_workspace, eligible_workspaces, workspace_area)
 from robot.reach import check_case_reach
-from planning.arm.mounts import T_flange_tool
 
 HARD = GeneratorParams(difficulty="hard")
 

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from planning.case_io import resolve_case
-from planning.hbfs.search import plan_hbfs
 from planning.hbfs.params import HBFSParams
+from planning.hbfs.search import plan_hbfs
 from planning.lower_bound import action_lower_bound
 from planning.validator import validate_actions
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 import numpy as np
 
 from planning.case import Case, ObjectSpec, Workspace
-from planning.hbfs.search import HBFSEpisode
-from planning.hbfs.params import HBFSParams
 from planning.hbfs.paper import PaperHBFSEpisode
+from planning.hbfs.params import HBFSParams
+from planning.hbfs.search import HBFSEpisode
 from planning.moves import DEFAULT_MARGIN, MoveChecker
 from planning.planners import PlannerOptions, run_planner
 from planning.sampling import AROUND_MAX_OFFSET, AROUND_MIN_OFFSET

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from planning.case_io import resolve_case
+from planning.pmmr.rollout import RewardModel, theta_sim
+from planning.pmmr.search import PMMRParams, plan_pmmr
 from planning.pmmr.tree import (Node, add_virtual, backpropagate, best_child_by_ucb,
                                 best_root_child, should_widen, ucb)
-from planning.pmmr.search import PMMRParams, plan_pmmr
-from planning.pmmr.rollout import RewardModel, theta_sim
 from planning.validator import validate_actions
 
 

@@ -13,9 +13,8 @@ from app.run.fault_injection import Injector, parse_inject
 from app.run.recovery import Recovery, RecoveryFailed, RecoveryPolicy, fault_kind
 from planning.errors import BadInputError
 from robot.errors import (ConnectionLostError, EnvelopeViolation, JointLimitError,
-                          ObjectDroppedError,
-                          ProtectiveStopError, RobotFault, SuctionLostError, SuctionMissError,
-                          UnexpectedCollisionError)
+                          ObjectDroppedError, ProtectiveStopError, RobotFault, SuctionLostError,
+                          SuctionMissError, UnexpectedCollisionError)
 
 #: No waiting in tests: the waits are wall-clock on a real cell.
 NO_WAIT = "recovery:\n  backoff_s: 0.0\n  backoff_max_s: 0.0\n  protective_stop_wait_s: 0.0\n"

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from app.bench.jobs import failed_row
-from app.cli import main
 from app.bench.paper_results import load_paper_results
 from app.bench.reproduce import reproduce_jobs, targets
+from app.cli import main
 from planning.case import Case, ObjectSpec, Workspace
 from planning.case_io import save_case
 from planning.errors import BadInputError

@@ -13,6 +13,7 @@ import numpy as np
 
 from app.bench.jobs import Row
 
+
 def _mean(xs) -> float:
     return statistics.fmean(xs) if xs else float("nan")
 

@@ -22,8 +22,8 @@ from pathlib import Path
 from rich.console import Console
 
 from app.bench.jobs import Row
-from app.bench.report import plot_per_case
 from app.bench.paper_results import PaperResults
+from app.bench.report import plot_per_case
 
 #: The distance from the paper's numbers we state (issue #17): a gap over it is listed for
 #: explanation. Completion in points, actions in actions.

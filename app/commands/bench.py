@@ -30,12 +30,8 @@ from app.bench.jobs import Row, benchmark_jobs, collect_cases, row_key
 from app.bench.report import plot_budget_sweep, plot_per_case, summary_markdown
 from app.bench.results import read_finished_rows
 from app.cell_check import checked_case
-from app.commands.common_options import (
-    add_executor_options,
-    add_out_option,
-    add_planner_options,
-    add_trials_option,
-)
+from app.commands.common_options import (add_executor_options, add_out_option, add_planner_options,
+                                         add_trials_option)
 from app.options import budgets_by_planner, check_positive, config_from, planner_options
 from planning.planners import variant_options
 

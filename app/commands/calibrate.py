@@ -21,12 +21,8 @@ import yaml
 from rich.console import Console
 
 from app.cell_check import checked_case
-from app.commands.common_options import (
-    add_config_option,
-    add_out_option,
-    add_robot_option,
-    add_seed_option,
-)
+from app.commands.common_options import (add_config_option, add_out_option, add_robot_option,
+                                         add_seed_option)
 from app.exit_codes import EXIT_OK
 from app.options import config_from
 from calibration.charuco import CharucoTarget

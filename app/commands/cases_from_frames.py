@@ -13,12 +13,8 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from app.commands.common_options import (
-    add_config_option,
-    add_out_option,
-    add_push_only_options,
-    add_segmenter_option,
-)
+from app.commands.common_options import (add_config_option, add_out_option, add_push_only_options,
+                                         add_segmenter_option)
 from app.exit_codes import EXIT_OK
 from app.options import config_from, push_only_names
 from perception.case_builder import build_case

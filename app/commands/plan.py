@@ -11,13 +11,8 @@ import sys
 from rich.console import Console
 
 from app.cell_check import checked_case
-from app.commands.common_options import (
-    CELL_HELP,
-    add_json_option,
-    add_out_option,
-    add_planner_options,
-    add_robot_option,
-)
+from app.commands.common_options import (CELL_HELP, add_json_option, add_out_option,
+                                         add_planner_options, add_robot_option)
 from app.options import config_from, planner_options
 from app.plan_report import print_plan
 from planning.case_io import resolve_case

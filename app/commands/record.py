@@ -20,14 +20,8 @@ import numpy as np
 from rich.console import Console
 
 from app.cell_check import camera_mount, checked_case
-from app.commands.common_options import (
-    add_camera_option,
-    add_config_option,
-    add_host_option,
-    add_out_option,
-    add_robot_option,
-    add_seed_option,
-)
+from app.commands.common_options import (add_camera_option, add_config_option, add_host_option,
+                                         add_out_option, add_robot_option, add_seed_option)
 from app.exit_codes import EXIT_OK
 from app.options import camera_options, config_from
 from app.run.image_task import cell_case

@@ -16,14 +16,8 @@ from app.bench.jobs import collect_cases
 from app.bench.paper_results import load_paper_results
 from app.bench.reproduce import DEFAULT_CASES, paper_cases_dir, run_target, target_rows
 from app.cell_check import checked_case
-from app.commands.common_options import (
-    add_config_option,
-    add_executor_options,
-    add_out_option,
-    add_seed_option,
-    add_trials_option,
-    add_workers_option,
-)
+from app.commands.common_options import (add_config_option, add_executor_options, add_out_option,
+                                         add_seed_option, add_trials_option, add_workers_option)
 from app.options import check_positive, config_from
 from planning.errors import BadInputError
 from planning.planners import PlannerOptions

@@ -13,22 +13,12 @@ from pathlib import Path
 from rich.console import Console
 
 from app.cell_check import checked_case
-from app.commands.common_options import (
-    add_budget_option,
-    add_camera_option,
-    add_config_option,
-    add_host_option,
-    add_max_actions_option,
-    add_out_option,
-    add_planner_option,
-    add_push_only_options,
-    add_robot_option,
-    add_secondary_option,
-    add_seed_option,
-    add_segmenter_option,
-    add_variant_option,
-    add_workers_option,
-)
+from app.commands.common_options import (add_budget_option, add_camera_option, add_config_option,
+                                         add_host_option, add_max_actions_option, add_out_option,
+                                         add_planner_option, add_push_only_options,
+                                         add_robot_option, add_secondary_option, add_seed_option,
+                                         add_segmenter_option, add_variant_option,
+                                         add_workers_option)
 from app.exit_codes import EXIT_NOT_SOLVED, EXIT_OK, EXIT_ROBOT_FAULT
 from app.options import camera_options, check_positive, config_from, planner_options
 from app.run.fault_injection import Injector, check_kinds, parse_inject

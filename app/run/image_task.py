@@ -19,13 +19,8 @@ from typing import Any, Callable
 import numpy as np
 
 from app.options import camera_options, push_only_names
-from app.run.truth_link import (
-    TruthLink,
-    label_from_truth,
-    link_to_truth,
-    shape_report,
-    true_verdict,
-)
+from app.run.truth_link import (TruthLink, label_from_truth, link_to_truth, shape_report,
+                                true_verdict)
 from perception.case_builder import build_case
 from perception.errors import CaseBuildError
 from perception.frame_io import load_frame, save_frame

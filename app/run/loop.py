@@ -37,8 +37,8 @@ from typing import Callable, Protocol
 
 import numpy as np
 
-from app.run.recovery import Recovery, RecoveryFailed, RecoveryPolicy, fault_kind
 from app.run.record import RunRecorder
+from app.run.recovery import Recovery, RecoveryFailed, RecoveryPolicy, fault_kind
 from perception.errors import PerceptionError
 from perception.overlay import draw_overlay
 from perception.pipeline import perceive, poses_for_case
@@ -47,8 +47,8 @@ from planning.case import Case, yaw_error
 from planning.cost import RobotTimeModel
 from planning.errors import RempError
 from planning.plan_io import Plan, write_plan
-from planning.validator import validate_actions
 from planning.planners import PlannerOptions, run_planner, split_planner
+from planning.validator import validate_actions
 from robot.errors import RobotFault
 
 #: Planners that choose one action per search from the current state (the paper's PMMR):

@@ -32,12 +32,10 @@ from dataclasses import dataclass
 from typing import Callable
 
 from planning.errors import SettingError
-
 from robot.errors import (ConnectionLostError, EnvelopeViolation, JointLimitError,
-                          NoIKSolutionError,
-                          ObjectDroppedError, ObjectLeftWorkspaceError, ProtectiveStopError,
-                          ProtocolError, RobotFault, SuctionLostError, SuctionMissError,
-                          UnexpectedCollisionError)
+                          NoIKSolutionError, ObjectDroppedError, ObjectLeftWorkspaceError,
+                          ProtectiveStopError, ProtocolError, RobotFault, SuctionLostError,
+                          SuctionMissError, UnexpectedCollisionError)
 
 #: Fault kinds the loop recovers from.
 RECOVERABLE = frozenset({"suction_miss", "drop", "off_pose", "protective_stop", "disconnect"})

@@ -31,10 +31,10 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
+import shapely
 
 from perception.segmenters.base import disjoint, grow_labels
 from perception.segmenters.image_regions import ImageRegionParams, image_regions
-import shapely
 
 
 def _disk(radius_px: int) -> np.ndarray:

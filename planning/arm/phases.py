@@ -27,10 +27,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from planning.actions import Action
+from planning.arm.tool_motion import ToolWaypoint
 from planning.case import PICK_PLACE, Case
 from planning.cost import RobotTimeModel, action_tool_yaws, trapezoid_time
 from planning.geometry import wrap_angle
-from planning.arm.tool_motion import ToolWaypoint
 
 #: Height (m) of the cup tip above an object's grasp surface when the cup seals.
 SEAL_GAP = 0.002

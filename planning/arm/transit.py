@@ -18,12 +18,11 @@ from functools import lru_cache
 
 import numpy as np
 
-from planning.geometry import wrap_angle
+from planning.arm.kinematics import fk, ik, tool_down_pose
+from planning.arm.mounts import TOOL_LENGTH
 from planning.case import Workspace
 from planning.cell_layout import workspace_azimuth
-from planning.arm.kinematics import ik, tool_down_pose
-from planning.arm.mounts import TOOL_LENGTH
-from planning.arm.kinematics import fk
+from planning.geometry import wrap_angle
 
 #: Home joints (rad) of the paper's cell (workspace centre at ``PAPER_AZIMUTH``): elbow up,
 #: wrist down, the shoulder turned towards the table.

@@ -79,13 +79,13 @@ from planning.actions import Action
 from planning.case import PICK_PLACE, PUSH, Case, ObjectSpec, Workspace
 from planning.errors import BadInputError
 from planning.generator.scene import far_enough, round_poses
+from planning.generator.shapes import area
 from planning.geometry import footprints_batch, overlaps_elementwise
-from planning.motion.push_planner import PushMotion
-from planning.motion.sweep import path_is_free
 from planning.lower_bound import (LowerBound, minimum_feedback_vertex_set_size,
                                   strongly_connected_components)
+from planning.motion.push_planner import PushMotion
+from planning.motion.sweep import path_is_free
 from planning.robust_dependency import RobustOverlap, robust_dependency_graph
-from planning.generator.shapes import area
 
 #: Values of ``GeneratorParams.difficulty``.
 DIFFICULTIES = ("normal", "hard")

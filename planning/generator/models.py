@@ -14,9 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from planning.case import BOWL, BOX, CYLINDER, ObjectModel, ObjectSpec
-from planning.object_models import (ROUND_VERTICES, rectangle_polygon, round_polygon,
-                                    solid_volume)
 from planning.generator.shapes import VERTEX_DECIMALS
+from planning.object_models import ROUND_VERTICES, rectangle_polygon, round_polygon, solid_volume
 
 #: Model types drawn by ``mixed``, in the order of ``ModelMix.weights``.
 MIXED_TYPES = (CYLINDER, BOX, BOWL)

@@ -133,13 +133,13 @@ from planning.generator.density import density_scales, heaviest
 from planning.generator.hard import DIFFICULTIES, HardParams, HardSchedule, judge
 from planning.generator.models import ModelMix, draw_model_objects
 from planning.generator.scene import Scene, far_enough, round_poses
+from planning.generator.shapes import (FAMILIES, SYMMETRY, VERTEX_DECIMALS, area, diameter,
+                                       min_width, sample_footprint)
+from planning.generator.workspaces import (HARD_AREA_PER_OBJECT, MIXED, NORMAL_AREA_PER_OBJECT,
+                                           draw_workspace)
 from planning.lower_bound import action_lower_bound, dependency_graph
 from planning.motion.sweep import path_is_free
 from planning.object_models import solid_volume
-from planning.generator.shapes import (FAMILIES, SYMMETRY, VERTEX_DECIMALS, area, diameter, min_width,
-                             sample_footprint)
-from planning.generator.workspaces import (HARD_AREA_PER_OBJECT, MIXED, NORMAL_AREA_PER_OBJECT,
-                                 draw_workspace)
 
 GENERATOR_VERSION = 1
 #: Values of ``GeneratorParams.models``.

@@ -14,7 +14,6 @@ from planning.case import yaw_error
 from planning.geometry import footprint, footprints_batch, inside_workspace, wrap_angle
 
 
-
 class SceneLimits(Protocol):
     """The clearances and move thresholds the scene's tests read (a
     :class:`planning.generator.random_cases.GeneratorParams` has them): metres and degrees."""

@@ -44,10 +44,10 @@ from planning.case import Case
 from planning.geometry import inflate
 from planning.greedy import towards_goal_poses
 from planning.hbfs.params import Episode
-from planning.moves import MoveChecker
-from planning.sampling import EXPANSION_COUNTS, around, buffer_candidates, uniform
 from planning.motion.ompl_path import plan_rrt_connect
 from planning.motion.push_planner import MarginPolicy
+from planning.moves import MoveChecker
+from planning.sampling import EXPANSION_COUNTS, around, buffer_candidates, uniform
 
 #: ``HBFSParams.push_check="rrt"``: RRT-Connect's time limit per candidate push (s), the
 #: upper end of the paper's 0.1-0.3 s (DESIGN.md).

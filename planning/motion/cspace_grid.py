@@ -37,6 +37,7 @@ exact geometry by the caller (:mod:`planning.motion.push_planner`).
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -48,7 +49,6 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from planning.geometry import wrap_angle
-import time
 
 #: 6-connectivity in (yaw, y, x).
 _STRUCTURE_6 = ndimage.generate_binary_structure(3, 1)

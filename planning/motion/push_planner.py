@@ -55,11 +55,11 @@ import numpy as np
 import shapely
 
 from planning.actions import translation_length
-from planning.geometry import (OVERLAP_AREA_TOL, any_collision, footprints_batch,
-                               inside_workspace, wrap_angle, within_reach)
+from planning.geometry import (OVERLAP_AREA_TOL, any_collision, footprints_batch, inside_workspace,
+                               within_reach, wrap_angle)
 from planning.motion.cspace_grid import (CSpaceGrid, FootprintKernels, GridSpec, ObstacleLayer,
-                                         bfs_cells, border_occupancy, compose_cspace,
-                                         erode_wrapped, obstacle_layer, segment_in_mask)
+                                         bfs_cells, border_occupancy, compose_cspace, erode_wrapped,
+                                         obstacle_layer, segment_in_mask)
 from planning.motion.ompl_path import plan_rrt_connect
 from planning.motion.sweep import SWEEP_STEP, first_collision, interpolate_path
 

@@ -34,8 +34,8 @@ import numpy as np
 from planning.case import Case
 from planning.moves import MoveChecker
 from planning.pmmr.rollout_scene import RolloutScene
-from planning.sampling import ROLLOUT_COUNTS, buffer_candidates, goal_variants
 from planning.pmmr.targeted_rollout import TARGETED_DEFER_SHARE, targeted_move
+from planning.sampling import ROLLOUT_COUNTS, buffer_candidates, goal_variants
 
 OBJECT_REWARD = 0.7
 PUSH_ONLY_FACTOR = 1.1

@@ -46,14 +46,14 @@ from planning.actions import Action
 from planning.astar import AStarParams, AStarSearch
 from planning.case import Case
 from planning.lower_bound import action_lower_bound
-from planning.pmmr.tree import (Node, add_virtual, backpropagate, best_child_by_ucb,
-                                best_root_child, should_widen)
 from planning.moves import DEFAULT_MARGIN, MoveChecker
 from planning.plan_io import Plan
-from planning.process_context import worker_context
 from planning.pmmr.rollout import ROLLOUT_POLICIES, RewardModel, rollouts
-from planning.sampling import EXPANSION_COUNTS, buffer_candidates, goal_variants
 from planning.pmmr.targeted_rollout import targeted_checker
+from planning.pmmr.tree import (Node, add_virtual, backpropagate, best_child_by_ucb,
+                                best_root_child, should_widen)
+from planning.process_context import worker_context
+from planning.sampling import EXPANSION_COUNTS, buffer_candidates, goal_variants
 from planning.validator import validate_actions
 
 #: Expansion candidates per push-only object drawn from its free configuration space.

@@ -24,7 +24,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
-
 @dataclass(eq=False)
 class Node:
     """One state of the search.

@@ -18,9 +18,9 @@ import tempfile
 
 import numpy as np
 
+from planning.arm.mounts import CUP_RADIUS
 from robot.errors import JointLimitError
 from robot.sim.ur5e_urdf import BASE_YAW, CUP_LINK, JOINT_NAMES, TOOL_LINK, write_urdf
-from planning.arm.mounts import CUP_RADIUS
 
 #: Motor force (N m) holding each joint at its target during a physics step.
 HOLD_FORCE = 5000.0

@@ -36,30 +36,28 @@ from typing import Any
 import numpy as np
 
 from perception.frame import D455_848x480, Frame, Intrinsics
-from planning.geometry import wrap_angle
 from planning.actions import Action
+from planning.arm.kinematics import fk, ik, tool_down_pose, tool_yaw
+from planning.arm.mounts import T_flange_camera, T_flange_tool
+from planning.arm.phases import ATTACH, MOVE, RELEASE, PhasePlan, plan_action
+from planning.arm.tool_motion import ToolWaypoint, segment_samples, trapezoid_progress
+from planning.arm.transit import home_seed
 from planning.case import PICK_PLACE, Case
-from planning.cost import RobotTimeModel
+from planning.cost import RobotTimeModel, trapezoid_time
 from planning.errors import BadInputError
-from planning.cost import trapezoid_time
+from planning.geometry import wrap_angle
+from robot.cell_poses import home_pose, observe_height_of, observe_pose
 from robot.errors import (ObjectDroppedError, ObjectLeftWorkspaceError, RobotFault,
                           SuctionMissError, UnexpectedCollisionError)
 from robot.fault_models import free_to_drop, nudged_pose
-from planning.arm.transit import home_seed
-from robot.cell_poses import home_pose, observe_height_of, observe_pose
 from robot.interface import ExecutionResult
 from robot.sim.arm import Arm
 from robot.sim.camera import WristCamera
-from planning.arm.mounts import T_flange_camera
 from robot.sim.depth_camera_noise import DepthCameraNoise
-from planning.arm.kinematics import fk, ik, tool_down_pose, tool_yaw
-from planning.arm.tool_motion import ToolWaypoint, segment_samples, trapezoid_progress
-from planning.arm.phases import ATTACH, MOVE, RELEASE, PhasePlan, plan_action
 from robot.sim.scene import Scene
 from robot.sim.suction import Suction
-from planning.arm.mounts import T_flange_tool
-from robot.suction_model import SuctionModel
 from robot.sim.textured_quad import add_textured_quad
+from robot.suction_model import SuctionModel
 
 #: Physics time step (s) and solver iterations.
 PHYSICS_DT = 1.0 / 240.0

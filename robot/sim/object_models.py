@@ -34,14 +34,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 import shapely
+from scipy.spatial import ConvexHull, HalfspaceIntersection
+from scipy.spatial.transform import Rotation
 from shapely.geometry import Polygon
 
 from planning.case import BOWL, BOX, CYLINDER, ObjectSpec
 from planning.object_models import bowl_geometry, rectangle_fit, round_fit
 from robot.sim.convex import convex_pieces
-from scipy.spatial import ConvexHull, HalfspaceIntersection
 
 #: Wall segments (and sides of the bottom piece) of a bowl's collision compound.
 BOWL_PIECES = 24

@@ -20,8 +20,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from planning.case import Case, ObjectSpec, Workspace
-from robot.sim.object_models import create_object_body
 from planning.object_models import solid_volume
+from robot.sim.object_models import create_object_body
 
 #: Table top size (m) and thickness (m); the top is centred on the workspace.
 TABLE_SIZE = (1.5, 1.2)

@@ -29,24 +29,23 @@ import numpy as np
 
 from perception.frame import Frame
 from planning.actions import Action
-from planning.case import Case
-from planning.cost import RobotTimeModel, trapezoid_time
-from planning.errors import BadInputError
-from robot.errors import ConnectionLostError, RobotFault
-from planning.cell_layout import OBSERVE_CAMERA_HEIGHT
-from robot.cell_poses import home_pose, observe_height_of, observe_pose
-from robot.interface import CameraSource, ExecutionResult
 from planning.arm.kinematics import fk, ik, tool_yaw
 from planning.arm.mounts import T_flange_camera, T_flange_tool
 from planning.arm.phases import plan_action
+from planning.case import Case
+from planning.cell_layout import OBSERVE_CAMERA_HEIGHT
+from planning.cost import RobotTimeModel, trapezoid_time
+from planning.errors import BadInputError
 from planning.geometry import wrap_angle
+from robot.cell_poses import home_pose, observe_height_of, observe_pose
+from robot.errors import ConnectionLostError, RobotFault
+from robot.interface import CameraSource, ExecutionResult
 from robot.ur.dashboard import DashboardClient
 from robot.ur.envelope import SafetyEnvelope, check_program
-from robot.ur.primary import ROBOT_MODE_RUNNING
+from robot.ur.primary import ROBOT_MODE_NAMES, ROBOT_MODE_RUNNING
 from robot.ur.primary_client import PrimaryClient
 from robot.ur.script import SuctionIO, action_program, movej_joints, urscript_pose
 from robot.ur.settings import UR5eSettings
-from robot.ur.primary import ROBOT_MODE_NAMES
 
 #: Joint speed (rad/s) and acceleration (rad/s^2) of :meth:`UR5eRobot.reach`.
 MOVEJ_SPEED = 1.05

@@ -77,12 +77,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from planning.arm.kinematics import UR5E, fk, ik
+from planning.arm.kinematics_batch import fk_frames, follow_path, jacobian
 from planning.cost import trapezoid_time
 from planning.errors import SettingError
 from planning.input_numbers import finite_number, is_finite
 from robot.errors import EnvelopeViolation, NoIKSolutionError
-from planning.arm.kinematics import UR5E, fk, ik
-from planning.arm.kinematics_batch import fk_frames, follow_path, jacobian
 
 #: URScript's ``movel`` defaults: tool acceleration (m/s^2) and speed (m/s).
 MOVEL_DEFAULTS = (1.2, 0.25)

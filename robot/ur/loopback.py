@@ -47,9 +47,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from planning.arm.kinematics import fk, ik
 from planning.cost import trapezoid_time
 from robot.errors import NoIKSolutionError
-from planning.arm.kinematics import fk, ik
 from robot.ur import primary, realtime
 
 #: A UR5e configuration with the tool pointing down over the table (rad).

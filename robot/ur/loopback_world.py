@@ -33,15 +33,15 @@ import numpy as np
 import shapely
 
 from perception.frame import Frame
-from planning.case import Case
-from planning.cost import RobotTimeModel
-from robot.cell_poses import observe_height_of
-from planning.errors import BadInputError
-from robot.fault_models import nudged_pose
-from robot.interface import ExecutionResult
 from planning.arm.kinematics import tool_yaw
 from planning.arm.phases import SEAL_GAP
+from planning.case import Case
+from planning.cost import RobotTimeModel
+from planning.errors import BadInputError
 from planning.geometry import wrap_angle
+from robot.cell_poses import observe_height_of
+from robot.fault_models import nudged_pose
+from robot.interface import ExecutionResult
 from robot.ur.backend import UR5eRobot
 from robot.ur.envelope import SafetyEnvelope
 from robot.ur.loopback import LoopbackController
@@ -137,8 +137,8 @@ class WorldCamera:
     the simulator's wrist camera (a PyBullet DIRECT client of its own)."""
 
     def __init__(self, world: LoopbackWorld, noise=None, seed: int = 0):
-        from pybullet_utils import bullet_client
         import pybullet
+        from pybullet_utils import bullet_client
 
         from robot.sim.backend import CAMERA_NOISE_STREAM
         from robot.sim.camera import WristCamera

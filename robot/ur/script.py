@@ -22,11 +22,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from robot.errors import NoIKSolutionError
 from planning.arm.kinematics import fk, ik, tool_down_pose, tool_yaw
 from planning.arm.kinematics_batch import follow_path
-from planning.arm.tool_motion import ToolWaypoint
 from planning.arm.phases import ATTACH, MOVE, RELEASE, PhasePlan
+from planning.arm.tool_motion import ToolWaypoint
+from robot.errors import NoIKSolutionError
 
 #: Program names the controller accepts (and reports back in key messages).
 PROGRAM_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,30}")

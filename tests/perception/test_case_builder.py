@@ -6,13 +6,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from perception_synth import render_prisms
 from shapely.geometry import Polygon
 
 from app.cli import main
 from perception.case_builder import build_case
 from perception.errors import CaseBuildError
 from perception.frame_io import load_frame
-from perception_synth import render_prisms
 from planning.case import ObjectSpec
 from planning.case_io import load_case
 from planning.geometry import transform_vertices

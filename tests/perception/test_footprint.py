@@ -4,14 +4,14 @@ table region."""
 from __future__ import annotations
 
 import numpy as np
+from perception_synth import render_prisms
 
 from perception.heightmap import Grid, Heightmap
+from perception.pipeline import perceive, poses_for_case
 from perception.segmenters import FootprintSegmenter, Segmenter, create_segmenter
 from perception.segmenters.footprint import fill_holes
 from perception.table_frame import table_frame
 from perception.table_plane import TablePlane
-from perception.pipeline import perceive, poses_for_case
-from perception_synth import render_prisms
 from planning.case import Case, ObjectSpec, Workspace
 
 PS = 0.002

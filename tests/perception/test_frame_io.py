@@ -197,8 +197,8 @@ def test_dataset_frame_errors_name_file_and_field(tmp_path, params, field):
 def test_frame_without_camera_pose_round_trips(tmp_path):
 
 
-    from perception.frame_io import load_frame, save_frame
     from perception.frame import D455_848x480, Frame
+    from perception.frame_io import load_frame, save_frame
     f = Frame(color=np.zeros((480, 848, 3), np.uint8), depth=np.full((480, 848), 0.7, np.float32),
               intrinsics=D455_848x480, T_base_camera=None)
     save_frame(f, tmp_path / "f")

@@ -5,13 +5,13 @@ import json
 
 import numpy as np
 import pytest
+from perception_synth import render_prisms
 
+from perception.depth_noise import add_depth_noise
 from perception.errors import ObjectCountError, OffWorkspaceError, PerceptionError
 from perception.pipeline import FORMAT, perceive, poses_for_case
 from perception.polygons import polygon_centroid
 from perception.pose_fit import equivalent_pose
-from perception.depth_noise import add_depth_noise
-from perception_synth import render_prisms
 from planning.case import Case, ObjectSpec, Workspace, yaw_error
 
 #: Synthetic frames are exact up to 1 mm depth quantisation.
@@ -155,6 +155,7 @@ def test_bad_reference_is_bad_input(frame):
 
 def test_a_raised_table_is_rejected(frame):
     import dataclasses
+
     from perception.errors import NoTablePlaneError
     T = np.array(frame.T_base_camera, dtype=float)
     T[2, 3] += 0.05                      # the camera thinks it is 5 cm higher than it is

@@ -75,9 +75,8 @@ def test_mask_polygon_in_world_coordinates():
 
 
 def test_nearest_equivalent_picks_the_reference_side():
-    from perception.pose_fit import nearest_equivalent
     # A rectangle declared symmetry 1: the camera cannot tell yaw 0.3 from 0.3 + pi.
-    from perception.pose_fit import yaw_ambiguities
+    from perception.pose_fit import nearest_equivalent, yaw_ambiguities
     assert np.allclose(yaw_ambiguities(RECT), [0.0, np.pi])
     assert np.allclose(yaw_ambiguities(SQUARE), np.arange(4) * np.pi / 2)
     assert np.allclose(yaw_ambiguities(L_SHAPE), [0.0])

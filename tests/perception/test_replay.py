@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from perception.depth_noise import add_depth_noise
 from perception.frame_io import load_frame, load_ground_truth
 from perception.pipeline import perceive, poses_for_case
 from perception.pose_fit import equivalent_pose
-from perception.depth_noise import add_depth_noise
 from planning.case import yaw_error
 from planning.case_io import load_case
 

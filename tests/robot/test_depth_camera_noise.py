@@ -73,8 +73,8 @@ def test_the_ideal_camera_is_untouched_and_the_noise_is_seeded():
 
 
 def test_the_simulated_camera_renders_from_the_mount_error_and_reports_the_nominal_pose():
-    from robot.sim.backend import SimRobot
     from planning.case_io import resolve_case
+    from robot.sim.backend import SimRobot
 
     case = resolve_case("demo")
     model = DepthCameraNoise(extrinsic_rotation_deg=0.5, extrinsic_translation_m=0.005)

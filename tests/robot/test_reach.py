@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 
 from planning.actions import Action
+from planning.arm.kinematics import ik, tool_down_pose
+from planning.arm.mounts import TOOL_LENGTH, T_flange_tool
 from planning.case import Workspace
 from planning.case_io import resolve_case
 from planning.cost import RobotTimeModel
@@ -16,8 +18,6 @@ from planning.planners import PlannerOptions, run_planner
 from robot.errors import NoIKSolutionError, OutOfReachError
 from robot.reach import (REACH_EDGE_MARGIN, REACH_MIN_RADIUS, case_reach, check_case_reach,
                          check_plan_reach, ik_radius_limit, with_reach)
-from planning.arm.kinematics import ik, tool_down_pose
-from planning.arm.mounts import TOOL_LENGTH, T_flange_tool
 
 #: Distance (m) either side of the boundary at which IK must agree with the limit.
 BOUNDARY_PROBE = 1e-3
@@ -149,8 +149,8 @@ def test_planners_plan_inside_the_reach(planner, extra):
 def test_home_or_observe_pose_beyond_reach_is_refused():
     """A configured home beyond the arm's reach, or an observe height it cannot lift the
     camera to, is refused naming the setting to change."""
-    from robot.cell_poses import observe_pose
     from planning.arm.mounts import T_flange_camera
+    from robot.cell_poses import observe_pose
 
     case = resolve_case("gen_4_a")
     far_home = RobotTimeModel(home=(1.2, 0.0, 0.45))
@@ -170,8 +170,8 @@ def test_push_paths_go_around_the_base_cylinder():
     with it, the grid and OMPL treat the singular cylinder as an obstacle and every
     segment keeps ``r_min`` from the axis."""
     from planning.case import Case, ObjectSpec
-    from planning.motion.push_planner import PushMotion
     from planning.geometry import segment_distance_to_origin
+    from planning.motion.push_planner import PushMotion
 
     box = np.array([[-0.03, -0.03], [0.03, -0.03], [0.03, 0.03], [-0.03, 0.03]])
     obj = ObjectSpec("slab", ("push",), box, 0.04, 4)

@@ -8,11 +8,10 @@ from calibration.charuco import CharucoTarget
 from calibration.hand_eye import pose_error
 from calibration.poses import board_on_table
 from calibration.procedure import run_calibration
+from planning.arm.mounts import T_flange_camera, T_flange_tool
 from planning.case import Case, Workspace
 from robot.interface import CalibrationMotions
 from robot.sim.backend import SimRobot
-from planning.arm.mounts import T_flange_camera
-from planning.arm.mounts import T_flange_tool
 
 #: Allowed error of the solved mount against the simulator's true one (mm, degrees); the
 #: renderer's corner positions are biased by about half a pixel (~0.6 mm at 0.5 m).

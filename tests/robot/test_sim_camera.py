@@ -73,7 +73,7 @@ def test_object_tops_deproject_to_their_height(demo_robot, demo_case):
 
 
 def test_background_depth_is_invalid_zero():
-    from robot.sim.camera import depth_from_buffer, FAR_M, NEAR_M
+    from robot.sim.camera import FAR_M, NEAR_M, depth_from_buffer
     d = depth_from_buffer(np.array([[1.0, 0.0]]), NEAR_M, FAR_M)
     assert d[0, 0] == 0.0 and np.isclose(d[0, 1], NEAR_M)
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from robot.errors import NoIKSolutionError, OutOfReachError
 from planning.arm import kinematics as K
 from planning.arm.kinematics import fk, ik, tool_down_pose
+from robot.errors import NoIKSolutionError, OutOfReachError
 
 #: FK must reproduce the controller's TCP pose within this (m, and rad for the rotation);
 #: the recorded joint angles carry 4 decimals, the pose 5.
@@ -83,8 +83,9 @@ def test_tool_down_pose_yaw():
 def test_pybullet_model_matches_fk():
     pb = pytest.importorskip("pybullet")
     from pybullet_utils import bullet_client
-    from robot.sim.arm import Arm
+
     from planning.arm.mounts import T_flange_tool
+    from robot.sim.arm import Arm
 
     client = bullet_client.BulletClient(connection_mode=pb.DIRECT)
     try:
@@ -134,6 +135,7 @@ def test_the_arm_leaves_no_urdf_folder_behind_and_its_cup_is_the_configured_one(
     import tempfile
 
     from pybullet_utils import bullet_client
+
     from robot.sim.arm import Arm
     from robot.sim.ur5e_urdf import urdf_text
 

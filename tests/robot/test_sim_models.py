@@ -9,7 +9,7 @@ import pytest
 
 from planning.actions import Action
 from planning.case_io import case_from_dict
-from planning.object_models import bowl_geometry, round_polygon, rectangle_polygon, solid_volume
+from planning.object_models import bowl_geometry, rectangle_polygon, round_polygon, solid_volume
 
 #: Settled objects must be at their set pose within these (m, degrees).
 REST_POS_TOL = 0.001

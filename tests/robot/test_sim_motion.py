@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 
 from planning.actions import Action
+from planning.arm.phases import MOVE, SEAL_GAP, plan_action
+from planning.arm.tool_motion import ToolWaypoint, segment_samples, trapezoid_progress
 from planning.case_io import resolve_case
 from planning.cost import RobotTimeModel, cumulative_yaw
-from planning.arm.tool_motion import ToolWaypoint, segment_samples, trapezoid_progress
-from planning.arm.phases import MOVE, SEAL_GAP, plan_action
 
 
 def test_trapezoid_progress_is_monotone_rest_to_rest():

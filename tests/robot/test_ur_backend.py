@@ -6,12 +6,12 @@ import pytest
 
 from perception.frame import D455_848x480, Frame
 from planning.actions import Action
+from planning.arm.kinematics import fk
 from planning.case_io import resolve_case
+from planning.cell_layout import OBSERVE_CAMERA_HEIGHT
 from planning.cost import RobotTimeModel
 from robot.errors import ProtectiveStopError, RobotFault
 from robot.interface import CameraSource, Robot
-from planning.arm.kinematics import fk
-from planning.cell_layout import OBSERVE_CAMERA_HEIGHT
 from robot.ur.backend import UR5eRobot
 from robot.ur.loopback import LoopbackController
 from robot.ur.settings import UR5eSettings

@@ -11,35 +11,25 @@ import re
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
 
 from app.config import AppConfig, load_config
 from planning.actions import Action
+from planning.arm.kinematics import fk, ik, ik_all, tool_down_pose
+from planning.arm.kinematics_batch import fk_frames, follow_path, ik_candidates, jacobian
+from planning.arm.mounts import T_flange_tool
+from planning.arm.phases import plan_action
+from planning.arm.tool_motion import trapezoid_progress
 from planning.case import Workspace
 from planning.case_io import load_case
 from planning.cost import RobotTimeModel, trapezoid_time
 from planning.errors import BadInputError
 from robot.errors import EnvelopeViolation, RobotFault
-from planning.arm.kinematics import (
-    fk,
-    ik,
-    ik_all,
-    tool_down_pose,
-)
-from planning.arm.kinematics_batch import fk_frames, follow_path, ik_candidates, jacobian
-from planning.arm.tool_motion import trapezoid_progress
-from planning.arm.phases import plan_action
-from planning.arm.mounts import T_flange_tool
 from robot.ur import primary
 from robot.ur.backend import UR5eRobot
-from robot.ur.envelope import (
-    MIN_RAMP_FRACTION,
-    EnvelopeSettingError,
-    SafetyEnvelope,
-    check_program,
-)
+from robot.ur.envelope import MIN_RAMP_FRACTION, EnvelopeSettingError, SafetyEnvelope, check_program
 from robot.ur.loopback import LoopbackController
 from robot.ur.primary_client import PrimaryClient, ProgramReport, finish_deadline_s
 from robot.ur.script import action_program, urscript_pose

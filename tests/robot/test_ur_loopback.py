@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from planning.actions import Action
+from planning.arm.kinematics import fk, tool_down_pose
+from planning.arm.mounts import T_flange_tool
+from planning.arm.phases import plan_action
 from planning.case_io import resolve_case
 from planning.cost import RobotTimeModel
 from robot.errors import ConnectionLostError, ProtectiveStopError, RobotFault
-from planning.arm.kinematics import fk, tool_down_pose
-from planning.arm.phases import plan_action
-from planning.arm.mounts import T_flange_tool
 from robot.ur import realtime
 from robot.ur.dashboard import DashboardClient
 from robot.ur.loopback import DEFAULT_Q, LoopbackController

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from app.cli import main
-from planning.case_io import resolve_case
-from planning.cost import RobotTimeModel
 from planning.arm.kinematics import tool_down_pose
 from planning.arm.phases import SEAL_GAP
+from planning.case_io import resolve_case
+from planning.cost import RobotTimeModel
 from robot.ur.loopback_world import LoopbackWorld
 
 
@@ -52,9 +52,9 @@ def test_faults_mid_run_are_recorded_with_the_action(tmp_path, kind, error):
     """With recovery off, a protective stop or a dropped connection in the third action's
     program stops the run as a robot fault; the run directory names the fault and keeps
     the steps done."""
-    from app.run.recovery import RecoveryPolicy
     from app.run.loop import Episode, RunSettings, TruthObserver
     from app.run.record import RunRecorder
+    from app.run.recovery import RecoveryPolicy
     from planning.planners import PlannerOptions
     from robot.ur.loopback_world import create
 
