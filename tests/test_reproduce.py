@@ -128,6 +128,14 @@ def test_missing_cases_and_a_bad_data_file_are_one_line_errors(tmp_path, capsys)
           " budget_s: 1, actions: -2}\n"
     with pytest.raises(BadInputError, match="object 'x', field 'actions'"):
         load_paper_results(bad, source="bad.yaml")
+    # the shared number check (planning.input_numbers): a bool is no number, a budget > 0
+    for value, field in (("true", "actions"), (".nan", "actions")):
+        text = bad.replace("actions: -2", f"{field}: {value}")
+        with pytest.raises(BadInputError, match=f"field '{field}': must be a non-negative"):
+            load_paper_results(text, source="bad.yaml")
+    with pytest.raises(BadInputError, match="field 'budget_s': must be a positive number"):
+        load_paper_results(bad.replace("budget_s: 1", "budget_s: 0").replace("-2", "2"),
+                           source="bad.yaml")
 
 
 def test_targets_share_their_rows_and_a_row_without_a_plan_runs_again(tmp_path, capsys):

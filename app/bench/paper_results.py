@@ -5,13 +5,13 @@ ours. Units: seconds, percent, actions (see the file's header).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from importlib import resources
 
 import yaml
 
 from planning.errors import BadInputError
+from planning.input_numbers import NON_NEGATIVE, POSITIVE, number_problem
 
 SCHEMA = "remp-paper-results/1"
 #: The metric columns a row may give (the paper's Table I / II columns).
@@ -57,6 +57,16 @@ class PaperResults:
     rows: dict[str, PaperRow]
 
 
+def _number(value, sign: str, source: str, key: str, field: str) -> float:
+    """``value`` as a float when it is a finite number of ``sign``
+    (:mod:`planning.input_numbers`); else a BadInputError naming the row and field."""
+    reason = f"must be a {sign} number, got " + "{value!r}"
+    problem = number_problem(value, sign, not_a_number=reason, wrong_sign=reason)
+    if problem is not None:
+        raise BadInputError(problem, source=source, obj=key, field=field)
+    return float(value)
+
+
 def load_paper_results(text: str | None = None, source: str = "paper_results.yaml"
                        ) -> PaperResults:
     """Parse the packaged file (or ``text``); a BadInputError names the row and field."""
@@ -74,16 +84,13 @@ def load_paper_results(text: str | None = None, source: str = "paper_results.yam
         metrics = {}
         for m in METRICS:
             if m in raw:
-                v = raw[m]
-                if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-                    raise BadInputError(f"must be a non-negative number, got {v!r}",
-                                        source=source, obj=raw["key"], field=m)
-                metrics[m] = float(v)
+                metrics[m] = _number(raw[m], NON_NEGATIVE, source, raw["key"], m)
         if raw["key"] in rows:
             raise BadInputError("key given twice", source=source, obj=raw["key"], field="key")
         rows[raw["key"]] = PaperRow(key=str(raw["key"]), table=str(raw["table"]),
                                     row=str(raw["row"]), planner=str(raw["planner"]),
-                                    budget_s=float(raw["budget_s"]),
+                                    budget_s=_number(raw["budget_s"], POSITIVE, source,
+                                                     raw["key"], "budget_s"),
                                     options=dict(raw.get("options") or {}), metrics=metrics,
                                     budget_ours=bool(raw.get("budget_ours", False)))
     return PaperResults(paper=str(doc.get("paper", "")), protocol=dict(doc.get("protocol") or {}),
