@@ -4,8 +4,10 @@ It shares no code with the planners beyond the case model, the geometry
 primitives and the swept-path sampler, and checks every rule of
 ``outputs.md``: each action moves an object that exists, with a primitive the
 object allows, from the pose the object is at; a pick-n-place lands on a free
-pose inside the workspace; every sampled pose of every push segment is free;
-the declared ``solved`` flag, costs and totals are true.
+pose inside the workspace; no push segment turns by 179 degrees or more between
+two waypoints (``sweep.MAX_SEGMENT_TURN``: at half a turn both arcs are the shorter
+one, and a simulator or an arm may turn either way); every sampled pose of every
+push segment is free; the declared ``solved`` flag, costs and totals are true.
 """
 from __future__ import annotations
 
@@ -18,7 +20,7 @@ from planning.actions import Action
 from planning.case import PICK_PLACE, Case
 from planning.cost import action_cost
 from planning.geometry import any_collision, inside_workspace, wrap_angle
-from planning.motion.sweep import SWEEP_STEP, first_collision
+from planning.motion.sweep import MAX_SEGMENT_TURN, SWEEP_STEP, first_collision, segment_turns
 
 #: How far (m) an action's ``from`` may be from the object's current position.
 FROM_POSITION_TOL = 1e-6
@@ -60,6 +62,14 @@ def _check_action(case: Case, state: np.ndarray, k: int, action: Action,
         if any_collision(np.array([poly], dtype=object), others)[0]:
             return f"action {k} (pick_place {name}): 'to' pose overlaps another object"
         return None
+    turns = np.abs(segment_turns(action.path))
+    wide = np.flatnonzero(turns >= MAX_SEGMENT_TURN)
+    if len(wide):
+        s = int(wide[0])
+        return (f"action {k} (push {name}): segment {s} (waypoints {s} -> {s + 1}) turns by "
+                f"{np.degrees(turns[s]):.2f} degrees; a segment must turn by less than "
+                f"{np.degrees(MAX_SEGMENT_TURN):.0f} (at half a turn the direction of the "
+                f"turn is ambiguous)")
     hit = first_collision(obj.polygon, action.path, others, case.workspace.bounds,
                           margin=0.0, max_step=max_step)
     if hit is not None:

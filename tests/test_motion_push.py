@@ -10,7 +10,8 @@ from planning.motion.cspace_grid import (FootprintKernels, GridSpec, _merge_yaw_
                                          border_occupancy, build_cspace, compose_cspace,
                                          obstacle_layer)
 from planning.motion.push_planner import MarginPolicy, PushMotion, PushResult
-from planning.motion.sweep import first_collision
+from planning.motion.sweep import (MAX_SEGMENT_TURN, first_collision, interpolate_path,
+                                   segment_turns, split_large_turns)
 
 #: Workspace of the hand-built scenes (m): 0.5 x 0.3.
 BOUNDS = (0.0, 0.5, 0.0, 0.3)
@@ -270,3 +271,31 @@ def test_paper_case_pushes_validate(paper_dir):
                 assert_valid_push(case, case.start, obj, t, r)
             if not yes:
                 assert r.path is None or r.method in ("straight", "rotate_translate")
+
+
+@pytest.mark.parametrize("turn", [np.pi, -np.pi, np.radians(178.5), np.radians(179.5)])
+def test_half_turn_push_is_split_into_smaller_turns(turn):
+    """A push whose target is (nearly) half a turn from its start never comes back as one
+    segment of 179 degrees or more: the planner cuts it, turning the way it checked."""
+    case = open_scene()
+    pm = PushMotion(case, margin=MARGIN)
+    start = case.start[0]
+    target = [0.3, 0.1, float(start[2] + turn)]
+    r = pm.plan_path(case.start, 0, target)
+    assert r.path is not None
+    turns = np.abs(segment_turns(r.path))
+    assert np.all(turns < MAX_SEGMENT_TURN) and len(r.path) >= 3
+    assert_valid_push(case, case.start, 0, target, r)
+
+
+def test_split_large_turns_sweeps_the_same_poses():
+    path = np.array([[0.1, 0.1, -0.7695], [0.2, 0.15, -0.7695 + np.pi], [0.25, 0.15, 0.0]])
+    out = split_large_turns(path)
+    assert len(out) == 4 and np.all(np.abs(segment_turns(out)[:2]) < np.radians(90.001))
+    np.testing.assert_array_equal(out[[0, 2, 3]], path)   # the waypoints are kept as given
+    radius = 0.05
+    np.testing.assert_allclose(interpolate_path(out, radius)[[0, -1]],
+                               interpolate_path(path, radius)[[0, -1]])
+    # the pieces turn the way interpolate_path turned the whole segment (+pi at a tie)
+    assert np.sum(segment_turns(out)[:2]) == pytest.approx(np.pi)
+    np.testing.assert_array_equal(split_large_turns(out), out)

@@ -83,3 +83,32 @@ def test_plan_json_round_trip(small_case):
     back = actions_from_dict(doc, small_case)
     for a, b in zip(plan.actions, back):
         assert a.kind == b.kind and a.obj == b.obj and np.array_equal(a.path, b.path)
+
+
+def test_refuses_a_push_segment_that_turns_by_half_a_turn(small_case):
+    """At exactly pi both arcs are the shorter one: the plan is ambiguous and refused; the
+    same turn cut into two quarter turns is accepted."""
+    s = small_case.start
+    half = [Action.push(2, [s[2], [0.45, 0.3, s[2][2] + np.pi]])]
+    report = validate_actions(small_case, half)
+    assert not report.valid
+    assert "segment 0 (waypoints 0 -> 1) turns by 180.00 degrees" in report.errors[0]
+    assert "push slab" in report.errors[0]
+    quarters = [Action.push(2, [s[2], [0.45, 0.3, np.pi / 2], [0.45, 0.3, np.pi]])]
+    assert validate_actions(small_case, quarters).valid
+    nearly = [Action.push(2, [s[2], [0.45, 0.3, np.radians(179.2)]])]
+    assert "turns by 179.20 degrees" in validate_actions(small_case, nearly).errors[0]
+    assert validate_actions(small_case, [Action.push(2, [s[2], [0.45, 0.3, 3.12]])]).valid
+
+
+def test_plan_document_with_a_half_turn_is_refused(small_case):
+    """The yaws of issue 27 (-0.7695 -> 2.3721 rad), read from a remp-plan/1 document: a
+    first push turns the slab to -0.7695, the second turns it by pi on the spot."""
+    x, y, yaw = (float(v) for v in small_case.start[2])
+    doc = {"format": "remp-plan/1", "case": "small", "solved": False, "actions": [
+        {"type": "push", "object": "slab", "path": [[x, y, yaw], [x, y, -0.7695]]},
+        {"type": "push", "object": "slab", "path": [[x, y, -0.7695], [x, y, 2.3721]]}]}
+    actions = actions_from_dict(doc, small_case)
+    report = validate_plan_document(small_case, doc, actions)
+    assert not report.valid and report.actions_checked == 2
+    assert "action 1 (push slab): segment 0 (waypoints 0 -> 1) turns by 180.00" in report.errors[0]

@@ -42,7 +42,10 @@ shortcut on the grid, refined where the exact check fails, then exact shortcuts)
 OMPL RRT-Connect + ``simplifyMax`` with the policy as its validity checker. Every
 candidate is checked with the swept check (1 mm vertex steps) under the policy,
 and the answer again with ``sweep.first_collision(..., margin=0.0)`` on true
-footprints. Nothing unvalidated is returned.
+footprints. Nothing unvalidated is returned. Before the checks, a segment that turns by
+``sweep.SPLIT_SEGMENT_TURN`` (178 degrees) or more is cut in two
+(:func:`~planning.motion.sweep.split_large_turns`), so no returned path has a segment
+whose shorter arc is ambiguous (``outputs.md``: never 179 degrees or more).
 """
 from __future__ import annotations
 
@@ -61,7 +64,7 @@ from planning.motion.cspace_grid import (CSpaceGrid, FootprintKernels, GridSpec,
                                          bfs_cells, border_occupancy, compose_cspace, erode_wrapped,
                                          obstacle_layer, segment_in_mask)
 from planning.motion.ompl_path import plan_rrt_connect
-from planning.motion.sweep import SWEEP_STEP, first_collision, interpolate_path
+from planning.motion.sweep import SWEEP_STEP, first_collision, interpolate_path, split_large_turns
 
 #: Vertex travel (m) from an end pose within which the margin to end-near obstacles
 #: is waived, and within which tight ends look for a free grid cell.
@@ -521,7 +524,9 @@ class PushMotion:
         def accept(path, method):
             path = np.asarray(path, dtype=float)
             path[0], path[-1] = start, target
-            path = _dedupe(path, static.radius)
+            # no segment turns by half a turn or nearly (outputs.md): at pi both arcs are
+            # the shorter one; the pieces sweep the poses the segment swept
+            path = split_large_turns(_dedupe(path, static.radius))
             if not policy.path_ok(path):
                 return None
             # The validator's check; the policy implies it, this guards the contract.

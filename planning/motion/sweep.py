@@ -18,6 +18,15 @@ from planning.geometry import (OVERLAP_AREA_TOL, any_collision, footprints_batch
 
 #: Default sampling step of swept checks (m of vertex travel between samples).
 SWEEP_STEP = 0.001
+#: Largest yaw change (rad) a push segment may have between two waypoints: 179 degrees
+#: (``outputs.md``). At half a turn both arcs are the shorter one, so the direction of the
+#: turn would be up to whoever interpolates; a segment turning this much or more is refused
+#: by the validator.
+MAX_SEGMENT_TURN = math.radians(179.0)
+#: Turn (rad) from which the push planner splits a segment (:func:`split_large_turns`):
+#: 178 degrees, a degree below :data:`MAX_SEGMENT_TURN` so that rounding the poses when a
+#: plan is written never brings a segment up to the limit.
+SPLIT_SEGMENT_TURN = math.radians(178.0)
 
 
 def interpolate_path(path: np.ndarray, radius: float, max_step: float = SWEEP_STEP) -> np.ndarray:
@@ -48,6 +57,40 @@ def interpolate_path(path: np.ndarray, radius: float, max_step: float = SWEEP_ST
     out = np.concatenate(chunks)
     out[:, 2] = wrap_angle(out[:, 2])
     return out
+
+
+def segment_turns(path: np.ndarray) -> np.ndarray:
+    """``(k - 1,)`` signed yaw change (rad, in (-pi, pi]) of each segment of ``path`` ``(k, 3)``,
+    along the shorter arc: the turn :func:`interpolate_path` sweeps."""
+    path = np.asarray(path, dtype=float).reshape(-1, 3)
+    return wrap_angle(np.diff(path[:, 2]))
+
+
+def split_large_turns(path: np.ndarray, limit: float = SPLIT_SEGMENT_TURN) -> np.ndarray:
+    """``path`` ``(k, 3)`` with every segment that turns by ``limit`` (rad) or more cut into
+    equal pieces that turn by less, each turning the same way as the segment did under
+    :func:`interpolate_path` (its shorter arc; at exactly pi, the positive one). The poses
+    swept are the same, so a path that was free stays free; only waypoints are added.
+
+    Returns:
+        ``(k', 3)`` waypoints, ``k' >= k``: the given waypoints unchanged, with the added
+        ones (yaw wrapped to (-pi, pi]) between them; a float copy of ``path`` when no
+        segment turns that much.
+    """
+    path = np.array(path, dtype=float).reshape(-1, 3)
+    turns = segment_turns(path)
+    if not len(turns) or np.all(np.abs(turns) < limit):
+        return path
+    out = [path[:1]]
+    for a, b, dyaw in zip(path[:-1], path[1:], turns):
+        pieces = int(abs(float(dyaw)) // limit) + 1 if abs(dyaw) >= limit else 1
+        t = np.arange(1, pieces + 1, dtype=float)[:, None] / pieces
+        seg = np.empty((pieces, 3))
+        seg[:, :2] = a[:2] + t * (b[:2] - a[:2])
+        seg[:, 2] = wrap_angle(a[2] + t[:, 0] * float(dyaw))
+        seg[-1] = b  # the waypoints themselves are kept exactly
+        out.append(seg)
+    return np.concatenate(out)
 
 
 def first_collision(vertices: np.ndarray, path: np.ndarray, obstacles: Sequence,
