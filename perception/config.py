@@ -41,10 +41,10 @@ class PerceptionConfig:
             object's top height are treated as unknown (flying pixels, a neighbour's edge).
         min_score: a matched object whose fitted polygon overlaps its mask less than this
             (IoU) is rejected: it does not look like the case's object.
-        sam_checkpoint: path of a segment-anything checkpoint (``.pth``), or ``None``
-            for random weights (plumbing tests only).
-        sam_model_type: segment-anything registry key: ``vit_b``, ``vit_l`` or ``vit_h``.
-        sam_points_per_side: grid of the automatic mask generator.
+        sam_checkpoint: path of a SAM or MobileSAM checkpoint of ``sam_model_type``, or
+            ``None``: MobileSAM's weights installed by the ``sam`` extra (verified).
+        sam_model_type: ``vit_t`` (MobileSAM, the default), or segment-anything's
+            ``vit_b``, ``vit_l`` or ``vit_h`` (which need ``sam_checkpoint``).
     """
 
     pixel_size: float = 0.002
@@ -67,8 +67,7 @@ class PerceptionConfig:
     top_tolerance: float = 0.012
     min_score: float = 0.75
     sam_checkpoint: str | None = None
-    sam_model_type: str = "vit_b"
-    sam_points_per_side: int = 16
+    sam_model_type: str = "vit_t"
 
 
 @dataclass(frozen=True)

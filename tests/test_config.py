@@ -27,7 +27,7 @@ def test_perception_section(tmp_path):
     cfg = load_config(p)
     assert cfg.perception.pixel_size == 0.003
     assert cfg.perception.sam_checkpoint == "/models/sam_vit_b.pth"
-    assert cfg.perception.sam_model_type == "vit_b"
+    assert cfg.perception.sam_model_type == "vit_t"
 
 
 def test_ur5e_section(tmp_path):

@@ -33,9 +33,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="case file or packaged name: name the objects and fit their poses")
     add_segmenter_option(p, "mask source (default: footprint; sam needs the 'sam' extra)")
     p.add_argument("--sam-checkpoint", default=None,
-                   help="segment-anything checkpoint (.pth); without it SAM has random weights")
+                   help="your own SAM or MobileSAM checkpoint (.pth); default: MobileSAM's "
+                   "installed weights (verified by SHA-256)")
     p.add_argument("--sam-model", default=None,
-                   help="segment-anything model type: vit_b (default), vit_l or vit_h")
+                   help="SAM model type: vit_t (MobileSAM, the default, its weights installed "
+                   "by the sam extra), vit_b, vit_l or vit_h (with --sam-checkpoint)")
     add_json_option(p, "write remp-scene/1 JSON here")
     add_out_option(p, "write an overlay picture (PNG) here")
     return p
