@@ -18,7 +18,12 @@ this move set: objects off goal + MFVS of the dependency graph whose edge
 ``i -> j`` means *every* goal pose of ``i`` in the move set overlaps ``j`` (so
 ``j`` must move first) + 2 for each object at its goal that some goal needs
 cleared (it must leave and come back). ``h`` never overestimates the actions
-left in this move set, so A* with weight 1 is optimal for the move set. Ties
+left in this move set, so A* with weight 1 is optimal for the move set. It is *not* a
+lower bound on every plan: a plan outside the move set may leave an object anywhere its
+goal test accepts, not only at the five goal poses, and so dodge a thin overlap. What the
+certificate calls proven rests on the case's sound bound instead,
+:func:`planning.robust_dependency.robust_lower_bound` (edges that hold at every pose the
+goal tolerance accepts; it never exceeds ``h`` at the start). Ties
 go to the lower ``h`` (the deeper node), then to the lower secondary objective
 (``secondary``: the paper's action cost by default, or robot time).
 
@@ -28,15 +33,18 @@ OMPL last (:class:`~planning.motion.push_planner.PushMotion`); a push with no
 valid path drops the node. Every executed path is validated exactly.
 
 Anytime schedule. Rounds of weighted A* with decreasing weights and growing
-buffer pools (``weights``, ``pools``) until the plan meets the bound at the
-start or the budget ends; each round prunes with the incumbent (``g + h`` must
+buffer pools (``weights``, ``pools``) until the plan meets the move-set bound at
+the start (``h`` there, which no round of any pool can beat, since every pool's move
+set has the same goal poses; nor, then, can the sound bound, which is at most ``h``) or
+the budget ends; each round prunes with the incumbent (``g + h`` must
 beat it, with the admissible ``h``). Rounds of weight > 1 are *guided*: their
 priority also counts :meth:`AStarSearch.corridor_penalty` (objects at their
 goal inside a push-only object's corridor), which finds first plans where the
 admissible heuristic's plateaus stall; weight-1 rounds never are. The plan's
-certificate: its actions, the bound, whether it is proven optimal (actions ==
-bound) and whether a weight-1 round finished, which makes it optimal for that
-round's move set. On hard cases, runs of the targeted rollout policy
+certificate: its actions, the sound lower bound, the move-set bound, whether it is
+proven optimal (actions <= the sound bound: no plan at all is shorter) and whether it
+is optimal for the move set (a weight-1 round finished, or actions <= the move-set
+bound). On hard cases, runs of the targeted rollout policy
 (:mod:`planning.pmmr.targeted_rollout`, validated exactly) may supply a shorter
 incumbent (:meth:`AStarSearch.rollout_incumbent`, which stops at the first run that
 validates at the bound the rounds stop at); the search that follows prunes
@@ -68,13 +76,14 @@ from planning.case import Case
 from planning.cost import RobotTimeModel, action_cost
 from planning.errors import BadInputError
 from planning.geometry import inside_workspace, overlaps_elementwise, within_reach
-from planning.lower_bound import action_lower_bound, minimum_feedback_vertex_set_size
+from planning.lower_bound import minimum_feedback_vertex_set_size
 from planning.motion.push_planner import PushMotion
 from planning.moves import DEFAULT_MARGIN, MoveChecker
 from planning.plan_io import Plan
 from planning.plan_shortening import shorten
 from planning.pmmr.targeted_rollout import targeted_checker, targeted_plan
 from planning.process_context import worker_context
+from planning.robust_dependency import robust_lower_bound
 from planning.sampling import AXIS_GOAL_VARIANT_ROWS, goal_variants
 from planning.validator import validate_actions
 
@@ -179,12 +188,16 @@ class Certificate:
 
     Attributes:
         actions: the plan's length.
-        lower_bound: the case's action lower bound (objects off goal + MFVS).
-        moveset_bound: the heuristic at the start: a bound for this move set.
-        proven_optimal: ``actions <= moveset_bound``.
-        optimal_for_move_set: a weight-1 round finished (no shorter plan in its move set,
-            given the lazy push checks' answers: a push that OMPL does not find within
-            its check budget counts as infeasible).
+        lower_bound: the case's action lower bound, sound under the goal tolerance
+            (:func:`planning.robust_dependency.robust_lower_bound`: objects off goal + MFVS
+            of the tolerance-robust dependency graph); no valid solving plan is shorter.
+        moveset_bound: the heuristic at the start: a bound for plans of this move set
+            only (not for every plan: see the module docstring); at least
+            ``lower_bound``.
+        proven_optimal: ``actions <= lower_bound``: no plan of any kind is shorter.
+        optimal_for_move_set: a weight-1 round finished, or ``actions <= moveset_bound``
+            (no shorter plan in the move set, given the lazy push checks' answers: a push
+            that OMPL does not find within its check budget counts as infeasible).
         rounds: per round: weight, pool, guided, complete, found, seconds.
         shortened_by: actions removed after the search by :func:`planning.plan_shortening.shorten`.
     """
@@ -561,8 +574,11 @@ class AStarSearch:
         for a shorter incumbent (:meth:`rollout_incumbent`), which prunes the rest."""
         final_deadline = deadline
         deadline -= SHORTEN_SHARE * max(0.0, deadline - time.monotonic())
-        bound = action_lower_bound(self.case).actions
+        bound = robust_lower_bound(self.case).actions
         moveset_bound = self.heuristic(self.case.start)
+        # The rounds stop at the move-set bound: no round of any pool can beat it (nor the
+        # sound bound, which is at most it); ``max`` keeps the rule sound either way.
+        stop_at = max(bound, moveset_bound)
         best: _Node | None = None
         rollout_plan: list[Action] | None = None
         optimal_for_moves = False
@@ -573,7 +589,7 @@ class AStarSearch:
             nonlocal rollout_plan
             t0 = time.monotonic()
             share = INCUMBENT_SHARE * max(0.0, round_deadline - t0)
-            plan = self.rollout_incumbent(t0 + share, incumbent, min(bound, moveset_bound))
+            plan = self.rollout_incumbent(t0 + share, incumbent, stop_at)
             rounds.append({"rollouts": True, "found": None if plan is None else len(plan),
                            "seconds": round(time.monotonic() - t0, 3)})
             if plan is None:
@@ -601,9 +617,9 @@ class AStarSearch:
                 best = found
             if complete and weight <= 1.0:
                 optimal_for_moves = True
-            if best is not None and best.g <= min(bound, moveset_bound):
+            if best is not None and best.g <= stop_at:
                 break
-            if rollout_plan is not None and len(rollout_plan) <= min(bound, moveset_bound):
+            if rollout_plan is not None and len(rollout_plan) <= stop_at:
                 break
         actions = []
         n = best
@@ -615,14 +631,15 @@ class AStarSearch:
             actions = rollout_plan
         shortened = 0
         found_any = best is not None or rollout_plan is not None
-        if found_any and len(actions) > min(bound, moveset_bound):
+        if found_any and len(actions) > stop_at:
             shorter = shorten(self.case, self.checker, actions, final_deadline)
             if len(shorter) < len(actions) and validate_actions(self.case, shorter).valid:
                 shortened = len(actions) - len(shorter)
                 actions = shorter
         cert = Certificate(actions=len(actions), lower_bound=bound, moveset_bound=moveset_bound,
-                           proven_optimal=found_any and len(actions) <= moveset_bound,
-                           optimal_for_move_set=found_any and optimal_for_moves,
+                           proven_optimal=found_any and len(actions) <= bound,
+                           optimal_for_move_set=found_any and (optimal_for_moves
+                                                               or len(actions) <= moveset_bound),
                            rounds=rounds, shortened_by=shortened)
         return actions, cert
 
@@ -692,7 +709,9 @@ def _portfolio(case: Case, params: AStarParams) -> list:
                 break
             actions = [Action(kind, obj, path) for kind, obj, path in raw]
             results.append((actions, cert, expanded))
-            if cert["proven_optimal"] and actions:
+            if actions and cert["actions"] <= max(cert["lower_bound"], cert["moveset_bound"]):
+                # each member's own stopping rule: no move set has a shorter plan (the
+                # other member's rollouts or shortening might still find one, rarely)
                 break
     finally:
         for p in procs:

@@ -33,10 +33,10 @@ from planning.actions import Action
 from planning.case import Case
 from planning.cost import action_cost
 from planning.geometry import wrap_angle
-from planning.lower_bound import action_lower_bound
 from planning.moves import DEFAULT_MARGIN, MoveChecker
 from planning.plan_io import Plan
 from planning.process_context import worker_context
+from planning.robust_dependency import robust_lower_bound
 from planning.sampling import around, grid, uniform
 
 #: (b): step length (m) along the blocker's line to its goal, and yaw step (degrees).
@@ -189,6 +189,6 @@ def plan_greedy(case: Case, params: GreedyParams = GreedyParams(), progress=None
     return Plan(case=case.name, planner="greedy", params=asdict(params), actions=best["actions"],
                 solved=best["solved"], plan_time_s=time.monotonic() - t0,
                 max_step_time_s=max(steps, default=0.0),
-                extra={"lower_bound": action_lower_bound(case).actions, "rules": best["rules"],
+                extra={"lower_bound": robust_lower_bound(case).actions, "rules": best["rules"],
                        "runs": [{"solved": r["solved"], "actions": len(r["actions"])}
                                 for r in results]})

@@ -1,12 +1,22 @@
-"""Lower bound on the number of actions: objects off goal + minimum feedback vertex set.
+"""Dependency graphs and their minimum feedback vertex sets; the exact-footprint count.
 
-Dependency graph (``outputs.md``): edge ``i -> j`` when object ``i`` is off its
-goal and ``i``'s goal footprint overlaps ``j``'s current footprint (true
-footprints), so ``j`` must move before ``i`` can be placed. Every object off its
-goal needs at least one action; in each cycle of the graph at least one object
-must move twice (to a buffer, then to its goal). Hence
-``actions >= n_off + MFVS(G)``. Each action moves one rigid object once, and
-pushes only add constraints, so the bound holds for both primitives.
+Dependency graph: edge ``i -> j`` when object ``i`` is off its goal and ``i``'s
+goal footprint overlaps ``j``'s current footprint (true footprints), so ``j``
+must move before ``i`` can be placed *at that exact goal pose*. Every object off its
+goal needs at least one action; in each cycle of a graph whose edges hold for
+every placement a plan may choose, at least one object must move twice (to a
+buffer, then to its goal), so ``actions >= n_off + MFVS(G)``. Each action moves
+one rigid object once, and pushes only add constraints.
+
+With the exact goal footprints of this module that argument fails: the goal test
+accepts any pose within the case's tolerance, and a plan may place ``i`` where it
+misses a thin overlap with ``j`` (four of the paper's cases are solved below the
+count). :func:`action_lower_bound` is therefore **not** a lower bound; it is kept
+as the exact-footprint count (the case generator records it as
+``meta.lower_bound_actions``). The bound that every benchmark, plan and planner reports
+and stops at (``lower_bound`` in ``outputs.md``) is
+:func:`planning.robust_dependency.robust_lower_bound`, whose edges hold at every
+pose the goal test accepts.
 """
 from __future__ import annotations
 
@@ -25,7 +35,8 @@ EXACT_SCC_LIMIT = 16
 
 @dataclass(frozen=True)
 class LowerBound:
-    """The bound and its parts. ``exact`` is False when an SCC was too big for exact MFVS."""
+    """A count of actions and its parts. ``exact`` is False when an SCC was too big for exact
+    MFVS (the MFVS part is then a lower bound on it)."""
 
     actions: int
     off_goal: int
@@ -186,7 +197,10 @@ def minimum_feedback_vertex_set_size(adj: np.ndarray) -> tuple[int, bool]:
 
 
 def action_lower_bound(case: Case, state: np.ndarray | None = None) -> LowerBound:
-    """The action lower bound from ``state`` (default: the case's start)."""
+    """The exact-footprint count from ``state`` (default: the case's start): objects off
+    goal + MFVS of :func:`dependency_graph`. **Not** a lower bound under the goal tolerance
+    (module docstring); for the sound one use
+    :func:`planning.robust_dependency.robust_lower_bound`."""
     state = case.start if state is None else state
     off = int(np.count_nonzero(~case.at_goal(state)))
     mfvs, exact = minimum_feedback_vertex_set_size(dependency_graph(case, state))

@@ -1,10 +1,12 @@
-"""Shared test fixtures: a small valid case, the paper's cases (skipped when absent)."""
+"""Shared test fixtures: a small valid case, the paper's cases (skipped when absent); and
+the lower-bound check on every plan the suite makes (``bound_check.py``)."""
 from __future__ import annotations
 
 import copy
 from pathlib import Path
 
 import pytest
+from bound_check import install_bound_check
 
 #: The paper's benchmark cases, next to the checkout (never copied into the repo).
 PAPER_DIR = Path(__file__).resolve().parents[2] / "shared" / "cases" / "paper"
@@ -47,3 +49,7 @@ def paper_dir() -> Path:
     if not PAPER_DIR.is_dir() or not any(PAPER_DIR.glob("*.txt")):
         pytest.skip("the paper's cases (../shared/cases/paper) are not present")
     return PAPER_DIR
+
+
+# every plan a test makes is checked against the sound lower bound (bound_check.py)
+install_bound_check()

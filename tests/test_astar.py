@@ -9,6 +9,7 @@ import pytest
 
 from planning.astar import AStarParams, AStarSearch, plan_astar
 from planning.case_io import resolve_case
+from planning.robust_dependency import robust_lower_bound
 from planning.validator import validate_actions
 
 
@@ -53,17 +54,43 @@ def test_astar_matches_bfs_on_generated_case():
     case = resolve_case("demo")
     params = AStarParams(weights=(1.0,), pools=(2,), budget_s=120)
     plan = plan_astar(case, params)
-    expected = bfs_actions(AStarSearch(case, params), pool=2, limit=plan.extra["lower_bound"] + 1)
+    expected = bfs_actions(AStarSearch(case, params), pool=2,
+                           limit=plan.extra["certificate"]["moveset_bound"] + 1)
     assert plan.solved and len(plan.actions) == expected
 
 
-def test_certificate_proven_optimal_when_bound_met():
+def test_certificate_rests_on_the_sound_bound():
+    """demo: 6 actions meet the move-set bound (6) but not the sound bound (5: the goal
+    tolerance may dodge one overlap), so the plan is optimal for the move set, not proven
+    optimal."""
     case = resolve_case("demo")
     plan = plan_astar(case, AStarParams())
     cert = plan.extra["certificate"]
     assert plan.solved and validate_actions(case, plan.actions).valid
-    assert cert["proven_optimal"] == (len(plan.actions) <= cert["moveset_bound"])
-    assert cert["proven_optimal"]  # demo: 6 actions, bound 6
+    assert cert["lower_bound"] == plan.extra["lower_bound"] == robust_lower_bound(case).actions
+    assert (cert["lower_bound"], cert["moveset_bound"], len(plan.actions)) == (5, 6, 6)
+    assert cert["proven_optimal"] == (len(plan.actions) <= cert["lower_bound"])
+    assert not cert["proven_optimal"] and cert["optimal_for_move_set"]
+
+
+def test_certificate_proven_optimal_when_the_sound_bound_is_met(small_case):
+    plan = plan_astar(small_case, AStarParams())
+    cert = plan.extra["certificate"]
+    assert plan.solved and len(plan.actions) == cert["lower_bound"] == 4
+    assert cert["proven_optimal"] and cert["optimal_for_move_set"]
+
+
+def test_the_sound_bound_never_exceeds_the_moveset_bound(paper_dir):
+    """What the rounds stop at, max(sound, move set), is the move-set bound on every paper
+    case, as it was (min(exact-footprint count, move set)) before the sound bound."""
+    from planning.case_io import load_case
+    from planning.lower_bound import action_lower_bound
+
+    for f in sorted(paper_dir.glob("*.txt")):
+        case = load_case(f)
+        moveset = AStarSearch(case, AStarParams()).heuristic(case.start)
+        assert robust_lower_bound(case).actions <= moveset, case.name
+        assert min(action_lower_bound(case).actions, moveset) == moveset, case.name
 
 
 def test_moveset_bound_never_exceeds_bfs(small_case):

@@ -7,7 +7,7 @@ import pytest
 from planning.case_io import resolve_case
 from planning.hbfs.params import HBFSParams
 from planning.hbfs.search import plan_hbfs
-from planning.lower_bound import action_lower_bound
+from planning.robust_dependency import robust_lower_bound
 from planning.validator import validate_actions
 
 
@@ -15,10 +15,8 @@ def assert_valid_solution(case, plan):
     report = validate_actions(case, plan.actions)
     assert report.valid, report.errors
     assert plan.solved and report.solved
-    # The spec's bound uses exact goal footprints; a plan may use the goal tolerance to
-    # dodge an overlap, so it can undercut the bound by at most the cycles it breaks.
-    bound = action_lower_bound(case)
-    assert len(plan.actions) >= bound.off_goal
+    # the sound bound (tolerance-robust dependencies), which no plan undercuts
+    assert len(plan.actions) >= robust_lower_bound(case).actions >= robust_lower_bound(case).off_goal
 
 
 def test_solves_small_case(small_case):

@@ -163,9 +163,9 @@ def test_rollout_scene_without_margin_rejects_containment(small_case):
 
 
 def test_targeted_rollouts_reach_the_goal_and_respect_the_bound(small_case):
-    from planning.lower_bound import action_lower_bound
     from planning.pmmr.rollout import rollouts
     from planning.pmmr.targeted_rollout import targeted_checker
+    from planning.robust_dependency import robust_lower_bound
 
     checker = targeted_checker(small_case, 0.004, seed=0)
     rewards = RewardModel.for_root(small_case, small_case.at_goal(small_case.start))
@@ -173,7 +173,7 @@ def test_targeted_rollouts_reach_the_goal_and_respect_the_bound(small_case):
     values, best = rollouts(small_case, checker, rewards, small_case.start, 0, 0.0,
                             2 * small_case.n + 2, 8, rng, policy="targeted")
     assert best is not None
-    assert len(best) >= action_lower_bound(small_case).actions
+    assert len(best) >= robust_lower_bound(small_case).actions
     end = small_case.start.copy()
     for obj, pose in best:
         end[obj] = pose
@@ -207,11 +207,11 @@ def test_complete_plans_that_do_not_validate_are_not_kept(small_case):
 
 
 def test_targeted_pmmr_meets_the_bound_on_the_small_case(small_case):
-    from planning.lower_bound import action_lower_bound
+    from planning.robust_dependency import robust_lower_bound
 
     plan = plan_pmmr(small_case, PMMRParams(seed=0, iterations=100, budget_s=30))
     assert plan.solved and validate_actions(small_case, plan.actions).valid
-    assert len(plan.actions) == action_lower_bound(small_case).actions
+    assert len(plan.actions) == robust_lower_bound(small_case).actions == plan.extra["lower_bound"]
 
 
 def test_following_the_incumbent_never_returns_a_longer_plan(small_case):

@@ -18,9 +18,9 @@ from planning.case import Case
 from planning.case_io import load_case, resolve_case
 from planning.cost import summarise
 from planning.errors import BadInputError
-from planning.lower_bound import action_lower_bound
 from planning.plan_io import plan_to_dict, write_plan_document
 from planning.planners import PlannerOptions, run_planner
+from planning.robust_dependency import robust_lower_bound
 from planning.validator import validate_actions
 
 COLUMNS = ["case", "n_objects", "planner", "params", "trial", "seed", "solved", "actions",
@@ -140,7 +140,7 @@ def failed_row(case: Case, planner: str, options: PlannerOptions, trial: int, la
     unsolved, invalid, ``params`` ``{}``, the reason in ``error`` (one line, 300 chars)."""
     return Row(case=case.name, n_objects=case.n, planner=planner, params="{}", trial=trial,
                seed=options.seed, solved=False, actions=0,
-               lower_bound=action_lower_bound(case).actions, cost=0.0, robot_time_s=0.0,
+               lower_bound=robust_lower_bound(case).actions, cost=0.0, robot_time_s=0.0,
                plan_time_s=0.0, max_step_time_s=0.0,
                error=error.replace("\n", " ")[:300], valid=False,
                budget_s=options.budget_s, label=label)
@@ -166,7 +166,7 @@ def plan_one(case: Case, planner: str, options: PlannerOptions, trial: int, conf
     row = Row(case=case.name, n_objects=case.n, planner=planner,
               params=json.dumps(plan.params, sort_keys=True), trial=trial, seed=options.seed,
               solved=plan.solved and report.valid, actions=totals.actions,
-              lower_bound=action_lower_bound(case).actions, cost=totals.cost,
+              lower_bound=robust_lower_bound(case).actions, cost=totals.cost,
               robot_time_s=totals.robot_time_s, plan_time_s=plan.plan_time_s,
               max_step_time_s=plan.max_step_time_s, error=error, valid=report.valid,
               budget_s=options.budget_s, label=label)

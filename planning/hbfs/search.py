@@ -24,7 +24,8 @@ step 2 just cleared moves next; restarts after the first perturb costs.
 
 Restarts run with distinct seeds (``SeedSequence(seed).spawn``), in worker
 processes when ``workers > 1``; the best plan wins (solved, fewest actions,
-lowest cost). A restart that meets the action lower bound ends the search.
+lowest cost). A restart that meets the action lower bound (the tolerance-robust one,
+:func:`planning.robust_dependency.robust_lower_bound`) ends the search.
 
 ``HBFSParams(published=True)`` (``hbfs:paper``) runs Alg. 1 as the paper publishes it
 instead, none of the refinements above: :mod:`planning.hbfs.paper`.
@@ -43,10 +44,10 @@ from planning.case import Case
 from planning.geometry import inflate, overlaps_elementwise
 from planning.hbfs.paper import PaperHBFSEpisode
 from planning.hbfs.params import Episode, HBFSParams
-from planning.lower_bound import action_lower_bound
 from planning.moves import MoveChecker
 from planning.plan_io import Plan
 from planning.process_context import worker_context
+from planning.robust_dependency import robust_lower_bound
 from planning.sampling import buffer_candidates, goal_variants
 
 #: How many of the best-ranked candidates of a step get a push path attempt.
@@ -343,7 +344,7 @@ def plan_hbfs(case: Case, params: HBFSParams = HBFSParams(), progress=None) -> P
         progress: optional callable ``progress(done, total, best_actions)``.
     """
     t0 = time.monotonic()
-    bound = action_lower_bound(case).actions
+    bound = robust_lower_bound(case).actions
     episodes: list[Episode] = []
 
     def remaining() -> float:

@@ -20,11 +20,12 @@ untried candidates; its statistics are reset, since they were measured against
 the old root's base reward); every goal node the tree reaches and every rollout
 that reaches the goal is a complete plan, and the shortest one that passes the
 validator is kept (anytime); the search ends as soon as a complete plan meets the
-lower bound from the current state (objects off goal + MFVS), which no plan can
-beat; push feasibility comes from the configuration-space grid. The default
+lower bound from the current state (objects off goal + MFVS of the tolerance-robust
+dependency graph, :func:`planning.robust_dependency.robust_lower_bound`), which no plan
+can beat; push feasibility comes from the configuration-space grid. The default
 ``action_set="targeted"`` expands nodes with the A* move set (goal moves, buffer
-moves of the objects in the way; children ordered by the lower bound of their
-state) and rolls out with the goal-directed policy of
+moves of the objects in the way; children ordered by the A* move-set heuristic of
+their state) and rolls out with the goal-directed policy of
 :mod:`planning.pmmr.targeted_rollout`; ``"paper"`` keeps the release's sampling and
 random rollouts for the ablations. While a validated complete plan continues the
 executed history, the step executes its next move (``follow_incumbent``), so the
@@ -45,7 +46,6 @@ import numpy as np
 from planning.actions import Action
 from planning.astar import AStarParams, AStarSearch
 from planning.case import Case
-from planning.lower_bound import action_lower_bound
 from planning.moves import DEFAULT_MARGIN, MoveChecker
 from planning.plan_io import Plan
 from planning.pmmr.rollout import ROLLOUT_POLICIES, RewardModel, rollouts
@@ -53,6 +53,7 @@ from planning.pmmr.targeted_rollout import targeted_checker
 from planning.pmmr.tree import (Node, add_virtual, backpropagate, best_child_by_ucb,
                                 best_root_child, should_widen)
 from planning.process_context import worker_context
+from planning.robust_dependency import robust_lower_bound
 from planning.sampling import EXPANSION_COUNTS, buffer_candidates, goal_variants
 from planning.validator import validate_actions
 
@@ -97,7 +98,7 @@ class PMMRParams:
         action_set: ``"targeted"`` (default; beyond the paper): tree expansions use the A*
             move set (goal moves, and buffer moves of the objects in the way, ranked;
             :meth:`planning.astar.AStarSearch.successors`), children ordered by the
-            action lower bound of their state, and rollouts use the targeted policy
+            A* move-set heuristic of their state, and rollouts use the targeted policy
             (:mod:`planning.pmmr.targeted_rollout`); ``"paper"``: the release's sampled action
             set and theta_sim-biased random rollouts.
         buffer_pool: buffer poses per object in the way (``action_set="targeted"``).
@@ -431,11 +432,11 @@ class PMMRSearch:
         step_times: list[float] = []
         root = self.make_node(case.start.copy(), 0, 0.0)
         self.root_state = root.state
-        self.start_bound = action_lower_bound(case).actions
+        self.start_bound = robust_lower_bound(case).actions
         self._adopt_incumbent()
         while not root.solved and len(actions) < p.max_actions:
             t0 = time.monotonic()
-            bound = action_lower_bound(case, root.state).actions
+            bound = robust_lower_bound(case, root.state).actions
             self.search(root, bound)
             self.stats["steps"] += 1
             if p.anytime and self._optimal_found(bound):
@@ -587,5 +588,5 @@ def plan_pmmr(case: Case, params: PMMRParams = PMMRParams(), progress=None) -> P
     return Plan(case=case.name, planner="pmmr", params=asdict(params), actions=actions,
                 solved=case.is_solved(state), plan_time_s=time.monotonic() - t0,
                 max_step_time_s=max(step_times, default=0.0),
-                extra={"lower_bound": action_lower_bound(case).actions, **search.stats,
+                extra={"lower_bound": search.start_bound, **search.stats,
                        "worker_pids": len(search.worker_pids)})
