@@ -1,13 +1,37 @@
 """Perception settings (one place for every perception number)."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 from planning.case import PAPER_WORKSPACE
+from planning.errors import SettingError
+from planning.input_numbers import is_finite_number
 
 #: Segmenter names (``--segmenter``, :func:`perception.segmenters.create_segmenter`); the
 #: first is the default.
 SEGMENTERS = ("footprint", "height", "sam")
+#: SAM model types: MobileSAM's ``vit_t`` (the default), then segment-anything's.
+SAM_MODEL_TYPES = ("vit_t", "vit_b", "vit_l", "vit_h")
+
+
+def _check_ranges(settings, ranges: dict[str, tuple]) -> None:
+    """Raise :class:`SettingError` naming the first field of ``settings`` outside its range:
+    ``ranges[name] = (low, high, low_open, integer)``, ``None`` for an open side; a field
+    may be ``None`` only when its type says so (``float | None``). Every number the pipeline divides
+    by or loops over is in here, so that a value which would crash the pipeline or make it
+    do nothing is refused when the configuration is read."""
+    optional = {f.name for f in fields(settings) if "None" in str(f.type)}
+    for name, (low, high, low_open, integer) in ranges.items():
+        value = getattr(settings, name)
+        if value is None and name in optional:
+            continue
+        kind = "an integer" if integer else "a number"
+        if not is_finite_number(value) or (integer and value != int(value)):
+            raise SettingError(name, f"must be {kind}, got {value!r}")
+        if low is not None and (value <= low if low_open else value < low):
+            raise SettingError(name, f"must be {'>' if low_open else '>='} {low:g}, got {value!r}")
+        if high is not None and value > high:
+            raise SettingError(name, f"must be <= {high:g}, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -69,6 +93,25 @@ class PerceptionConfig:
     sam_checkpoint: str | None = None
     sam_model_type: str = "vit_t"
 
+    def __post_init__(self) -> None:
+        #: (low, high, low open, integer)
+        positive, non_negative = (0.0, None, True, False), (0.0, None, False, False)
+        _check_ranges(self, {
+            "pixel_size": positive, "margin": non_negative, "max_height": positive,
+            "max_depth": positive, "flying_jump": positive, "plane_threshold": positive,
+            "plane_iterations": (1, None, False, True), "plane_sample": (3, None, False, True),
+            "max_table_offset": positive, "table_band": positive,
+            "max_table_extent": positive, "seed": (0, None, False, True),
+            "top_percentile": (0.0, 100.0, True, False), "workspace_tolerance": non_negative,
+            "coarse_step_deg": positive, "fine_step_deg": positive, "top_tolerance": positive,
+            "min_score": (0.0, 1.0, False, False)})
+        if self.fine_step_deg > self.coarse_step_deg:
+            raise SettingError("fine_step_deg", f"must be at most coarse_step_deg "
+                               f"({self.coarse_step_deg:g}), got {self.fine_step_deg:g}")
+        if self.sam_model_type not in SAM_MODEL_TYPES:
+            raise SettingError("sam_model_type", f"must be one of {', '.join(SAM_MODEL_TYPES)}, "
+                               f"got {self.sam_model_type!r}")
+
 
 @dataclass(frozen=True)
 class CaseBuildingConfig:
@@ -108,3 +151,11 @@ class CaseBuildingConfig:
     speck_area: float = 1.5e-4
     isolation: float = 0.02
     max_separation: float = 0.002
+
+    def __post_init__(self) -> None:
+        positive, non_negative = (0.0, None, True, False), (0.0, None, False, False)
+        _check_ranges(self, {
+            "push_only_above": non_negative, "polygon_tolerance": positive,
+            "symmetry_iou": (0.0, 1.0, True, False), "max_match_cost": positive,
+            "shape_scale": positive, "alike_cost": non_negative, "speck_area": non_negative,
+            "isolation": non_negative, "max_separation": non_negative})

@@ -17,6 +17,7 @@ from app.commands.common_options import add_json_option, add_out_option, add_seg
 from app.exit_codes import EXIT_NOT_SOLVED, EXIT_OK
 from perception.config import PerceptionConfig
 from perception.frame_io import load_frame, load_ground_truth
+from perception.image_labels import image_labels, save_labels
 from perception.overlay import save_overlay
 from perception.pipeline import perceive
 from perception.pose_fit import equivalent_pose
@@ -39,6 +40,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="SAM model type: vit_t (MobileSAM, the default, its weights installed "
                    "by the sam extra), vit_b, vit_l or vit_h (with --sam-checkpoint)")
     add_json_option(p, "write remp-scene/1 JSON here")
+    p.add_argument("--labels", default=None, metavar="LABELS.png",
+                   help="write a 16-bit label image aligned with the colour image: 0 for "
+                   "nothing, k for the k-th object of the scene JSON (objects, then unmatched)")
     add_out_option(p, "write an overlay picture (PNG) here")
     return p
 
@@ -76,6 +80,8 @@ def cmd_perceive(args: argparse.Namespace) -> int:
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(result.to_dict(), indent=1) + "\n")
         console.print(f"wrote {path}")
+    if args.labels:
+        console.print(f"wrote {save_labels(image_labels(result), args.labels)}")
     if args.out:
         console.print(f"wrote {save_overlay(result, args.out, case)}")
     if case is not None and not result.complete:

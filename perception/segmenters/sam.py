@@ -27,13 +27,15 @@ from typing import Any
 import cv2
 import numpy as np
 
+from perception.config import SAM_MODEL_TYPES
 from perception.segmenters.base import clean_mask
 from perception.segmenters.sam_weights import SAM_EXTRA, mobile_sam_weights
 from planning.errors import BadInputError
 
-#: MobileSAM's model type (``mobile_sam``), then SAM's (``segment_anything``).
+#: MobileSAM's model type (``mobile_sam``); SAM's (``segment_anything``) follow it in
+#: :data:`perception.config.SAM_MODEL_TYPES`.
 MOBILE_SAM = "vit_t"
-MODEL_TYPES = (MOBILE_SAM, "vit_b", "vit_l", "vit_h")
+MODEL_TYPES = SAM_MODEL_TYPES
 #: Pixels added around each region's box prompt.
 BOX_PAD_PX = 2
 
@@ -136,9 +138,9 @@ class SamSegmenter:
         call for the ``boxes`` ``(B, 4)`` (x0, y0, x1, y1 pixels; one mask each) and one
         for the ``points`` ``(P, 2)`` (x, y; SAM's best of three masks each). Returns the
         bool masks ``(rows, cols)`` and their predicted IoU scores ``(B + P,)``."""
+        predictor = self._load()            # a missing extra is a one-line error here
         import torch
 
-        predictor = self._load()
         predictor.set_image(image)
         shape = image.shape[:2]
         device = predictor.device
