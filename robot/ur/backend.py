@@ -8,22 +8,45 @@ same tool waypoints with the same durations; the program's name carries the acti
 index (``remp_action_<k>``) and the call returns when the controller reports it stopped.
 Robot time is wall-clock here (the controller's speed slider stretches it).
 
+Bring-up (:meth:`UR5eRobot.connect`, the first time): through the dashboard and before
+the primary port is opened (a controller in Local mode drops primary connections), the
+software version (PolyScope ``MIN_POLYSCOPE`` or later), Remote Control, the safety
+status and the robot mode are checked; each refusal is a
+:class:`~planning.errors.BadInputError` (exit 2) that says what to do on the pendant.
+The arm is powered on and its brakes released only when the backend was created with
+``power_on`` (``--power-on``), each step waiting for its robot mode; a reconnect never
+does either. Before the first program a ``confirm`` callback (the application's prompt)
+is shown the controller, the workspace, the speed and the first move, which leaves the
+current pose straight up (to the approach height) before the joint move. Every program
+runs at ``ur5e.speed_fraction`` of its speeds (:func:`robot.ur.script.scale_motions`).
+
 Faults: the client's typed faults (protective stop, dropped connection, script error,
 timeout) propagate with the action's index and object name filled in; :meth:`stop`
 sends ``stop program`` and switches the cup off, on any state. What the run loop's
 recovery needs (:mod:`app.run.recovery`): :meth:`retreat` (cup off, straight up to the
 approach height), :meth:`unlock_protective_stop` (dashboard), :meth:`reconnect` (one
-attempt) and :meth:`controller_state` (robot mode and program state as reported).
+attempt), :meth:`controller_state` (robot mode and program state as reported) and
+:meth:`cup_state`. After a protective stop the suction output is left as it was
+(:attr:`UR5eRobot.keep_vacuum`): :meth:`stop` and :meth:`retreat` do not switch a cup
+that may hold an object off, so nothing is dropped where the arm stopped.
 
 The frames come from a :class:`~robot.interface.CameraSource` (``camera``): the pose it is
 stamped with is the forward kinematics of the reported joints and the flange-camera
-transform (the hand-eye calibration). Without a source, :meth:`capture` raises a fault.
+transform (the hand-eye calibration), expressed in the **table frame**: the base frame
+shifted along z to the table (``robot_time.table_z``; x, y and yaw unchanged, the same
+frame when the table is at z = 0), since perception measures heights from z = 0. The
+first frame is checked against the configured table: the table plane it shows must pass
+within ``TABLE_HEIGHT_TOL`` of ``table_z`` at the workspace centre (else a
+:class:`~planning.errors.BadInputError` naming ``robot_time.table_z``, before any
+action). Without a source, :meth:`capture` raises a fault.
 :func:`create` builds the backend of ``--robot ur5e``: the configuration's ``ur5e``
 settings and a :class:`~robot.realsense.RealSenseCamera`.
 """
 from __future__ import annotations
 
+import dataclasses
 import time
+from typing import Callable
 
 import numpy as np
 
@@ -38,13 +61,13 @@ from planning.cost import RobotTimeModel, trapezoid_time
 from planning.errors import BadInputError
 from planning.geometry import wrap_angle
 from robot.cell_poses import home_pose, observe_height_of, observe_pose
-from robot.errors import ConnectionLostError, RobotFault
+from robot.errors import ConnectionLostError, ProtectiveStopError, RobotFault
 from robot.interface import CameraSource, ExecutionResult
 from robot.ur.dashboard import DashboardClient
 from robot.ur.envelope import SafetyEnvelope, check_program
-from robot.ur.primary import ROBOT_MODE_NAMES, ROBOT_MODE_RUNNING
+from robot.ur.primary import ROBOT_MODE_NAMES, TOOL_OUTPUT_BIT
 from robot.ur.primary_client import PrimaryClient
-from robot.ur.script import SuctionIO, action_program, movej_joints, urscript_pose
+from robot.ur.script import SuctionIO, action_program, movej_joints, scale_motions, urscript_pose
 from robot.ur.settings import UR5eSettings
 
 #: Joint speed (rad/s) and acceleration (rad/s^2) of :meth:`UR5eRobot.reach`.
@@ -55,6 +78,34 @@ AT_POSE_TOL = 1e-6
 #: Largest joint difference (rad) counted as reached: the joints a program sends are
 #: rounded to ``POSE_DECIMALS`` (1e-6 rad), which moves the tool by about a micrometre.
 AT_JOINTS_TOL = 1e-5
+#: The oldest software accepted: PolyScope 5.6 answers ``is in remote control``.
+MIN_POLYSCOPE = (5, 6)
+#: Wall seconds between robot-mode queries while ``--power-on`` waits.
+MODE_POLL_S = 0.05
+#: Safety statuses a run may start in.
+SAFE_STATUSES = ("NORMAL", "REDUCED")
+#: What to do on the pendant for each safety status that refuses a run.
+SAFETY_ADVICE = {
+    "PROTECTIVE_STOP": "a protective stop is active: find and remove its cause, then unlock "
+                       "it on the pendant",
+    "SAFEGUARD_STOP": "a safeguard stop is active: clear the cell, close the guard and reset "
+                      "it",
+    "AUTOMATIC_MODE_SAFEGUARD_STOP": "an automatic-mode safeguard stop is active: clear the "
+                                     "cell and reset it",
+    "SYSTEM_EMERGENCY_STOP": "an emergency stop is engaged: release it and reset the robot "
+                             "on the pendant",
+    "ROBOT_EMERGENCY_STOP": "the pendant's emergency stop is engaged: release it and reset "
+                            "the robot",
+    "SYSTEM_THREE_POSITION_ENABLING_STOP": "the three-position enabling device stopped the "
+                                           "arm: reset it on the pendant",
+}
+#: Largest distance (m) of the perceived table plane from ``robot_time.table_z`` at the
+#: workspace centre in the first frame.
+TABLE_HEIGHT_TOL = 0.01
+#: Pixel stride of the table check's point cloud.
+TABLE_CHECK_STRIDE = 4
+#: Robot modes ``--power-on`` brings to RUNNING.
+POWERABLE_MODES = ("POWER_OFF", "POWER_ON", "IDLE")
 
 
 class UR5eRobot:
@@ -70,9 +121,17 @@ class UR5eRobot:
             application read from ``ur5e.calibration``); ``None``: the nominal mount.
         envelope: the limits every program is checked against before it is sent
             (:mod:`robot.ur.envelope`); ``None``: the defaults.
+        power_on: at the first connection, power the arm on and release its brakes when
+            it is not running (``--power-on``); otherwise such an arm is refused.
+        confirm: called once, before the first program, with the text describing the
+            controller, the workspace, the speed and the first move; it raises to refuse
+            (``None``: no confirmation).
     """
 
     name = "ur5e"
+    #: A protective stop on this arm wants a person (:mod:`app.run.recovery`): the run
+    #: ends unless the configuration allows unlocking it.
+    protective_stops_want_a_person = True
     #: Height (m) of the camera above the table at the observe pose (the configuration's
     #: ``cell.observe_height``; :func:`create` sets it).
     observe_height = OBSERVE_CAMERA_HEIGHT
@@ -80,7 +139,8 @@ class UR5eRobot:
     def __init__(self, case: Case, *, settings: UR5eSettings = UR5eSettings(),
                  camera: CameraSource | None = None, time_model: RobotTimeModel | None = None,
                  T_flange_tcp: np.ndarray | None = None, T_flange_cam: np.ndarray | None = None,
-                 envelope: SafetyEnvelope | None = None):
+                 envelope: SafetyEnvelope | None = None, power_on: bool = False,
+                 confirm: Callable[[str], None] | None = None):
         if not settings.host:
             raise BadInputError("no controller address: set ur5e.host in the configuration "
                                 "(--config)", source="--robot ur5e", field="ur5e.host")
@@ -92,23 +152,103 @@ class UR5eRobot:
         self.T_flange_cam = T_flange_camera() if T_flange_cam is None else np.asarray(T_flange_cam)
         self.suction = SuctionIO(settings.suction_pin, settings.suction_tool_output)
         self.envelope = envelope if envelope is not None else SafetyEnvelope()
+        self.power_on = bool(power_on)
+        self.confirm = confirm
         self.primary: PrimaryClient | None = None
         self._actions = 0
         self._programs = 0
         self._frames = 0
+        #: the bring-up checks passed (:meth:`check_controller`), and the first motion
+        #: (with its confirmation) is done
+        self._brought_up = False
+        self._moved = False
+        #: the first frame's table plane was compared with the configured table height
+        self._table_checked = False
+        #: True after a protective stop that left the cup on (or in an unknown state):
+        #: :meth:`stop` and :meth:`retreat` then leave the suction output alone
+        self.keep_vacuum = False
 
     # ----------------------------------------------------------------- life cycle
     def connect(self) -> None:
-        """Connect to the primary port and make sure the arm is powered and running."""
+        """Connect to the primary port; the first time, after :meth:`check_controller`
+        (the dashboard's checks, and power-on with ``power_on``). A refusal is a
+        :class:`BadInputError` (exit 2) raised before the primary port is opened."""
         if self.primary is not None:
             return
         s = self.settings
+        if not self._brought_up:
+            self.check_controller()
+            self._brought_up = True
         self.primary = PrimaryClient(s.host, s.primary_port, s.connect_timeout_s).connect()
-        mode = self.primary.state.robot_mode
-        if mode is not None and (not mode.power_on or mode.robot_mode != ROBOT_MODE_RUNNING):
-            with DashboardClient(s.host, s.dashboard_port, s.connect_timeout_s) as dash:
+
+    def _where(self) -> str:
+        return f"controller {self.settings.host}:{self.settings.dashboard_port}"
+
+    def check_controller(self) -> None:
+        """Through the dashboard: the software version (PolyScope ``MIN_POLYSCOPE`` or
+        later), Remote Control, the safety status (``SAFE_STATUSES``) and the robot mode
+        (RUNNING; with ``power_on``, an arm in ``POWERABLE_MODES`` is powered on and its
+        brakes released, each step awaited for ``power_on_timeout_s``).
+
+        Raises:
+            BadInputError: a refusal, saying what to do on the pendant.
+            ConnectionLostError: no dashboard at the configured address.
+            RobotFault: an unexpected reply, or a robot mode not reached in time.
+        """
+        s = self.settings
+        where = self._where()
+        with DashboardClient(s.host, s.dashboard_port, s.connect_timeout_s) as dash:
+            version, text = dash.polyscope_version()
+            if version[:2] < MIN_POLYSCOPE:
+                raise BadInputError(
+                    f"the controller runs {text}; remp-app needs PolyScope "
+                    f"{MIN_POLYSCOPE[0]}.{MIN_POLYSCOPE[1]} or later (it answers 'is in "
+                    f"remote control'): update the controller's software", source=where,
+                    field="PolyscopeVersion")
+            if not dash.in_remote_control():
+                raise BadInputError(
+                    "the controller is not in remote control (Local mode drops every "
+                    "program connection): on the pendant, enable it (Settings, System, "
+                    "Remote Control) and switch to Remote with the icon at the top right, "
+                    "then run again", source=where,
+                    field="remote control")
+            safety = dash.safety_status()
+            if safety not in SAFE_STATUSES:
+                advice = SAFETY_ADVICE.get(safety, "read the pendant's log, restart the "
+                                           "safety system there and run again")
+                raise BadInputError(f"safety status {safety}: {advice}", source=where,
+                                    field="safetystatus")
+            mode = dash.robot_mode()
+            if mode == "RUNNING":
+                return
+            if mode not in POWERABLE_MODES:
+                raise BadInputError(f"robot mode {mode}: the arm cannot run programs; bring "
+                                    f"it to RUNNING on the pendant (initialise it)",
+                                    source=where, field="robotmode")
+            if not self.power_on:
+                raise BadInputError(f"the arm is not running (robot mode {mode}): power it "
+                                    f"on and release the brakes on the pendant, or run with "
+                                    f"--power-on", source=where, field="robotmode")
+            if mode == "POWER_OFF":
                 dash.command("power on")
-                dash.command("brake release")
+            self._wait_for_mode(dash, ("IDLE", "RUNNING"), "power on")
+            dash.command("brake release")
+            self._wait_for_mode(dash, ("RUNNING",), "brake release")
+
+    def _wait_for_mode(self, dash: DashboardClient, modes: tuple[str, ...],
+                       after: str) -> None:
+        """Poll the robot mode every ``MODE_POLL_S`` until it is one of ``modes``, for at
+        most ``power_on_timeout_s`` wall seconds (then a :class:`RobotFault`)."""
+        deadline = time.monotonic() + self.settings.power_on_timeout_s
+        while True:
+            mode = dash.robot_mode()
+            if mode in modes:
+                return
+            if time.monotonic() >= deadline:
+                raise RobotFault(f"{self._where()}: robot mode {mode} "
+                                 f"{self.settings.power_on_timeout_s:g} s after '{after}' "
+                                 f"(ur5e.power_on_timeout_s); expected {' or '.join(modes)}")
+            time.sleep(MODE_POLL_S)
 
     def close(self) -> None:
         """Close the controller connection and the camera (idempotent)."""
@@ -120,18 +260,31 @@ class UR5eRobot:
             close_camera()
 
     def stop(self) -> None:
-        """Stop the running program and switch the cup off (safe on any state)."""
+        """Stop the running program and switch the cup off (safe on any state); after a
+        protective stop that may have left an object on the cup (:attr:`keep_vacuum`)
+        the cup stays on."""
         if self.primary is None or not self.primary.connected:
             return
         try:
             self.primary.send_script("stop program")
-            self.primary.send_script(self.suction.command(False))
+            if not self.keep_vacuum:
+                self.primary.send_script(self.suction.command(False))
         except ConnectionLostError:
             pass
 
+    def cup_state(self) -> str:
+        """The suction output as the controller last reported it (masterboard data):
+        ``"on"``, ``"off"`` or ``"unknown"`` (no connection or no output data)."""
+        board = self.primary.state.masterboard if self.primary is not None else None
+        if board is None:
+            return "unknown"
+        bit = self.suction.pin + (TOOL_OUTPUT_BIT if self.suction.tool else 0)
+        level = bool((int(board.digital_outputs) >> bit) & 1)
+        return "on" if level == self.suction.on_value else "off"
+
     def reconnect(self) -> None:
-        """Close the primary connection and open it again (one attempt; powers the arm on
-        and releases the brakes when it is not running, as :meth:`connect`). Raises
+        """Close the primary connection and open it again (one attempt; no dashboard
+        checks, no power-on or brake release: a reconnect moves nothing). Raises
         :class:`~robot.errors.ConnectionLostError` when the controller is unreachable."""
         if self.primary is not None:
             self.primary.close()
@@ -152,22 +305,30 @@ class UR5eRobot:
                 "program_running": bool(mode.program_running)}
 
     def retreat(self) -> float:
-        """After a fault: stop the program and switch the cup off, then move the cup
+        """After a fault: stop the program and switch the cup off (not after a protective
+        stop that may have left an object on it: :attr:`keep_vacuum`), then move the cup
         straight up (``movel``) to the approach height above the table, so that the next
         transit starts clear of the objects; wall seconds (0 when already that high)."""
         self.stop()
+        lift = self._lift()
+        return 0.0 if lift is None else self._run(lift, "retreat")
+
+    def _lift(self, T_now: np.ndarray | None = None):
+        """The program (``text_for(name)``) moving the cup straight up from ``T_now``
+        ``(4, 4)`` (default: the reported pose) to the approach height above the table,
+        or ``None`` when it is that high already."""
         m = self.time_model
-        T = fk(self.joints()) @ self.T_flange_tcp
+        T = fk(self.joints()) @ self.T_flange_tcp if T_now is None else T_now
         z_above = m.table_z + m.approach_height
         rise = z_above - float(T[2, 3])
         if rise <= 1e-6:
-            return 0.0
+            return None
         T_goal = T.copy()
         T_goal[2, 3] = z_above
         seconds = max(trapezoid_time(rise, m.tool_speed, m.tool_accel), 1e-3)
         tcp = urscript_pose(self.T_flange_tcp)
-        return self._run(lambda name: f"def {name}():\n  set_tcp({tcp})\n"
-                         f"  movel({urscript_pose(T_goal)}, t={seconds:.3f})\nend\n", "retreat")
+        return lambda name: (f"def {name}():\n  set_tcp({tcp})\n"
+                             f"  movel({urscript_pose(T_goal)}, t={seconds:.3f})\nend\n")
 
     def unlock_protective_stop(self) -> None:
         """:meth:`recover_protective_stop` (the name :mod:`app.run.recovery` calls)."""
@@ -205,11 +366,54 @@ class UR5eRobot:
         return self.camera
 
     def capture_here(self) -> Frame:
-        """A frame from the camera source at the arm's current pose."""
+        """A frame from the camera source at the arm's current pose, stamped in the table
+        frame (module docstring); the first one is checked against the configured table
+        height (:meth:`check_table_height`)."""
         camera = self._camera_source()
         self._frames += 1
-        return camera.capture(self.camera_pose(), timestamp=time.time(),
-                              name=f"frame_{self._frames:04d}")
+        frame = camera.capture(self.camera_pose(), timestamp=time.time(),
+                               name=f"frame_{self._frames:04d}")
+        if not self._table_checked:
+            self.check_table_height(frame)
+            self._table_checked = True
+        table_z = self.time_model.table_z
+        if table_z == 0.0 or frame.T_base_camera is None:
+            return frame
+        T = np.array(frame.T_base_camera, dtype=float)
+        T[2, 3] -= table_z
+        return dataclasses.replace(frame, T_base_camera=T)
+
+    def check_table_height(self, frame: Frame) -> None:
+        """The table plane of ``frame`` (base-frame pose; seeded RANSAC on every
+        ``TABLE_CHECK_STRIDE``-th pixel) must pass within ``TABLE_HEIGHT_TOL`` of the time
+        model's ``table_z`` under the workspace centre; a frame without depth or without
+        a plane is left to perception to report.
+
+        Raises:
+            BadInputError: the configured table height is wrong (or the camera mount).
+        """
+        from perception.errors import PerceptionError
+        from perception.points import deproject
+        from perception.table_plane import fit_table_plane
+
+        if frame.T_base_camera is None:
+            return
+        try:
+            points, _ = deproject(frame, stride=TABLE_CHECK_STRIDE)
+            plane = fit_table_plane(points, seed=0)
+        except PerceptionError:  # no depth, no plane: perception reports it
+            return
+        ws = self.case.workspace
+        x, y = (ws.x_min + ws.x_max) / 2, (ws.y_min + ws.y_max) / 2
+        z = -(plane.offset + plane.normal[0] * x + plane.normal[1] * y) / plane.normal[2]
+        table_z = self.time_model.table_z
+        if abs(z - table_z) > TABLE_HEIGHT_TOL:
+            raise BadInputError(
+                f"the table seen in the first frame lies at z {z:+.3f} m under the workspace "
+                f"centre, {1000 * abs(z - table_z):.0f} mm from the configured {table_z:+.3f} m "
+                f"(more than {1000 * TABLE_HEIGHT_TOL:.0f} mm): measure the table's height in "
+                f"the base frame and set robot_time.table_z, or check the camera mount "
+                f"(ur5e.calibration)", source=frame.name, field="robot_time.table_z")
 
     def camera_pose(self) -> np.ndarray:
         """``(4, 4)`` the camera pose from the reported joints (base frame)."""
@@ -239,38 +443,96 @@ class UR5eRobot:
         self.connect()
         name = f"remp_{label}_{self._programs}"
         self._programs += 1
-        text = text_for(name)
+        text = scale_motions(text_for(name), self.settings.speed_fraction)
         expected_s = self._checked(text)
-        report = self.primary.run_program(name, text, self.settings.start_timeout_s,
-                                          self.settings.program_timeout_s, expected_s=expected_s)
+        try:
+            report = self.primary.run_program(name, text, self.settings.start_timeout_s,
+                                              self.settings.program_timeout_s,
+                                              expected_s=expected_s)
+        except ProtectiveStopError as fault:
+            # an object on the cup stays there: no switching off where the arm stopped
+            fault.cup = self.cup_state()
+            self.keep_vacuum = fault.cup != "off"
+            raise
+        self._moved = True
         return report.wall_s
+
+    def _first_motion(self, T_now: np.ndarray, T_goal: np.ndarray,
+                      seconds: float | None) -> float:
+        """Before the first program: the confirmation (:attr:`confirm`) and the lift
+        straight up from ``T_now`` (:meth:`_lift`); wall seconds of the lift. The joint
+        move of ``seconds`` (nominal, full speed; ``None``: timed by the controller) to
+        ``T_goal`` follows."""
+        lift = self._lift(T_now)
+        if self.confirm is not None:
+            self.confirm(self.first_motion_text(T_now, T_goal, seconds))
+        self.confirm = None
+        return 0.0 if lift is None else self._run(lift, "lift")
+
+    def first_motion_text(self, T_now: np.ndarray, T_goal: np.ndarray,
+                          seconds: float | None) -> str:
+        """What the confirmation shows: the controller, the workspace and table, the
+        speed and the first move from ``T_now`` to ``T_goal`` (``(4, 4)``, cup tip)."""
+        s, m = self.settings, self.time_model
+        ws = self.case.workspace
+        slider = self.primary.speed_fraction() if self.primary is not None else None
+        z_above = m.table_z + m.approach_height
+        p0, p1 = T_now[:3, 3], T_goal[:3, 3]
+        up = (f"straight up (movel) to z {z_above:.3f} m, then "
+              if z_above - p0[2] > 1e-6 else "")
+        return "\n".join([
+            f"controller: {s.host} (primary port {s.primary_port}, dashboard "
+            f"{s.dashboard_port})",
+            f"workspace: x {ws.x_min:.3f} to {ws.x_max:.3f} m, y {ws.y_min:.3f} to "
+            f"{ws.y_max:.3f} m, table at z {m.table_z:.3f} m (base frame)",
+            f"speed: {100 * s.speed_fraction:.0f} % of the programmed speeds "
+            f"(ur5e.speed_fraction); the pendant's slider reads "
+            + (f"{100 * slider:.0f} %" if slider is not None else "unknown"),
+            f"first move: the cup from ({p0[0]:.3f}, {p0[1]:.3f}, {p0[2]:.3f}) m {up}a "
+            f"joint move (movej) to ({p1[0]:.3f}, {p1[1]:.3f}, {p1[2]:.3f}) m"
+            + ("" if seconds is None else f", {seconds / s.speed_fraction:.1f} s at this speed"),
+        ])
 
     def move_tool(self, T_goal: np.ndarray) -> float:
         """A joint-space transit (``movej`` to joints) of the cup tip to ``T_goal``
         ``(4, 4)`` (base frame): on the reported joints' IK branch, timed by the
         time model's joint speeds as in the simulator; wall seconds, 0 when the tool is
-        there already (within ``AT_POSE_TOL``)."""
+        there already (within ``AT_POSE_TOL``). The first motion of the backend is
+        preceded by the confirmation and a lift straight up (:meth:`_first_motion`)."""
         q_now = self.joints()
         T_now = fk(q_now) @ self.T_flange_tcp
         if np.max(np.abs(T_now[:3, :] - T_goal[:3, :])) < AT_POSE_TOL:
             return 0.0
+        lifted = 0.0
+        if not self._moved:
+            q_goal = ik(T_goal, q_now, T_flange_tool=self.T_flange_tcp, keep_branch=True,
+                        yaw_turn=wrap_angle(tool_yaw(T_goal) - tool_yaw(T_now)))
+            lifted = self._first_motion(
+                T_now, T_goal, self.time_model.joint_time(float(np.max(np.abs(q_goal - q_now)))))
+            q_now = self.joints()
+            T_now = fk(q_now) @ self.T_flange_tcp
         turn = wrap_angle(tool_yaw(T_goal) - tool_yaw(T_now))
         q_goal = ik(T_goal, q_now, T_flange_tool=self.T_flange_tcp, keep_branch=True,
                     yaw_turn=turn)
         if np.max(np.abs(q_goal - q_now)) < AT_JOINTS_TOL:
-            return 0.0
+            return lifted
         seconds = self.time_model.joint_time(float(np.max(np.abs(q_goal - q_now))))
         tcp = urscript_pose(self.T_flange_tcp)
-        return self._run(lambda name: f"def {name}():\n  set_tcp({tcp})\n"
-                         f"  {movej_joints(q_goal, seconds)}\nend\n", "move")
+        return lifted + self._run(lambda name: f"def {name}():\n  set_tcp({tcp})\n"
+                                  f"  {movej_joints(q_goal, seconds)}\nend\n", "move")
 
     def reach(self, T_goal: np.ndarray) -> float:
         """A joint-space motion (``movej`` to the pose, the controller's IK) of the cup tip
-        to ``T_goal`` ``(4, 4)``, any orientation; wall seconds."""
+        to ``T_goal`` ``(4, 4)``, any orientation; wall seconds (the first motion of the
+        backend after its confirmation and lift, :meth:`_first_motion`)."""
+        lifted = 0.0
+        if not self._moved:
+            T_now = fk(self.joints()) @ self.T_flange_tcp
+            lifted = self._first_motion(T_now, T_goal, None)
         tcp = urscript_pose(self.T_flange_tcp)
-        return self._run(lambda name: f"def {name}():\n  set_tcp({tcp})\n"
-                         f"  movej({urscript_pose(T_goal)}, a={MOVEJ_ACCEL}, v={MOVEJ_SPEED})\n"
-                         f"end\n", "reach")
+        return lifted + self._run(lambda name: f"def {name}():\n  set_tcp({tcp})\n"
+                                  f"  movej({urscript_pose(T_goal)}, a={MOVEJ_ACCEL}, "
+                                  f"v={MOVEJ_SPEED})\nend\n", "reach")
 
     def home(self) -> float:
         """Move to the time model's home pose for the workspace; wall seconds."""
@@ -316,18 +578,23 @@ class UR5eRobot:
 
 def create(case: Case, *, gui: bool = False, seed: int = 0,
            time_model: RobotTimeModel | None = None, config=None, start=None,
-           camera_mount: np.ndarray | None = None) -> UR5eRobot:
+           camera_mount: np.ndarray | None = None, power_on: bool = False,
+           confirm: Callable[[str], None] | None = None) -> UR5eRobot:
     """The ``--robot ur5e`` backend (registry factory): ``config.ur5e`` settings (the
-    defaults without a configuration), the first RealSense found, and ``camera_mount``
-    ``(4, 4)`` (the calibrated camera-in-flange transform; ``None``: the nominal one).
+    defaults without a configuration), the RealSense of ``config.camera``
+    (:class:`~robot.realsense.CameraSettings`; the first device found by default), and ``camera_mount``
+    ``(4, 4)`` (the calibrated camera-in-flange transform; ``None``: the nominal one);
+    ``power_on`` and ``confirm`` as :class:`UR5eRobot` takes them.
     ``gui`` and ``seed`` mean nothing on hardware; ``start`` (placing objects) is refused."""
-    from robot.realsense import RealSenseCamera
+    from robot.realsense import CameraSettings, RealSenseCamera
 
     if start is not None:
         raise BadInputError("the real cell cannot place objects; arrange them by hand",
                             source="--robot ur5e")
     settings = config.ur5e if config is not None else UR5eSettings()
-    robot = UR5eRobot(case, settings=settings, camera=RealSenseCamera(), time_model=time_model,
-                      T_flange_cam=camera_mount, envelope=getattr(config, "safety", None))
+    camera = RealSenseCamera.from_settings(getattr(config, "camera", None) or CameraSettings())
+    robot = UR5eRobot(case, settings=settings, camera=camera, time_model=time_model,
+                      T_flange_cam=camera_mount, envelope=getattr(config, "safety", None),
+                      power_on=power_on, confirm=confirm)
     robot.observe_height = observe_height_of(config)
     return robot

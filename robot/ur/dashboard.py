@@ -1,19 +1,24 @@
 """Client of the dashboard server (port 29999): one ASCII line in, one line back.
 
-Used to bring the arm up (``power on``, ``brake release``) and to recover from a
-protective stop (``unlock protective stop``, which a real controller refuses during the
-first 5 s). Replies are checked against the answers of
+Used to check the controller before anything moves (``PolyscopeVersion``, ``is in
+remote control``, ``robotmode``, ``safetystatus``), to bring the arm up (``power on``,
+``brake release``, only behind ``--power-on``) and to recover from a protective stop
+(``unlock protective stop``, which a real controller refuses during the first 5 s). Replies are checked against the answers of
 ``../shared/reference/ur-protocol.md`` section 1; an unexpected one raises
 :class:`~robot.errors.RobotFault` quoting it.
 """
 from __future__ import annotations
 
+import re
 import socket
 
 from robot.errors import ConnectionLostError, RobotFault
 
 #: The greeting every dashboard server sends on connect.
 GREETING = "Connected: Universal Robots Dashboard Server"
+
+#: ``URSoftware 5.12.6.1102099 (Sep 21 2023)``: the numbers of the software version.
+_VERSION = re.compile(r"URSoftware\s+(\d+)\.(\d+)(?:\.(\d+))?")
 
 #: command -> the start of the reply that means success.
 EXPECTED = {
@@ -44,7 +49,7 @@ class DashboardClient:
         try:
             self._sock = socket.create_connection((self.host, self.port), timeout=self.timeout_s)
         except OSError as exc:
-            raise ConnectionLostError(f"cannot connect to the dashboard at "
+            raise ConnectionLostError(f"cannot connect to the controller's dashboard at "
                                       f"{self.host}:{self.port}: {exc}") from None
         self._file = self._sock.makefile("r", encoding="utf-8", newline="\n")
         greeting = self._read_line()
@@ -98,8 +103,24 @@ class DashboardClient:
         return self._value("robotmode", "Robotmode: ")
 
     def safety_status(self) -> str:
-        """``NORMAL``, ``PROTECTIVE_STOP``, ..."""
+        """``NORMAL``, ``PROTECTIVE_STOP``, ... (PolyScope 5.4 and later)."""
         return self._value("safetystatus", "Safetystatus: ")
+
+    def polyscope_version(self) -> tuple[tuple[int, int, int], str]:
+        """The software version ``(major, minor, bugfix)`` and the reply it was read
+        from (``URSoftware 5.12.6.1102099 (Sep 21 2023)``)."""
+        reply = self.command("PolyscopeVersion")
+        m = _VERSION.search(reply)
+        if m is None:
+            raise RobotFault(f"dashboard 'PolyscopeVersion': unexpected reply {reply!r}")
+        return (int(m.group(1)), int(m.group(2)), int(m.group(3) or 0)), reply.strip()
+
+    def in_remote_control(self) -> bool:
+        """Whether the pendant is in Remote Control mode (PolyScope 5.6 and later)."""
+        reply = self.command("is in remote control").strip().lower()
+        if reply not in ("true", "false"):
+            raise RobotFault(f"dashboard 'is in remote control': unexpected reply {reply!r}")
+        return reply == "true"
 
     def _value(self, command: str, prefix: str) -> str:
         reply = self.command(command)

@@ -26,13 +26,26 @@ b)``, ``sleep(s)``, ``textmsg(s)``, ``protective_stop()``; ``#`` comments. Motio
 sleeps take ``time_scale`` wall seconds per controller second (0: instantly), and the
 controller clock (:attr:`LoopbackController.clock_s`) advances by their full duration.
 
+Modes, as a real controller has them (:class:`LoopbackSettings`, the configuration's
+``loopback`` section): Remote or Local control (in Local mode the primary port drops every
+connection at once, the dashboard answers ``is in remote control`` with ``false`` and
+refuses ``power on``, ``brake release``, ``unlock protective stop``, ``play`` and ``stop``
+with the real refusal); the robot mode it starts in (``RUNNING``, ``IDLE`` or
+``POWER_OFF``), with ``power on`` reaching IDLE and ``brake release`` RUNNING after a
+delay each (POWER_ON and IDLE are reported meanwhile); and the refusal to unlock a
+protective stop within ``unlock_lockout_s`` of it (the real controller's 5 s).
+
 Fault injection (:meth:`LoopbackController.inject`): after the k-th statement of the
 next program (or of a later one), a protective stop (program aborted, safety-mode message, a WARNING error
 code, robot state protective-stopped) or a dropped connection (every client socket
-closed). Everything is per instance; several controllers can run side by side.
+closed). A protective stop reports a safety-mode message and a WARNING error code whose
+text says its cause (:data:`STOP_CAUSES`: an injected stop names no contact, the
+``collision`` cause does). The masterboard data's digital outputs carry the standard
+outputs in bits 0-7 and the tool outputs in bits 16-17 (the layout of RTDE's
+``actual_digital_output_bits``; assumed for the primary interface, not checked on
+hardware). Everything is per instance; several controllers can run side by side.
 
-Simplifications against a real controller: the dashboard unlocks a protective stop at
-once (a real one refuses for 5 s); ``#`` starts a comment even inside a string; moves
+Simplifications against a real controller: ``#`` starts a comment even inside a string; moves
 check reachability and joint limits, not self-collision or singularities on the way.
 """
 from __future__ import annotations
@@ -49,6 +62,7 @@ from scipy.spatial.transform import Rotation
 
 from planning.arm.kinematics import fk, ik
 from planning.cost import trapezoid_time
+from planning.errors import SettingError
 from robot.errors import NoIKSolutionError
 from robot.ur import primary, realtime
 
@@ -70,6 +84,51 @@ _STATEMENT = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\((.*)\)$")
 _DEF = re.compile(r"^(def|sec)\s+([A-Za-z_][A-Za-z0-9_]*)\(\)\s*:\s*$")
 _PLAIN_COMMANDS = ("power on", "power off", "set robotmode run", "set unlock protective stop",
                    "stop program")
+#: Robot modes a loopback controller may start in (``LoopbackSettings.robot_mode``).
+START_MODES = ("RUNNING", "IDLE", "POWER_OFF")
+#: The real dashboard's answers to a command refused in Local mode and to an unlock
+#: within 5 s of the stop (``../shared/reference/ur-protocol.md`` section 1).
+LOCAL_MODE_REFUSAL = ("Command is not allowed due to safety reasons, please switch robot to "
+                      "Remote Control mode and reconnect to port 29999")
+UNLOCK_REFUSAL = ("Cannot unlock protective stop until 5s after occurrence. Always inspect "
+                  "cause of protective stop before unlocking")
+#: Dashboard commands refused in Local mode.
+_REMOTE_ONLY = ("power on", "power off", "brake release", "unlock protective stop", "play",
+                "stop", "pause", "close safety popup")
+#: A protective stop's cause -> ``(error code, text)`` of its error-code message.
+STOP_CAUSES = {
+    "injected": (0, "loopback: protective stop injected (no contact reported)"),
+    "statement": (0, "loopback: the program called protective_stop()"),
+    "collision": (153, "C153A0: Protective stop: collision detected"),
+}
+
+
+@dataclass(frozen=True)
+class LoopbackSettings:
+    """How the loopback controller of ``--robot ur5e-loopback`` behaves (the
+    configuration's ``loopback`` section; read by the loopback only).
+
+    Attributes:
+        remote_control: True: Remote Control mode; False: Local mode (primary
+            connections dropped, the dashboard refuses control commands).
+        robot_mode: the robot mode at start: ``RUNNING``, ``IDLE`` (powered, brakes
+            on) or ``POWER_OFF``.
+        power_on_delay_s: wall seconds from ``power on`` to IDLE.
+        brake_release_delay_s: wall seconds from ``brake release`` to RUNNING.
+        unlock_lockout_s: wall seconds after a protective stop during which the
+            dashboard refuses to unlock it (a real controller: 5 s).
+    """
+
+    remote_control: bool = True
+    robot_mode: str = "RUNNING"
+    power_on_delay_s: float = 1.0
+    brake_release_delay_s: float = 1.0
+    unlock_lockout_s: float = 5.0
+
+    def __post_init__(self):
+        if self.robot_mode not in START_MODES:
+            raise SettingError("robot_mode", f"expected one of {', '.join(START_MODES)}, got "
+                                             f"{self.robot_mode!r}")
 
 
 @dataclass
@@ -87,12 +146,22 @@ class ControllerState:
     #: the speed slider reported as ``target_speed_fraction`` (0..1; motions here are not
     #: slowed by it)
     speed_fraction: float = 1.0
+    #: ``time.monotonic()`` until which a ``power on`` / ``brake release`` is under way,
+    #: and at which the last protective stop happened
+    powering_until: float = 0.0
+    releasing_until: float = 0.0
+    stopped_at: float = -1e9
 
     @property
     def robot_mode(self) -> int:
         if not self.power_on:
             return 3  # POWER_OFF
-        return primary.ROBOT_MODE_RUNNING if self.brakes_released else 5  # IDLE
+        now = time.monotonic()
+        if now < self.powering_until:
+            return 4  # POWER_ON
+        if not self.brakes_released or now < self.releasing_until:
+            return 5  # IDLE
+        return primary.ROBOT_MODE_RUNNING
 
     @property
     def safety_mode(self) -> int:
@@ -113,6 +182,7 @@ class _Fault:
     kind: str
     after_statements: int
     after_programs: int = 0
+    cause: str = "injected"
 
 
 class ScriptError(Exception):
@@ -134,12 +204,19 @@ class LoopbackController:
         version: ``(major, minor, bugfix, build)`` of the version message.
         host: the address to bind (loopback by default).
         ports: ``(primary, realtime, dashboard)``; 0 picks free ports.
+        settings: control mode, start mode, delays (:class:`LoopbackSettings`).
     """
 
     def __init__(self, q_start=DEFAULT_Q, time_scale: float = 0.0, state_hz: float = 10.0,
                  realtime_hz: float = 125.0, version=(5, 12, 6, 1102099),
-                 host: str = "127.0.0.1", ports=(0, 0, 0), world=None):
-        self.state = ControllerState(q=np.asarray(q_start, dtype=float).copy())
+                 host: str = "127.0.0.1", ports=(0, 0, 0), world=None,
+                 settings: LoopbackSettings = LoopbackSettings()):
+        self.settings = settings
+        self.state = ControllerState(q=np.asarray(q_start, dtype=float).copy(),
+                                     power_on=settings.robot_mode != "POWER_OFF",
+                                     brakes_released=settings.robot_mode == "RUNNING")
+        #: Remote Control (True) or Local mode
+        self.remote_control = bool(settings.remote_control)
         #: told of suction switching and finished motions (``on_suction``, ``on_motion``;
         #: :class:`robot.ur.loopback_world.LoopbackWorld`), or None
         self.world = world
@@ -208,13 +285,17 @@ class LoopbackController:
         self._threads.append(t)
 
     # ----------------------------------------------------------------- faults
-    def inject(self, kind: str, after_statements: int = 0, after_programs: int = 0) -> None:
-        """Arm a fault: ``"protective_stop"`` or ``"drop"`` (close every client
-        connection), in the program that follows ``after_programs`` more programs, after
+    def inject(self, kind: str, after_statements: int = 0, after_programs: int = 0,
+               cause: str = "injected") -> None:
+        """Arm a fault: ``"protective_stop"`` (reported with ``cause``, a key of
+        :data:`STOP_CAUSES`) or ``"drop"`` (close every client connection), in the
+        program that follows ``after_programs`` more programs, after
         ``after_statements`` of its statements."""
         if kind not in ("protective_stop", "drop"):
             raise ValueError(f"unknown fault {kind!r}")
-        self._fault = _Fault(kind, int(after_statements), int(after_programs))
+        if cause not in STOP_CAUSES:
+            raise ValueError(f"unknown protective-stop cause {cause!r}")
+        self._fault = _Fault(kind, int(after_statements), int(after_programs), cause)
 
     def drop_connections(self) -> None:
         """Close every client socket now (the server keeps listening)."""
@@ -223,22 +304,31 @@ class LoopbackController:
             self._primary_clients.clear()
             self._realtime_clients.clear()
         for c in clients:
-            try:
-                c.shutdown(socket.SHUT_RDWR)
-            except OSError:
-                pass
-            c.close()
+            self._drop(c)
 
-    def protective_stop(self) -> None:
-        """Enter a protective stop: abort the program, report it on the primary port."""
+    def _drop(self, conn: socket.socket) -> None:
+        with self._lock:
+            if conn in self._clients:
+                self._clients.remove(conn)
+        try:
+            conn.shutdown(socket.SHUT_RDWR)
+        except OSError:
+            pass
+        conn.close()
+
+    def protective_stop(self, cause: str = "injected") -> None:
+        """Enter a protective stop: abort the program, report it on the primary port (a
+        safety-mode message, a WARNING error code with the text of ``cause``, a key of
+        :data:`STOP_CAUSES`, and a robot state). The outputs keep their values."""
+        code, text = STOP_CAUSES[cause]
         with self._lock:
             self.state.protective_stopped = True
+            self.state.stopped_at = time.monotonic()
         self._abort.set()
         self._send_primary(primary.encode_robot_message(primary.SafetyModeMessage(
-            self._stamp(), SOURCE_CONTROLLER, 153, 0, primary.SAFETY_PROTECTIVE_STOP, 0, 0)))
+            self._stamp(), SOURCE_CONTROLLER, code, 0, primary.SAFETY_PROTECTIVE_STOP, 0, 0)))
         self._send_primary(primary.encode_robot_message(primary.ErrorCodeMessage(
-            self._stamp(), SOURCE_CONTROLLER, 153, 0, 2, 0, 0,
-            "C153A0: Protective stop: collision detected")))
+            self._stamp(), SOURCE_CONTROLLER, code, 0, 2, 0, 0, text)))
         self._send_primary(self._state_message())
 
     # ----------------------------------------------------------------- sockets
@@ -292,6 +382,10 @@ class LoopbackController:
                     self._send(c, data)
 
     def _serve_primary(self, conn: socket.socket) -> None:
+        if not self.remote_control:
+            # Local mode: a real controller drops connections to 30001-30003
+            self._drop(conn)
+            return
         major, minor, bugfix, build = self.version
         hello = primary.encode_robot_message(primary.VersionMessage(
             self._stamp(), -2, "URControl", major, minor, bugfix, build, "loopback"))
@@ -356,7 +450,8 @@ class LoopbackController:
                                        joint_mode=np.full(6, 253))
             cart = primary.CartesianInfo(s.tcp_pose(), np.concatenate(
                 [s.T_flange_tcp[:3, 3], Rotation.from_matrix(s.T_flange_tcp[:3, :3]).as_rotvec()]))
-            board = primary.MasterboardData(0, s.standard_outputs, s.safety_mode)
+            board = primary.MasterboardData(
+                0, s.standard_outputs | (s.tool_outputs << primary.TOOL_OUTPUT_BIT), s.safety_mode)
         return primary.encode_robot_state(primary.RobotState(
             robot_mode=mode, joints=joints, cartesian=cart, masterboard=board))
 
@@ -384,17 +479,20 @@ class LoopbackController:
         """The dashboard's one-line answer to ``command`` (and its effect)."""
         s = self.state
         with self._lock:
+            if command in _REMOTE_ONLY and not self.remote_control:
+                return LOCAL_MODE_REFUSAL
             if command == "power on":
-                s.power_on = True
+                self._power_on()
                 return "Powering on"
             if command == "power off":
                 s.power_on = s.brakes_released = False
                 return "Powering off"
             if command == "brake release":
-                s.brakes_released = s.power_on
+                self._release_brakes()
                 return "Brake releasing"
             if command == "unlock protective stop":
-                s.protective_stopped = False
+                if not self._unlock():
+                    return UNLOCK_REFUSAL
                 return "Protective stop releasing"
             if command == "robotmode":
                 return f"Robotmode: {primary.ROBOT_MODE_NAMES[s.robot_mode]}"
@@ -407,7 +505,7 @@ class LoopbackController:
                 self._abort.set()
                 return "Stopped"
             if command == "is in remote control":
-                return "true"
+                return "true" if self.remote_control else "false"
             if command == "PolyscopeVersion":
                 return "URSoftware {}.{}.{}.{} (loopback)".format(*self.version)
             if command == "quit":
@@ -445,15 +543,41 @@ class LoopbackController:
     def _plain_command(self, command: str) -> None:
         with self._lock:
             if command == "power on":
-                self.state.power_on = True
+                self._power_on()
             elif command == "power off":
                 self.state.power_on = self.state.brakes_released = False
             elif command == "set robotmode run":
-                self.state.brakes_released = self.state.power_on
+                self._release_brakes()
             elif command == "set unlock protective stop":
-                self.state.protective_stopped = False
+                self._unlock()
         if command == "stop program":
             self._abort.set()
+
+    def _power_on(self) -> None:
+        """``power on``: IDLE after ``power_on_delay_s`` (POWER_ON meanwhile)."""
+        s = self.state
+        if not s.power_on:
+            s.power_on = True
+            s.powering_until = time.monotonic() + self.settings.power_on_delay_s
+
+    def _release_brakes(self) -> None:
+        """``brake release``: RUNNING ``brake_release_delay_s`` after the power-on is done
+        (nothing when the arm is off)."""
+        s = self.state
+        if s.power_on and not s.brakes_released:
+            s.brakes_released = True
+            s.releasing_until = max(time.monotonic(), s.powering_until) + \
+                self.settings.brake_release_delay_s
+
+    def _unlock(self) -> bool:
+        """Release a protective stop, unless it happened less than ``unlock_lockout_s``
+        ago (then False)."""
+        s = self.state
+        if s.protective_stopped and \
+                time.monotonic() - s.stopped_at < self.settings.unlock_lockout_s:
+            return False
+        s.protective_stopped = False
+        return True
 
     def _parse_statement(self, number: int, line: str):
         code = line.split("#", 1)[0].strip()
@@ -522,7 +646,7 @@ class LoopbackController:
 
     def _trigger(self, fault: _Fault) -> None:
         if fault.kind == "protective_stop":
-            self.protective_stop()
+            self.protective_stop(fault.cause)
         else:
             self.drop_connections()
 
@@ -591,7 +715,7 @@ class LoopbackController:
             self._stamp(), SOURCE_CONTROLLER, "".join(str(p) for p in parts))))
 
     def _protective_stop_statement(self):
-        self.protective_stop()
+        self.protective_stop("statement")
 
 
 def _pose_matrix(pose) -> np.ndarray:

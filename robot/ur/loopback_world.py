@@ -14,7 +14,7 @@ programs did.
 
 Injected faults (:meth:`LoopbackUR5e.inject`, ``remp-app run --inject``), armed for the
 next action: ``protective_stop`` and ``disconnect`` are the controller's own (a
-protective stop, or every client connection closed), triggered after a seeded 1 to 3
+protective stop whose report names no contact, or every client connection closed), triggered after a seeded 1 to 3
 statements of the action's program, before the cup switches on (so no object is left
 hanging: this world has no gravity); ``suction_miss`` makes the world ignore the next
 suction-on (the program has no vacuum sensor and finishes; the observation after it
@@ -44,7 +44,7 @@ from robot.fault_models import nudged_pose
 from robot.interface import ExecutionResult
 from robot.ur.backend import UR5eRobot
 from robot.ur.envelope import SafetyEnvelope
-from robot.ur.loopback import LoopbackController
+from robot.ur.loopback import LoopbackController, LoopbackSettings
 from robot.ur.settings import UR5eSettings
 
 #: How far (m) the cup tip may be from an object's grasp surface and still seal on it.
@@ -183,13 +183,21 @@ class LoopbackUR5e(UR5eRobot):
 
     def __init__(self, case: Case, controller: LoopbackController, world: LoopbackWorld,
                  time_model: RobotTimeModel | None = None, envelope: SafetyEnvelope | None = None,
-                 camera: WorldCamera | None = None):
+                 camera: WorldCamera | None = None, ur5e: UR5eSettings | None = None,
+                 power_on: bool = False, confirm=None):
+        """``ur5e``: the configuration's settings whose ``speed_fraction`` and
+        ``power_on_timeout_s`` apply (address, ports and outputs are the loopback's);
+        ``power_on`` and ``confirm`` as :class:`UR5eRobot` takes them."""
+        base = ur5e if ur5e is not None else UR5eSettings()
         settings = UR5eSettings(host="127.0.0.1", primary_port=controller.ports["primary"],
                                 dashboard_port=controller.ports["dashboard"],
-                                suction_pin=world.suction_pin)
+                                suction_pin=world.suction_pin,
+                                speed_fraction=base.speed_fraction,
+                                power_on_timeout_s=base.power_on_timeout_s)
         super().__init__(case, settings=settings,
                          camera=camera if camera is not None else WorldCamera(world),
-                         time_model=time_model, envelope=envelope)
+                         time_model=time_model, envelope=envelope, power_on=power_on,
+                         confirm=confirm)
         self.controller, self.world = controller, world
         self._armed: tuple[str, np.random.Generator] | None = None
         self._program_fault: tuple[str, int] | None = None
@@ -247,7 +255,8 @@ class LoopbackUR5e(UR5eRobot):
 
 def create(case: Case, *, gui: bool = False, seed: int = 0,
            time_model: RobotTimeModel | None = None, config=None, start=None,
-           world: Case | None = None, camera_noise=None) -> LoopbackUR5e:
+           world: Case | None = None, camera_noise=None, power_on: bool = False,
+           confirm=None) -> LoopbackUR5e:
     """The ``--robot ur5e-loopback`` backend: everything of ``--robot ur5e`` but the cell,
     which is the loopback controller and a kinematic world on this machine.
 
@@ -255,17 +264,23 @@ def create(case: Case, *, gui: bool = False, seed: int = 0,
     truth; default ``case`` itself) at ``start`` (default its start). They differ when the
     robot plans with a case built from images (``remp-app run --goal-frame``). ``camera_noise``: the
     simulated camera's noise model (:class:`~robot.sim.depth_camera_noise.DepthCameraNoise`;
-    ``None``: ideal), seeded by ``seed``."""
+    ``None``: ideal), seeded by ``seed``. The controller behaves as the configuration's
+    ``loopback`` section says (:class:`~robot.ur.loopback.LoopbackSettings`: Remote or
+    Local mode, the robot mode it starts in, power-on, brake-release and unlock delays);
+    ``power_on`` and ``confirm`` as :class:`~robot.ur.backend.UR5eRobot` takes them."""
     if gui:
         raise BadInputError("the loopback cell has no window", source="--gui")
     model = time_model if time_model is not None else RobotTimeModel()
     world = LoopbackWorld(world if world is not None else case, start=start,
                           table_z=model.table_z)
     # the arm starts at home for the case's workspace (a real cell is homed by hand)
-    controller = LoopbackController(q_start=model.home_joints_for(case.workspace),
-                                    world=world).start()
+    controller = LoopbackController(
+        q_start=model.home_joints_for(case.workspace), world=world,
+        settings=getattr(config, "loopback", None) or LoopbackSettings()).start()
     robot = LoopbackUR5e(case, controller, world, time_model=model,
                          envelope=getattr(config, "safety", None),
-                         camera=WorldCamera(world, noise=camera_noise, seed=seed))
+                         camera=WorldCamera(world, noise=camera_noise, seed=seed),
+                         ur5e=getattr(config, "ur5e", None), power_on=power_on,
+                         confirm=confirm)
     robot.observe_height = observe_height_of(config)
     return robot

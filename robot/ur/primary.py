@@ -65,6 +65,16 @@ ROBOT_MODE_RUNNING = 7
 SAFETY_NORMAL = 1
 SAFETY_REDUCED = 2
 SAFETY_PROTECTIVE_STOP = 3
+#: Bit of tool output 0 in the masterboard data's digital outputs (RTDE's
+#: ``actual_digital_output_bits`` layout: standard 0-7, configurable 8-15, tool 16-17).
+TOOL_OUTPUT_BIT = 16
+#: Every safety mode's name (the Client Library's ``SafetyMode``).
+SAFETY_MODE_NAMES = {1: "NORMAL", 2: "REDUCED", 3: "PROTECTIVE_STOP", 4: "RECOVERY",
+                     5: "SAFEGUARD_STOP", 6: "SYSTEM_EMERGENCY_STOP",
+                     7: "ROBOT_EMERGENCY_STOP", 8: "VIOLATION", 9: "FAULT",
+                     10: "VALIDATE_JOINT_ID", 11: "UNDEFINED_SAFETY_MODE",
+                     12: "AUTOMATIC_MODE_SAFEGUARD_STOP",
+                     13: "SYSTEM_THREE_POSITION_ENABLING_STOP"}
 
 #: Report levels of error-code messages; ``VIOLATION`` and above fail a script.
 REPORT_LEVELS = ("DEBUG", "INFO", "WARNING", "VIOLATION", "FAULT", "CRITICAL_FAULT")
@@ -171,7 +181,9 @@ class MasterboardData:
     """Masterboard sub-package (type 3), the fields the driver uses.
 
     Attributes:
-        digital_inputs, digital_outputs: bit masks of the standard digital I/O.
+        digital_inputs, digital_outputs: bit masks of the digital I/O: the standard
+            ones in bits 0-7, the tool outputs from :data:`TOOL_OUTPUT_BIT` (RTDE's
+            layout, assumed here; not yet checked on hardware).
         safety_mode: 1 NORMAL, 2 REDUCED, 3 PROTECTIVE_STOP, ...
     """
 

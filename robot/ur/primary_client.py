@@ -23,6 +23,11 @@ The finish deadline follows the speed slider: the controller stretches every mot
 ``max(finish_timeout_s, expected_s / max(fraction, MIN_SPEED_FRACTION) * DEADLINE_FACTOR
 + DEADLINE_SLACK_S)``, with the latest fraction the client has read (1.0 before any).
 
+A protective stop's fault carries the controller's report (``report``: the safety mode,
+the error-code messages sent with it, and ``contact``, whether they point at a
+collision or a force limit, :data:`CONTACT_WORDS`), read from the messages received up
+to the next robot state.
+
 A client never reconnects by itself: after a fault the caller decides (the run loop
 appends the fault to the run directory first).
 """
@@ -46,6 +51,24 @@ MIN_SPEED_FRACTION = 0.05
 #: seconds for sending, start-up and the final messages.
 DEADLINE_FACTOR = 1.5
 DEADLINE_SLACK_S = 2.0
+#: Words of a protective stop's error messages that point at contact with something
+#: (a collision, a force, momentum or power limit): such a stop wants a person.
+CONTACT_WORDS = ("collision", "force", "momentum", "power limit", "clamp")
+#: Wall seconds a protective stop's report is awaited (the next robot state; real
+#: controllers send one every 0.1 s).
+STOP_REPORT_S = 1.0
+
+
+def stop_report(safety_mode: int | None, messages: list) -> dict:
+    """The report of a protective stop: ``safety_mode`` (its name), ``messages`` (the
+    error codes' texts, ``C153A0: ...``) and ``contact`` (any of them names one of
+    :data:`CONTACT_WORDS`)."""
+    texts = [m.text if m.text.startswith("C") else f"C{m.code}A{m.argument}: {m.text}"
+             for m in messages]
+    return {"safety_mode": primary.SAFETY_MODE_NAMES.get(safety_mode, str(safety_mode))
+            if safety_mode is not None else None,
+            "messages": texts,
+            "contact": any(w in t.lower() for t in texts for w in CONTACT_WORDS)}
 
 
 def finish_deadline_s(finish_timeout_s: float, expected_s: float | None,
@@ -105,6 +128,8 @@ class PrimaryClient:
         self._reader: threading.Thread | None = None
         self._cond = threading.Condition()
         self._closed_reason: str | None = None
+        #: robot states received so far
+        self._states = 0
 
     # ----------------------------------------------------------------- life cycle
     def connect(self) -> "PrimaryClient":
@@ -188,6 +213,7 @@ class PrimaryClient:
     def _dispatch(self, message) -> None:
         with self._cond:
             if isinstance(message, primary.RobotState):
+                self._states += 1
                 s = self.state
                 self.state = primary.RobotState(
                     robot_mode=message.robot_mode or s.robot_mode,
@@ -253,7 +279,12 @@ class PrimaryClient:
                                     timeout=max(0.0, deadline - time.monotonic()))
                 new, seen = self.events[seen:], len(self.events)
                 closed = self._closed_reason
-            for event in new:
+            for k, event in enumerate(new):
+                if isinstance(event, primary.SafetyModeMessage) and \
+                        event.mode == primary.SAFETY_PROTECTIVE_STOP:
+                    raise self._protective_stop(
+                        f"program {name}: protective stop (code {event.code})",
+                        seen - len(new) + k, event.mode)
                 if isinstance(event, primary.KeyMessage) and event.text.strip() == name:
                     if event.title == primary.PROGRAM_STARTED:
                         started = True
@@ -277,17 +308,33 @@ class PrimaryClient:
     def _finished(self, name: str, t0: float, texts: list[str]) -> ProgramReport:
         mode = self.state.robot_mode
         if mode is not None and mode.protective_stopped:
-            raise ProtectiveStopError(f"program {name} stopped in a protective stop")
+            with self._cond:
+                first = len(self.events)
+            raise self._protective_stop(f"program {name} stopped in a protective stop",
+                                        first, primary.SAFETY_PROTECTIVE_STOP)
         return ProgramReport(name, time.monotonic() - t0, texts)
+
+    def _protective_stop(self, reason: str, first: int, mode: int) -> ProtectiveStopError:
+        """The :class:`ProtectiveStopError` of a stop reported at event ``first``, with
+        its ``report`` (:func:`stop_report`) of the error codes received from there to
+        the next robot state (at most ``STOP_REPORT_S``)."""
+        with self._cond:
+            states = self._states
+            self._cond.wait_for(lambda: self._states > states or
+                                self._closed_reason is not None, timeout=STOP_REPORT_S)
+            later = list(self.events[first:])
+        report = stop_report(mode, [e for e in later if isinstance(e, primary.ErrorCodeMessage)])
+        if report["messages"]:
+            reason += f": {'; '.join(report['messages'])}"
+        fault = ProtectiveStopError(reason)
+        fault.report = report
+        return fault
 
     @staticmethod
     def _raise_for(event, name: str) -> None:
         if isinstance(event, primary.RuntimeExceptionMessage):
             raise RobotFault(f"program {name}: script error at line {event.line}, column "
                              f"{event.column}: {event.text}")
-        if isinstance(event, primary.SafetyModeMessage) and \
-                event.mode == primary.SAFETY_PROTECTIVE_STOP:
-            raise ProtectiveStopError(f"program {name}: protective stop (code {event.code})")
         if isinstance(event, primary.ErrorCodeMessage) and event.report_level >= VIOLATION_LEVEL:
             raise RobotFault(f"program {name}: controller {event.level_name} C{event.code}: "
                              f"{event.text}")

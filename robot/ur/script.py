@@ -166,3 +166,42 @@ def action_program(name: str, phases: list[PhasePlan], T_flange_tcp: np.ndarray,
             raise ValueError(f"unknown phase kind {phase.kind!r} in phase {phase.name!r}")
     lines.append("end")
     return "\n".join(lines) + "\n"
+
+
+_MOTION = re.compile(r"^(\s*)(movel|movej)\((.*)\)\s*$")
+_KEYWORD = re.compile(r"\b([atv])=([0-9.eE+-]+)")
+
+
+def scale_motions(text: str, fraction: float) -> str:
+    """``text`` with every ``movel``/``movej`` slowed to ``fraction`` (0 < f <= 1) of its
+    speed (``ur5e.speed_fraction``): a timed motion's ``t`` (s) divided by ``f`` (its
+    speeds scale by f, its accelerations by f^2), an untimed one's ``v`` multiplied by
+    ``f`` and its ``a`` by f^2. Other statements (sleeps, outputs) are unchanged.
+
+    Raises:
+        ValueError: ``fraction`` outside (0, 1], or an untimed motion without explicit
+            ``a`` and ``v`` (this driver sends none).
+    """
+    if not 0.0 < fraction <= 1.0:
+        raise ValueError(f"speed fraction {fraction!r} outside (0, 1]")
+    if fraction == 1.0:
+        return text
+
+    def scaled(key: str, value: str) -> str:
+        x = float(value)
+        if key == "t":
+            return f"t={x / fraction:.{TIME_DECIMALS}f}"
+        return f"{key}={x * (fraction if key == 'v' else fraction ** 2):.{TIME_DECIMALS + 2}f}"
+
+    lines = []
+    for line in text.split("\n"):
+        m = _MOTION.match(line)
+        if m is not None:
+            keys = {k for k, _ in _KEYWORD.findall(m.group(3))}
+            if "t" not in keys and not {"a", "v"} <= keys:
+                raise ValueError(f"cannot scale an untimed motion without a= and v=: {line.strip()}")
+            timed = "t" in keys
+            line = _KEYWORD.sub(lambda g: scaled(g.group(1), g.group(2))
+                                if (g.group(1) == "t") == timed else g.group(0), line)
+        lines.append(line)
+    return "\n".join(lines)

@@ -22,6 +22,13 @@ class UR5eSettings:
         program_timeout_s: wall seconds allowed for one action's program to finish.
         calibration: a ``remp-calibration/1`` file (``remp-app calibrate``) whose mount
             replaces the nominal one, or ``None``.
+        speed_fraction: share (0 < f <= 1) of the programmed speeds every program runs
+            at: each timed motion's ``t`` is divided by it (tool and joint speeds scale
+            by f, accelerations by f^2), an untimed motion's ``v`` is multiplied by it and
+            its ``a`` by f^2. The pendant's speed slider stays the operator's and
+            stretches the motions further (the finish deadlines follow both).
+        power_on_timeout_s: wall seconds ``--power-on`` waits for the robot mode after
+            ``power on`` (IDLE) and again after ``brake release`` (RUNNING).
     """
 
     host: str | None = None
@@ -33,9 +40,14 @@ class UR5eSettings:
     start_timeout_s: float = 5.0
     program_timeout_s: float = 120.0
     calibration: str | None = None
+    speed_fraction: float = 1.0
+    power_on_timeout_s: float = 60.0
 
     def __post_init__(self):
         for name in ("primary_port", "dashboard_port"):
             port = getattr(self, name)
             if not 1 <= int(port) <= 65535:
                 raise SettingError(name, f"a TCP port is 1 to 65535, got {port}")
+        if not 0.0 < float(self.speed_fraction) <= 1.0:
+            raise SettingError("speed_fraction", f"expected a number in (0, 1], got "
+                                                 f"{self.speed_fraction!r}")

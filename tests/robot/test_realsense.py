@@ -7,18 +7,20 @@ import pytest
 
 rs = pytest.importorskip("pyrealsense2")
 
+from planning.errors import BadInputError  # noqa: E402
 from robot.interface import CameraSource  # noqa: E402
-from robot.realsense import (CameraError, RealSenseCamera, frame_from_frameset,  # noqa: E402
-                             intrinsics_from_rs)
+from robot.realsense import (CameraError, CameraSettings, RealSenseCamera,  # noqa: E402
+                             check_distortion, frame_from_frameset, intrinsics_from_rs)
 
 W, H = 64, 48
 DEPTH_UNITS = 0.001
 
 
-def _intrinsics(fx: float) -> "rs.intrinsics":
+def _intrinsics(fx: float, model=None, coeffs=(0.0,) * 5) -> "rs.intrinsics":
     intr = rs.intrinsics()
     intr.width, intr.height, intr.fx, intr.fy, intr.ppx, intr.ppy = W, H, fx, fx, W / 2, H / 2
-    intr.model, intr.coeffs = rs.distortion.none, [0.0] * 5
+    intr.model = rs.distortion.none if model is None else model
+    intr.coeffs = list(coeffs)
     return intr
 
 
@@ -112,3 +114,29 @@ def test_real_device_delivers_aligned_frames():
         cam.close()
     assert frame.color.shape == (480, 848, 3) and frame.depth.shape == (480, 848)
     assert np.count_nonzero(frame.depth) > 0.5 * frame.depth.size
+
+
+def test_a_non_zero_distortion_model_is_refused_unless_ignored_explicitly():
+    distorted = _intrinsics(40.0, rs.distortion.inverse_brown_conrady, (-0.05, 0.06, 0.0, 0.0,
+                                                                        -0.02))
+    with pytest.raises(BadInputError, match="camera.distortion") as info:
+        check_distortion(distorted)
+    assert "inverse_brown_conrady" in info.value.one_line()
+    check_distortion(distorted, "ignore")
+    check_distortion(_intrinsics(40.0, rs.distortion.inverse_brown_conrady))  # all zero
+    check_distortion(_intrinsics(40.0))
+
+
+def test_camera_settings_reach_the_camera(tmp_path):
+    from app.config import load_config
+
+    p = tmp_path / "cell.yaml"
+    p.write_text("camera: {serial: '0123', width: 640, height: 480, fps: 15, preset: "
+                 "high_accuracy, warmup_frames: 10, settle_frames: 2, distortion: ignore}\n")
+    cam = RealSenseCamera.from_settings(load_config(p).camera)
+    assert (cam.serial, cam.width, cam.fps, cam.preset) == ("0123", 640, 15, "high_accuracy")
+    assert (cam.warmup_frames, cam.settle_frames, cam.distortion) == (10, 2, "ignore")
+    p.write_text("camera: {distortion: undistort}\n")
+    with pytest.raises(BadInputError, match="camera.distortion"):
+        load_config(p)
+    assert CameraSettings().distortion == "refuse"

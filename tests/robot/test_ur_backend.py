@@ -13,7 +13,7 @@ from planning.cost import RobotTimeModel
 from robot.errors import ProtectiveStopError, RobotFault
 from robot.interface import CameraSource, Robot
 from robot.ur.backend import UR5eRobot
-from robot.ur.loopback import LoopbackController
+from robot.ur.loopback import LoopbackController, LoopbackSettings
 from robot.ur.settings import UR5eSettings
 
 #: Position agreement (m) of commanded and reported poses (IK residuals are ~1e-9).
@@ -37,16 +37,17 @@ class RecordingCamera:
 @pytest.fixture
 def cell():
     case = resolve_case("demo")
-    with LoopbackController(state_hz=50.0, realtime_hz=0.0) as controller:
+    with LoopbackController(state_hz=50.0, realtime_hz=0.0, settings=LoopbackSettings(
+            power_on_delay_s=0.0, brake_release_delay_s=0.0, unlock_lockout_s=0.0)) as controller:
         settings = UR5eSettings(host="127.0.0.1", primary_port=controller.ports["primary"],
                                 dashboard_port=controller.ports["dashboard"], suction_pin=2,
                                 start_timeout_s=2.0, program_timeout_s=10.0)
-        robot = UR5eRobot(case, settings=settings, camera=RecordingCamera())
+        robot = UR5eRobot(case, settings=settings, camera=RecordingCamera(), power_on=True)
         yield case, controller, robot
         robot.close()
 
 
-def test_is_a_robot_and_powers_the_arm_up(cell):
+def test_is_a_robot_and_powers_the_arm_up_with_power_on(cell):
     case, controller, robot = cell
     assert isinstance(robot, Robot) and isinstance(robot.camera, CameraSource)
     controller.state.power_on = controller.state.brakes_released = False
@@ -115,6 +116,6 @@ def test_unreachable_controller_is_a_connection_fault():
     with LoopbackController() as controller:
         port = controller.ports["primary"]
     robot = UR5eRobot(case, settings=UR5eSettings(host="127.0.0.1", primary_port=port,
-                                                  connect_timeout_s=1.0))
+                                                  dashboard_port=port, connect_timeout_s=1.0))
     with pytest.raises(RobotFault, match="cannot connect"):
         robot.connect()

@@ -16,17 +16,20 @@ from planning.cost import RobotTimeModel
 from robot.errors import ConnectionLostError, ProtectiveStopError, RobotFault
 from robot.ur import realtime
 from robot.ur.dashboard import DashboardClient
-from robot.ur.loopback import DEFAULT_Q, LoopbackController
+from robot.ur.loopback import DEFAULT_Q, LoopbackController, LoopbackSettings
 from robot.ur.primary_client import PrimaryClient
 from robot.ur.script import SuctionIO, action_program, urscript_pose
 
 #: Position / rotation agreement (m, rad) between a commanded and a reported TCP pose.
 POSE_TOL = 1e-6
+#: No power-on, brake-release or unlock delays (those are tested in test_ur_bring_up).
+NO_DELAYS = LoopbackSettings(power_on_delay_s=0.0, brake_release_delay_s=0.0,
+                             unlock_lockout_s=0.0)
 
 
 @pytest.fixture
 def controller():
-    with LoopbackController(state_hz=50.0, realtime_hz=50.0) as c:
+    with LoopbackController(state_hz=50.0, realtime_hz=50.0, settings=NO_DELAYS) as c:
         yield c
 
 
