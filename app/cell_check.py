@@ -23,6 +23,28 @@ from robot.suction_model import SuctionModel, primitives_from_mass
 
 #: Backends that are the real cell (their camera mount may come from a calibration file).
 REAL_CELLS = ("ur5e",)
+#: Backends that drive the UR5e driver (the real cell and its loopback stand-in): their
+#: first motion is confirmed, ``--power-on`` applies.
+UR_CELLS = ("ur5e", "ur5e-loopback")
+
+
+def check_real_cell(robot: str, config, given: frozenset[str]) -> None:
+    """The real cell is told, not defaulted: on ``ur5e`` (:data:`REAL_CELLS`) the
+    configuration must give the controller's address (``ur5e.host``, or ``--host``) and
+    the table area (``cell.workspace`` among the file's keys ``given``,
+    :func:`app.config.given_keys`); else a :class:`BadInputError` naming the key, before
+    any socket is opened."""
+    if robot not in REAL_CELLS:
+        return
+    if not config.ur5e.host:
+        raise BadInputError("no controller address: set ur5e.host in the configuration "
+                            "(--config) or pass --host", source=f"--robot {robot}",
+                            field="ur5e.host")
+    if "cell.workspace" not in given:
+        raise BadInputError("the real cell needs its table area: set cell.workspace "
+                            "[x_min, x_max, y_min, y_max] (m, base frame) in the "
+                            "configuration (--config)", source=f"--robot {robot}",
+                            field="cell.workspace")
 
 
 def camera_mount(robot: str, config) -> np.ndarray:

@@ -7,6 +7,7 @@ planning:
   margin: 0.004        # m, safety inflation of the moved footprint
   max_actions: 20      # actions before a plan stops unsolved
 robot_time:            # planning.cost.RobotTimeModel; see its docstring for units
+  table_z: 0.0         # m, the table in the base frame (any sign: a table below the base is < 0)
   joint_speed: 1.05    # rad/s, joint-space transits
   tool_speed: 0.5
   push_speed: 0.1
@@ -15,7 +16,7 @@ perception:            # perception.config.PerceptionConfig; see its docstring f
   sam_checkpoint: /path/to/sam_vit_b_01ec64.pth   # for --segmenter sam
   sam_model_type: vit_b
 cell:                  # CellConfig: the table area the arm serves, where it waits and looks
-  workspace: [-0.36, 0.42, -0.76, -0.24]   # m, x_min x_max y_min y_max
+  workspace: [-0.36, 0.42, -0.76, -0.24]   # m, x_min x_max y_min y_max (required by --robot ur5e)
   home: [0.03, -0.50, 0.45]   # m, base frame (default: 0.45 m above the workspace centre)
   home_yaw_deg: 180           # tool yaw at home and at the observe pose (default: the rule)
   observe_height: 0.58        # m, camera above the table at the observe pose
@@ -25,8 +26,24 @@ ur5e:                  # robot.ur.settings.UR5eSettings: the real cell's control
   host: ur5e.example   # your controller's address (no default)
   suction_pin: 0
   calibration: calibration.yaml   # the camera mount from remp-app calibrate
+  speed_fraction: 0.5  # (0, 1]: every program's speeds scaled by it (accelerations by its square)
+  power_on_timeout_s: 60   # s, --power-on waits this long for each robot mode
+loopback:              # robot.ur.loopback.LoopbackSettings: the loopback controller (ur5e-loopback)
+  remote_control: true # false: Local mode (primary connections dropped)
+  robot_mode: RUNNING  # at start: RUNNING, IDLE or POWER_OFF
+  power_on_delay_s: 1.0
+  brake_release_delay_s: 1.0
+  unlock_lockout_s: 5.0   # s after a protective stop the unlock is refused
+camera:                # robot.realsense.CameraSettings: the real cell's RealSense
+  serial: "123456789012"   # default: the first device found
+  width: 848           # px (and height: 480, fps: 30)
+  preset: high_accuracy    # a D4xx visual preset (default: the device's)
+  warmup_frames: 30    # framesets dropped after start (auto exposure settles)
+  settle_frames: 3     # framesets dropped before each capture
+  distortion: refuse   # refuse or ignore a non-zero distortion model (frames are pinhole)
 safety:                # robot.ur.envelope.SafetyEnvelope: every program is checked first
   box: [-0.95, 0.95, -0.95, 0.95, -0.05, 1.0]   # m, cup tip: x_min x_max y_min y_max z_min z_max
+                       # (without box: z_min is 0.05 m below robot_time.table_z)
   min_tool_height: 0.0   # m above the table
   max_tool_speed: 1.0    # m/s (also max_tool_accel m/s^2, max_joint_speed rad/s)
 recovery:              # app.run.recovery.RecoveryPolicy: what the run loop does after a fault
@@ -36,6 +53,7 @@ recovery:              # app.run.recovery.RecoveryPolicy: what the run loop does
   protective_stop_wait_s: 5.5
   reconnect_timeout_s: 60
   off_pose_m: 0.02       # m (and off_pose_deg): farther off is an off_pose fault
+  unlock_protective_stops: false   # UR5e: true unlocks a first stop without contact, cup off
 ```
 
 Command-line flags override the file. Unknown sections or fields are errors that
@@ -57,9 +75,11 @@ from planning.cell_layout import OBSERVE_CAMERA_HEIGHT
 from planning.cost import RobotTimeModel
 from planning.errors import BadInputError
 from planning.input_numbers import NON_NEGATIVE, integer_problem, is_finite_number, number_problem
+from robot.realsense import CameraSettings
 from robot.sim.depth_camera_noise import DepthCameraNoise
 from robot.suction_model import SuctionModel
 from robot.ur.envelope import SafetyEnvelope
+from robot.ur.loopback import LoopbackSettings
 from robot.ur.settings import UR5eSettings
 
 
@@ -114,6 +134,17 @@ class AppConfig:
     recovery: RecoveryPolicy = field(default_factory=RecoveryPolicy)
     sim_camera: DepthCameraNoise = field(default_factory=DepthCameraNoise)
     suction: SuctionModel = field(default_factory=SuctionModel)
+    loopback: LoopbackSettings = field(default_factory=LoopbackSettings)
+    camera: CameraSettings = field(default_factory=CameraSettings)
+
+
+#: The sections of the file.
+SECTIONS = tuple(f.name for f in fields(AppConfig))
+#: Float fields that may take any finite value, negative included (all others are >= 0).
+SIGNED_FIELDS = frozenset({"robot_time.table_z"})
+#: How far (m) below the table the safety box's floor lies when ``safety.box`` is not
+#: given (the default box's -0.05 m for a table at z = 0).
+BOX_FLOOR_BELOW_TABLE = 0.05
 
 
 #: Share of the envelope's ``max_tool_speed`` the time model's transits may use (the
@@ -150,6 +181,11 @@ def _coerce(value: Any, default: Any, source: str, name: str, type_hint: str = "
             raise BadInputError(f"expected an integer from 0 to {INT_LIMIT - 1}, got "
                                 f"{_short(value)}", source=source, field=name)
         return value
+    if isinstance(default, float) and name in SIGNED_FIELDS:
+        problem = number_problem(value)
+        if problem is not None:
+            raise BadInputError(problem, source=source, field=name)
+        return float(value)
     if isinstance(default, float):
         problem = number_problem(value, NON_NEGATIVE, not_a_number=_NON_NEGATIVE,
                                  wrong_sign=_NON_NEGATIVE)
@@ -214,8 +250,12 @@ def load_config(path: str | Path | None) -> AppConfig:
     """Load the YAML configuration at ``path`` (``None``: the defaults); the cell's home
     and home yaw are copied into the robot-time model, its ``max_joint_rate`` is lowered
     to ``safety.max_joint_speed`` and its ``max_transit_tool_speed`` to
-    ``TRANSIT_SPEED_SHARE`` of ``safety.max_tool_speed`` when those are lower."""
-    config = _cell_into_time_model(_read_config(path), str(path))
+    ``TRANSIT_SPEED_SHARE`` of ``safety.max_tool_speed`` when those are lower; without
+    ``safety.box`` the box's floor is ``BOX_FLOOR_BELOW_TABLE`` below
+    ``robot_time.table_z``."""
+    config, given = _read_config(path)
+    config = _cell_into_time_model(config, str(path))
+    config = _box_floor_from_table(config, given, str(path))
     # the time model slows straight lines so that no joint outruns the envelope's limit
     limit = config.safety.max_joint_speed
     if limit < config.robot_time.max_joint_rate:
@@ -225,6 +265,27 @@ def load_config(path: str | Path | None) -> AppConfig:
         config = replace(config, robot_time=replace(config.robot_time,
                                                     max_transit_tool_speed=speed))
     return config
+
+
+def given_keys(path: str | Path | None) -> frozenset[str]:
+    """The ``section.field`` keys the configuration file at ``path`` sets (``None``: none),
+    read and checked as :func:`load_config` does: what the real cell must be told rather
+    than defaulted (``cell.workspace``)."""
+    return _read_config(path)[1]
+
+
+def _box_floor_from_table(config: AppConfig, given: frozenset[str], source: str) -> AppConfig:
+    """Without ``safety.box`` in the file, its floor follows the table: ``z_min =
+    table_z - BOX_FLOOR_BELOW_TABLE`` (a table below the base lowers it)."""
+    floor = config.robot_time.table_z - BOX_FLOOR_BELOW_TABLE
+    box = config.safety.box
+    if "safety.box" in given or box[4] == floor:
+        return config
+    if floor >= box[5]:
+        raise BadInputError(f"a table at z {config.robot_time.table_z:g} m is above the "
+                            f"safety box's top {box[5]:g} m; set safety.box", source=source,
+                            field="robot_time.table_z")
+    return replace(config, safety=replace(config.safety, box=(*box[:4], floor, box[5])))
 
 
 def _cell_into_time_model(config: AppConfig, source: str) -> AppConfig:
@@ -244,10 +305,11 @@ def _cell_into_time_model(config: AppConfig, source: str) -> AppConfig:
     return replace(config, robot_time=replace(model, home=home, home_yaw=yaw))
 
 
-def _read_config(path: str | Path | None) -> AppConfig:
+def _read_config(path: str | Path | None) -> tuple[AppConfig, frozenset[str]]:
+    """The configuration at ``path`` and the ``section.field`` keys the file sets."""
     config = AppConfig()
     if path is None:
-        return config
+        return config, frozenset()
     source = str(path)
     try:
         raw = yaml.safe_load(Path(path).read_text())
@@ -261,12 +323,17 @@ def _read_config(path: str | Path | None) -> AppConfig:
         raise BadInputError("not valid YAML", source=source) from exc
     if not isinstance(raw, dict):
         raise BadInputError("a configuration file must be a YAML mapping", source=source)
-    known = {f.name for f in fields(AppConfig)}
+    known = set(SECTIONS)
     unknown = sorted(set(raw) - known)
     if unknown:
         raise BadInputError(f"unknown section (known: {', '.join(sorted(known))})", source=source,
                             field=unknown[0])
-    return AppConfig(planning=_section(config.planning, raw.get("planning"), source, "planning"),
+    given = frozenset(f"{name}.{key}" for name in SECTIONS if isinstance(raw.get(name), dict)
+                      for key in raw[name])
+    return AppConfig(loopback=_section(config.loopback, raw.get("loopback"), source,
+                                       "loopback"),
+                     camera=_section(config.camera, raw.get("camera"), source, "camera"),
+                     planning=_section(config.planning, raw.get("planning"), source, "planning"),
                      robot_time=_section(config.robot_time, raw.get("robot_time"), source,
                                          "robot_time"),
                      perception=_section(config.perception, raw.get("perception"), source,
@@ -280,4 +347,5 @@ def _read_config(path: str | Path | None) -> AppConfig:
                                        "recovery"),
                      sim_camera=_section(config.sim_camera, raw.get("sim_camera"), source,
                                          "sim_camera"),
-                     suction=_section(config.suction, raw.get("suction"), source, "suction"))
+                     suction=_section(config.suction, raw.get("suction"), source,
+                                      "suction")), given

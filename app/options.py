@@ -6,8 +6,9 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import sys
 
-from app.cell_check import camera_mount
+from app.cell_check import UR_CELLS, camera_mount
 from app.config import AppConfig, load_config
 from planning.errors import BadInputError
 from planning.planners import PlannerOptions, check_options, split_planner
@@ -19,21 +20,86 @@ def push_only_names(text: str) -> tuple[str, ...]:
 
 
 def camera_options(args: argparse.Namespace, config: AppConfig) -> dict:
-    """``{"camera_noise": model}`` for a simulated cell's backend (``sim``,
+    """The backend options of the cell ``--robot`` names that come from the command line.
+    ``{"camera_noise": model}`` for a simulated cell's backend (``sim``,
     ``ur5e-loopback``): the configuration's ``sim_camera``, its model replaced by
     ``--camera``; ``{"camera_mount": T}`` for the real cell, whose camera is real
     (``--camera`` there is a BadInputError) and mounted as ``ur5e.calibration`` says
-    (:func:`app.cell_check.camera_mount`)."""
+    (:func:`app.cell_check.camera_mount`); on the UR5e cells also the bring-up options
+    (:func:`motion_options`)."""
     chosen = getattr(args, "camera", None)
-    if getattr(args, "robot", "sim") == "ur5e":
+    robot = getattr(args, "robot", "sim")
+    motion = motion_options(args)
+    if robot == "ur5e":
         if chosen is not None:
             raise BadInputError("the real cell's camera is real: --camera is for simulated "
                                 "cells", field="--camera")
-        return {"camera_mount": camera_mount("ur5e", config)}
+        return {"camera_mount": camera_mount("ur5e", config), **motion}
     noise = config.sim_camera
     if chosen is not None and chosen != noise.model:
         noise = dataclasses.replace(noise, model=chosen)
-    return {"camera_noise": noise}
+    return {"camera_noise": noise, **motion}
+
+
+class FirstMotionPrompt:
+    """The confirmation before a UR5e cell's first motion (``--yes`` skips it): shows the
+    backend's description (controller, workspace, speed, first move) on ``stderr`` and
+    waits for ``yes`` on ``stdin``; asked once per command, however many backends it
+    creates. Anything but ``y``/``yes`` (or the end of the input) is a
+    :class:`BadInputError` naming ``--yes``: nothing has moved."""
+
+    def __init__(self, stdin=None, stderr=None):
+        self.stdin = stdin if stdin is not None else sys.stdin
+        self.stderr = stderr if stderr is not None else sys.stderr
+        self.confirmed = False
+
+    def __call__(self, text: str) -> None:
+        if self.confirmed:
+            return
+        print("remp-app is about to move the arm:\n  " + text.replace("\n", "\n  "),
+              file=self.stderr)
+        print("Move? [yes/no] ", end="", file=self.stderr, flush=True)
+        answer = self.stdin.readline()
+        if answer.strip().lower() not in ("y", "yes"):
+            raise BadInputError("the first motion was not confirmed: nothing moved (--yes "
+                                "confirms it in advance)", field="--yes")
+        self.confirmed = True
+
+
+def check_confirmation(args: argparse.Namespace) -> None:
+    """On the UR5e cells (:data:`app.cell_check.UR_CELLS`) the first motion is confirmed
+    at a terminal or by ``--yes``: without either, a :class:`BadInputError` naming
+    ``--yes``, before any socket is opened. ``--power-on`` off those cells is one too."""
+    robot = getattr(args, "robot", "sim")
+    if getattr(args, "power_on", False) and robot not in UR_CELLS:
+        raise BadInputError(f"--robot {robot} has no power to switch on (--power-on is for "
+                            f"{' and '.join(UR_CELLS)})", field="--power-on")
+    if robot in UR_CELLS and not getattr(args, "yes", False) and not _is_terminal(sys.stdin):
+        raise BadInputError(f"--robot {robot} asks before the first motion, and there is no "
+                            f"terminal to ask at: pass --yes to confirm in advance",
+                            field="--yes")
+
+
+def _is_terminal(stream) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError, OSError):
+        return False
+
+
+def motion_options(args: argparse.Namespace) -> dict:
+    """``{"power_on": --power-on, "confirm": the prompt or None}`` for the UR5e cells'
+    backends (``{}`` for the others); the prompt (:class:`FirstMotionPrompt`, absent with
+    ``--yes``) is one per command (kept on ``args``)."""
+    if getattr(args, "robot", "sim") not in UR_CELLS or not hasattr(args, "yes"):
+        return {}
+    if args.yes:
+        confirm = None
+    else:
+        confirm = getattr(args, "_first_motion_prompt", None)
+        if confirm is None:
+            confirm = args._first_motion_prompt = FirstMotionPrompt()
+    return {"power_on": bool(getattr(args, "power_on", False)), "confirm": confirm}
 
 
 def check_positive(value, flag: str, allow_zero: bool = False) -> None:

@@ -98,7 +98,7 @@ def test_the_loopback_cell_serves_a_table_behind_the_base_in_the_model_time(tmp_
     for robot in ("sim", "ur5e-loopback"):
         out = tmp_path / robot
         assert main(["run", "--robot", robot, "--case", str(path), "--perception", "truth",
-                     "--no-images", "--out", str(out)]) == 0
+                     "--no-images", "--out", str(out), "--yes"]) == 0
         summary = json.loads((out / "summary.json").read_text())
         assert summary["solved"]
         times[robot] = summary["robot_time_s"]

@@ -316,10 +316,12 @@ def test_run_on_an_unreachable_ur5e_is_a_recorded_robot_fault(tmp_path):
         port = s.getsockname()[1]
         config = tmp_path / "cell.yaml"
         config.write_text(yaml.safe_dump({"ur5e": {"host": "127.0.0.1", "primary_port": port,
-                                                   "connect_timeout_s": 1.0}}))
+                                                   "dashboard_port": port,
+                                                   "connect_timeout_s": 1.0},
+                                          "cell": {"workspace": [-0.36, 0.42, -0.76, -0.24]}}))
         out = tmp_path / "run"
         assert main(["run", "--robot", "ur5e", "--config", str(config), "--out", str(out),
-                     "--no-images"]) == 3
+                     "--no-images", "--yes"]) == 3
     summary = json.loads((out / "summary.json").read_text())
     assert summary["stop_reason"] == "robot_fault"
     assert "cannot connect to the controller" in summary["error"]

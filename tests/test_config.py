@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from app.config import load_config
+from app.config import given_keys, load_config
 from planning.errors import BadInputError
 
 
@@ -56,6 +56,15 @@ def test_ur5e_section(tmp_path):
     ("cell: {home_yaw_deg: north}\n", "cell.home_yaw_deg"),
     ("cell: {home: [0, -0.5, 0.45]}\nrobot_time: {home: [0, -0.4, 0.45]}\n", "cell.home"),
     ("safety: {max_tool_speed: -1}\n", "safety.max_tool_speed"),
+    ("robot_time: {table_z: .nan}\n", "robot_time.table_z"),
+    ("robot_time: {table_z: low}\n", "robot_time.table_z"),
+    ("robot_time: {table_z: 2.0}\n", "robot_time.table_z"),
+    ("ur5e: {speed_fraction: 0.0}\n", "ur5e.speed_fraction"),
+    ("ur5e: {speed_fraction: 1.5}\n", "ur5e.speed_fraction"),
+    ("loopback: {remote_control: no_way}\n", "loopback.remote_control"),
+    ("loopback: {robot_mode: BOOTING}\n", "loopback.robot_mode"),
+    ("loopback: {unlock_lockout_s: -1}\n", "loopback.unlock_lockout_s"),
+    ("recovery: {unlock_protective_stops: 1}\n", "recovery.unlock_protective_stops"),
 ])
 def test_errors_name_file_and_field(tmp_path, text, field):
     p = tmp_path / "bad.yaml"
@@ -92,3 +101,30 @@ def test_a_slower_envelope_slows_the_time_model_lines(tmp_path):
     p.write_text("safety: {max_joint_speed: 2.5}\n")
     assert load_config(p).robot_time.max_joint_rate == 2.5
     assert load_config(None).robot_time.max_joint_rate == 3.0
+
+
+def test_a_table_below_the_base_lowers_the_safety_box_floor(tmp_path):
+    """``robot_time.table_z`` may be negative; without ``safety.box`` its floor follows
+    the table (0.05 m below it); a given box is kept as it is."""
+    p = tmp_path / "c.yaml"
+    p.write_text("robot_time: {table_z: -0.25}\n")
+    cfg = load_config(p)
+    assert cfg.robot_time.table_z == -0.25
+    assert cfg.safety.box[4] == pytest.approx(-0.30) and cfg.safety.box[5] == 1.0
+    p.write_text("robot_time: {table_z: -0.25}\nsafety: {box: [-0.5, 0.5, -0.9, 0.1, -0.4, 0.8]}\n")
+    assert load_config(p).safety.box == (-0.5, 0.5, -0.9, 0.1, -0.4, 0.8)
+    assert load_config(None).safety.box[4] == -0.05
+
+
+def test_the_file_keys_given_and_the_new_sections(tmp_path):
+    p = tmp_path / "c.yaml"
+    p.write_text("cell: {workspace: [-0.3, 0.3, -0.7, -0.3]}\n"
+                 "ur5e: {speed_fraction: 0.25}\n"
+                 "loopback: {remote_control: false, robot_mode: POWER_OFF}\n"
+                 "recovery: {unlock_protective_stops: true}\n")
+    cfg = load_config(p)
+    assert "cell.workspace" in given_keys(p) and "cell.home" not in given_keys(p)
+    assert given_keys(None) == frozenset()
+    assert cfg.ur5e.speed_fraction == 0.25 and cfg.recovery.unlock_protective_stops
+    assert not cfg.loopback.remote_control and cfg.loopback.robot_mode == "POWER_OFF"
+    assert not load_config(None).recovery.unlock_protective_stops

@@ -131,7 +131,7 @@ def test_shapes_from_image_over_the_loopback_sockets(tmp_path):
     loopback world holding the true one."""
     out = tmp_path / "run"
     assert main(["run", "--robot", "ur5e-loopback", "--case", "demo", "--shapes-from-image",
-                 "--no-images", "--out", str(out)]) == 0
+                 "--no-images", "--out", str(out), "--yes"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["solved"] and summary["robot"] == "ur5e-loopback"
     assert set(summary["final_errors"]) == set(resolve_case("demo").names)
@@ -169,10 +169,13 @@ def test_goal_frame_on_an_unreachable_ur5e_is_a_recorded_robot_fault(tmp_path):
         config = tmp_path / "cell.yaml"
         config.write_text(yaml.safe_dump({"ur5e": {"host": "127.0.0.1",
                                                    "primary_port": s.getsockname()[1],
-                                                   "connect_timeout_s": 1.0}}))
+                                                   "dashboard_port": s.getsockname()[1],
+                                                   "connect_timeout_s": 1.0},
+                                          "cell": {"workspace": [-0.36, 0.42, -0.76,
+                                                                 -0.24]}}))
         out = tmp_path / "run"
         assert main(["run", "--robot", "ur5e", "--config", str(config), "--goal-frame",
-                     str(goal), "--no-images", "--out", str(out)]) == 3
+                     str(goal), "--no-images", "--out", str(out), "--yes"]) == 3
     summary = json.loads((out / "summary.json").read_text())
     assert summary["stop_reason"] == "robot_fault" and summary["case"] == "cell"
     assert "cannot connect to the controller" in summary["error"]

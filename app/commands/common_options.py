@@ -171,6 +171,19 @@ def add_host_option(p) -> None:
                    "there is no default)")
 
 
+def add_bring_up_options(p) -> None:
+    """``--power-on`` and ``--yes``: the UR5e cells' bring-up (checked by
+    :func:`app.options.check_confirmation`, passed on by :func:`app.options.motion_options`)."""
+    p.add_argument("--power-on", action="store_true",
+                   help="ur5e, ur5e-loopback: power the arm on and release its brakes when "
+                   "it is not running (each step awaited); without it such an arm is refused")
+    p.add_argument("--yes", action="store_true",
+                   help="confirm the first motion in advance (for scripts); without it "
+                   "ur5e and ur5e-loopback show the controller, workspace, speed and first "
+                   "move and ask at the terminal (no terminal: exit 2); accepted with "
+                   "every --robot")
+
+
 def _budget_term(text: str) -> tuple[str | None, list[float]]:
     """One ``--budget`` of ``bench``: ``(None, [1, 2])`` for ``1,2``, ``("pmmr", [1, 2])``
     for ``pmmr=1,2``."""

@@ -19,11 +19,13 @@ from pathlib import Path
 import numpy as np
 from rich.console import Console
 
-from app.cell_check import camera_mount, checked_case
-from app.commands.common_options import (add_camera_option, add_config_option, add_host_option,
-                                         add_out_option, add_robot_option, add_seed_option)
+from app.cell_check import check_real_cell, checked_case
+from app.commands.common_options import (add_bring_up_options, add_camera_option, add_config_option,
+                                         add_host_option, add_out_option, add_robot_option,
+                                         add_seed_option)
+from app.config import given_keys
 from app.exit_codes import EXIT_OK
-from app.options import camera_options, config_from
+from app.options import camera_options, check_confirmation, config_from
 from app.run.image_task import cell_case
 from perception.frame_io import CASE_FILE, GroundTruth, save_frame
 from planning.case_io import resolve_case, save_case
@@ -45,6 +47,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     add_out_option(p, "frame directory to write", required=True)
     add_host_option(p)
     add_camera_option(p)
+    add_bring_up_options(p)
     return p
 
 
@@ -52,6 +55,9 @@ def cmd_record(args: argparse.Namespace) -> int:
     """Capture and save one frame; returns the exit code. Raises RempError subclasses."""
     config = config_from(args)
     camera = camera_options(args, config)  # --camera on the real cell: exit 2 here
+    # the real cell's address and workspace: exit 2 before any socket is opened
+    check_real_cell(args.robot, config, given_keys(args.config))
+    check_confirmation(args)
     out = Path(args.out)
     console = Console()
     if args.robot == "ur5e":
@@ -59,8 +65,7 @@ def cmd_record(args: argparse.Namespace) -> int:
             raise BadInputError("the real cell records what is on the table: no --case or "
                                 "--state", field="--case" if args.case else "--state")
         robot = create_robot("ur5e", checked_case(cell_case(config.cell.workspace), "ur5e", config),
-                             time_model=config.robot_time, config=config,
-                             camera_mount=camera_mount("ur5e", config))
+                             time_model=config.robot_time, config=config, **camera)
         try:
             robot.connect()
             robot.home()

@@ -12,15 +12,17 @@ from pathlib import Path
 
 from rich.console import Console
 
-from app.cell_check import checked_case
-from app.commands.common_options import (add_budget_option, add_camera_option, add_config_option,
-                                         add_host_option, add_max_actions_option, add_out_option,
-                                         add_planner_option, add_push_only_options,
+from app.cell_check import check_real_cell, checked_case
+from app.commands.common_options import (add_bring_up_options, add_budget_option, add_camera_option,
+                                         add_config_option, add_host_option, add_max_actions_option,
+                                         add_out_option, add_planner_option, add_push_only_options,
                                          add_robot_option, add_secondary_option, add_seed_option,
                                          add_segmenter_option, add_variant_option,
                                          add_workers_option)
+from app.config import given_keys
 from app.exit_codes import EXIT_NOT_SOLVED, EXIT_OK, EXIT_ROBOT_FAULT
-from app.options import camera_options, check_positive, config_from, planner_options
+from app.options import (camera_options, check_confirmation, check_positive, config_from,
+                         planner_options)
 from app.run.fault_injection import Injector, check_kinds, parse_inject
 from app.run.image_task import ImageTask, cell_case, prepare_image_task
 from app.run.loop import Episode, RgbdObserver, RunSettings, TruthObserver
@@ -91,6 +93,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    "there; the actions its events.jsonl records as finished are never run "
                    "again (its case, robot, planner, perception, replan and seed are kept)")
     add_host_option(p)
+    add_bring_up_options(p)
     return p
 
 
@@ -202,6 +205,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     camera = camera_options(args, config)  # --camera on the real cell: exit 2 here
     image_task = bool(args.goal_frame or args.shapes_from_image)
     _check_image_flags(args)
+    # the real cell's address and workspace, and a way to confirm the first motion:
+    # exit 2 before any socket is opened
+    check_real_cell(args.robot, config, given_keys(args.config))
+    check_confirmation(args)
     case = _run_case(args, config, image_task)
     out = _new_run_dir(args, case)
     console = Console(stderr=True)
@@ -335,6 +342,8 @@ def _resume(args: argparse.Namespace, config) -> int:
     args.seed, args.max_actions = int(start["seed"]), int(start["max_actions"])
     # runs from before the camera model was recorded had the ideal camera
     args.camera = None if args.robot == "ur5e" else (point.camera or "ideal")
+    check_real_cell(args.robot, config, given_keys(args.config))
+    check_confirmation(args)
     _planner_defaults(args)
     options = planner_options(args, config)
     case = checked_case(case, args.robot, config, str(out / "case.yaml"))

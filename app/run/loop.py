@@ -38,7 +38,7 @@ from typing import Callable, Protocol
 import numpy as np
 
 from app.run.record import RunRecorder
-from app.run.recovery import Recovery, RecoveryFailed, RecoveryPolicy, fault_kind
+from app.run.recovery import PersonNeeded, Recovery, RecoveryFailed, RecoveryPolicy, fault_kind
 from perception.errors import PerceptionError
 from perception.overlay import draw_overlay
 from perception.pipeline import perceive, poses_for_case
@@ -358,7 +358,7 @@ class Episode:
         self.rec.event("fault", kind=kind, index=index, step=self.step, message=message,
                        **extra, **details)
         self.on_step(f"fault ({kind}): {message}")
-        self.recovery.handle(kind, index, message)
+        self.recovery.handle(kind, index, message, report=details.get("report"))
         self.faults[-1]["recovered"] = True
 
     def _truth_fields(self) -> dict:
@@ -373,7 +373,9 @@ class Episode:
             # the backend counts its execute calls; the run counts executed actions
             fault.action_index = index
         details = {"object": fault.obj} if fault.obj else {}
-        for key in ("link", "hit"):  # a collision: the arm's link and what it touched
+        # a collision: the arm's link and what it touched; a UR protective stop: the
+        # controller's report and the cup's state
+        for key in ("link", "hit", "report", "cup"):
             if getattr(fault, key, None):
                 details[key] = getattr(fault, key)
         self._on_fault(fault_kind(fault), index, f"{type(fault).__name__}: {fault.one_line()}",
@@ -424,7 +426,9 @@ class Episode:
             reason, error = "interrupted", "interrupted by the user (Ctrl-C)"
         except RecoveryFailed as exc:
             kind, message = self._last_fault
-            if self.recovery.retries(kind):
+            if isinstance(exc, PersonNeeded):
+                reason, error = "robot_fault", f"{message}: {exc}"
+            elif self.recovery.retries(kind):
                 reason, error = "recovery_failed", f"{message} (recovery gave up: {exc})"
             else:
                 reason, error = "robot_fault", message

@@ -9,9 +9,15 @@ re-observes and plans again from what it sees:
 - ``off_pose`` (the observation after an action shows an object far from where the
   robot believes it: a slip, a nudge, a seal that gripped nothing without a vacuum
   check): nothing to do on the robot;
-- ``protective_stop``: wait ``protective_stop_wait_s`` (a real controller refuses the
-  unlock during its first 5 s), unlock through the dashboard, stop, retreat; a second
-  protective stop in the same action ends the run;
+- ``protective_stop``: on an arm whose stops want a person (the UR5e backends,
+  ``protective_stops_want_a_person``) the run ends (:class:`PersonNeeded`: a robot
+  fault whose message says what the cup holds and what to check), unless
+  ``unlock_protective_stops``; even then a second stop in the run, a stop whose report
+  points at a collision or a force limit, or one with the cup on (or in an unknown
+  state) ends it, the arm left stopped and the vacuum on. Otherwise (the simulator's
+  cells, and the UR5e with ``unlock_protective_stops``): wait ``protective_stop_wait_s``
+  (a real controller refuses the unlock during its first 5 s), unlock through the
+  dashboard, stop, retreat; a second protective stop in the same action ends the run;
 - ``disconnect``: reconnect with exponential backoff until ``reconnect_timeout_s``, check
   the robot mode and the program state the controller reports (unlock a protective stop,
   stop a program still running), stop, retreat.
@@ -89,6 +95,10 @@ class RecoveryPolicy:
             replan; the simulator names the arm's link and what it hit). Off by
             default: the 2-D planners would likely plan the same motion again, and on a
             real arm a collision wants a person.
+        unlock_protective_stops: on the UR5e backends, unlock a protective stop through
+            the dashboard and go on (the first one in a run, whose report names no
+            collision or force limit, with the cup off). Off by default: a protective
+            stop ends the run and waits for a person.
     """
 
     enabled: bool = True
@@ -101,6 +111,7 @@ class RecoveryPolicy:
     off_pose_m: float = 0.02
     off_pose_deg: float = 10.0
     retry_collisions: bool = False
+    unlock_protective_stops: bool = False
 
     def __post_init__(self):
         if self.backoff_max_s < self.backoff_s:
@@ -118,6 +129,23 @@ class RecoveryPolicy:
 
 class RecoveryFailed(Exception):
     """The run must stop: recovery gave up (``message`` says why)."""
+
+
+class PersonNeeded(RecoveryFailed):
+    """A protective stop that wants a person: the run ends as a robot fault
+    (``stop_reason: robot_fault``), the message saying what the cup holds and what the
+    operator should check."""
+
+
+#: What the message says of the cup, by :meth:`robot.ur.backend.UR5eRobot.cup_state`.
+CUP_WORDS = {
+    "on": "the vacuum is kept on: whatever the cup holds stays on it where the arm "
+          "stopped, left for you (support it before switching the suction output off "
+          "on the pendant)",
+    "off": "the cup is off: it holds nothing",
+    "unknown": "the cup's state is unknown and its vacuum was not switched off: if it "
+               "holds an object, support it before switching the suction output off",
+}
 
 
 class Recovery:
@@ -146,6 +174,8 @@ class Recovery:
         self.clock = clock
         self.per_action: Counter = Counter()
         self.stops_per_action: Counter = Counter()
+        #: protective stops met in the run
+        self.stops = 0
         self.recovered = 0
         #: robot seconds the recovery motions took (retreats), and seconds waited
         self.robot_time_s = 0.0
@@ -159,11 +189,16 @@ class Recovery:
         return p.enabled and (kind in RECOVERABLE
                               or (kind == "collision" and p.retry_collisions))
 
-    def handle(self, kind: str, index: int, message: str) -> None:
+    def handle(self, kind: str, index: int, message: str, report: dict | None = None) -> None:
         """Recover from a fault of ``kind`` met in action ``index`` (0-based), or raise
-        :class:`RecoveryFailed`. Writes the ``recovery`` event(s); the caller has
-        written the ``fault`` event and re-observes afterwards."""
+        :class:`RecoveryFailed`. ``report``: a protective stop's report from the
+        controller (``safety_mode``, ``messages``, ``contact``), where the backend has
+        one. Writes the ``recovery`` event(s); the caller has written the ``fault`` event
+        and re-observes afterwards."""
         p = self.policy
+        if kind == "protective_stop":
+            self.stops += 1
+            self._person_check(index, report)
         if not self.retries(kind):
             why = ("recovery is off (recovery.enabled: false)" if not p.enabled
                    else "not retried: it may be a bug" + (
@@ -206,6 +241,34 @@ class Recovery:
         self.recovered += 1
         self._event(kind, index, attempt, "replanned", steps, self.clock() - t0,
                     **(self.after() if self.after is not None else {}))
+
+    def _person_check(self, index: int, report: dict | None) -> None:
+        """On an arm whose protective stops want a person, raise :class:`PersonNeeded`
+        (after its ``gave_up`` event) unless this stop may be unlocked: the policy allows
+        it, it is the run's first, its report names no collision or force limit and the
+        cup is off."""
+        if not getattr(self.robot, "protective_stops_want_a_person", False):
+            return
+        cup = getattr(self.robot, "cup_state", lambda: "unknown")()
+        messages = list((report or {}).get("messages") or [])
+        if not self.policy.unlock_protective_stops:
+            why = "a protective stop wants a person (recovery.unlock_protective_stops: false)"
+        elif self.stops > 1:
+            why = f"protective stop {self.stops} in this run wants a person"
+        elif (report or {}).get("contact"):
+            why = "the controller's report points at a collision or a force limit"
+        elif cup != "off":
+            why = "the protective stop came with the cup on: the object is not released here"
+        else:
+            return
+        cause = "the pendant's log" + ("" if messages else "; no error message was received")
+        text = (f"{why}; the arm is left stopped and {CUP_WORDS.get(cup, CUP_WORDS['unknown'])}. "
+                f"Check what stopped it ({cause}), that nothing is trapped or damaged and "
+                f"the cell is clear; then unlock the stop on the pendant and run again "
+                f"(run --resume RUN_DIR goes on)")
+        self._event("protective_stop", index, self.per_action[index] + 1, "gave_up", [], 0.0,
+                    reason=why, cup=cup, **({"report": report} if report else {}))
+        raise PersonNeeded(text)
 
     # -- steps ---------------------------------------------------------------------
     def _event(self, kind, index, attempt, outcome, steps, seconds, **extra) -> None:
@@ -264,5 +327,7 @@ class Recovery:
         state = getattr(self.robot, "controller_state", lambda: {})()
         steps.append("controller: " + ", ".join(f"{k} {v}" for k, v in state.items()))
         if state.get("protective_stopped"):
+            self.stops += 1
+            self._person_check(index, None)
             steps += self._unlock()
         return steps

@@ -45,17 +45,33 @@ def test_ur5e_without_a_host_opens_no_socket(tmp_path, capsys, connects, command
     assert connects == []
 
 
+@pytest.mark.parametrize("command", [["run", "--robot", "ur5e"],
+                                     ["record", "--robot", "ur5e"]])
+def test_ur5e_without_a_workspace_opens_no_socket(tmp_path, capsys, connects, command):
+    """No silent defaults on the real cell: ``ur5e.host: 127.0.0.1`` and no
+    ``cell.workspace`` is exit 2 naming ``cell.workspace``, before any socket is opened."""
+    config = tmp_path / "cell.yaml"
+    config.write_text("ur5e: {host: 127.0.0.1}\n")
+    assert main(command + ["--config", str(config), "--out", str(tmp_path / "out"),
+                           "--yes"]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cell.workspace" in err[0]
+    assert connects == [] and not (tmp_path / "out").exists()
+
+
 def test_host_flag_is_the_address_the_driver_dials(tmp_path, connects):
     # a loopback port nothing listens on: the connection is refused, nothing else is tried
     with socket.socket() as s:
         s.bind((LOOPBACK, 0))
         port = s.getsockname()[1]
     config = tmp_path / "cell.yaml"
-    config.write_text(f"ur5e: {{primary_port: {port}, connect_timeout_s: 1.0}}\n")
+    config.write_text(f"ur5e: {{primary_port: {port}, dashboard_port: {port}, "
+                      f"connect_timeout_s: 1.0}}\ncell: {{workspace: [-0.36, 0.42, -0.76, "
+                      f"-0.24]}}\n")
     out = tmp_path / "run"
     connects.clear()
     code = main(["record", "--robot", "ur5e", "--host", LOOPBACK, "--config", str(config),
-                 "--out", str(out)])
+                 "--out", str(out), "--yes"])
     assert code == 3
     assert connects and all(addr[0] == LOOPBACK for addr in connects)
     assert {addr[1] for addr in connects} == {port}
@@ -64,7 +80,7 @@ def test_host_flag_is_the_address_the_driver_dials(tmp_path, connects):
 def test_a_loopback_run_connects_to_the_loopback_interface_only(tmp_path, connects):
     out = tmp_path / "run"
     assert main(["run", "--robot", "ur5e-loopback", "--case", "gen_4_a", "--perception", "truth",
-                 "--no-images", "--out", str(out)]) == 0
+                 "--no-images", "--out", str(out), "--yes"]) == 0
     assert json.loads((out / "summary.json").read_text())["solved"]
     assert connects, "the run must have talked to its controller"
     assert {addr[0] for addr in connects} == {LOOPBACK}

@@ -18,7 +18,8 @@ from robot.ur.loopback_world import LoopbackWorld
 
 def test_run_solves_the_demo_over_sockets(tmp_path):
     out = tmp_path / "run"
-    assert main(["run", "--robot", "ur5e-loopback", "--out", str(out), "--no-images"]) == 0
+    assert main(["run", "--robot", "ur5e-loopback", "--out", str(out), "--no-images",
+                 "--yes"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["solved"] and summary["stop_reason"] == "solved"
     assert summary["actions"] >= 5 and summary["robot_time_s"] > 0
