@@ -488,7 +488,7 @@ class UR5eRobot:
             f"speed: {100 * s.speed_fraction:.0f} % of the programmed speeds "
             f"(ur5e.speed_fraction); the pendant's slider reads "
             + (f"{100 * slider:.0f} %" if slider is not None else "unknown"),
-            f"first move: the cup from ({p0[0]:.3f}, {p0[1]:.3f}, {p0[2]:.3f}) m {up}a "
+            f"first move: the cup from ({p0[0]:.3f}, {p0[1]:.3f}, {p0[2]:.3f}) m: {up}a "
             f"joint move (movej) to ({p1[0]:.3f}, {p1[1]:.3f}, {p1[2]:.3f}) m"
             + ("" if seconds is None else f", {seconds / s.speed_fraction:.1f} s at this speed"),
         ])
