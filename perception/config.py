@@ -10,6 +10,8 @@ from planning.input_numbers import is_finite_number
 #: Segmenter names (``--segmenter``, :func:`perception.segmenters.create_segmenter`); the
 #: first is the default.
 SEGMENTERS = ("footprint", "height", "sam")
+#: Coarsest heightmap resolution (m per pixel) accepted: at 2 cm a 3 cm object is one pixel.
+MAX_PIXEL_SIZE = 0.02
 #: SAM model types: MobileSAM's ``vit_t`` (the default), then segment-anything's.
 SAM_MODEL_TYPES = ("vit_t", "vit_b", "vit_l", "vit_h")
 
@@ -97,7 +99,7 @@ class PerceptionConfig:
         #: (low, high, low open, integer)
         positive, non_negative = (0.0, None, True, False), (0.0, None, False, False)
         _check_ranges(self, {
-            "pixel_size": positive, "margin": non_negative, "max_height": positive,
+            "pixel_size": (0.0, MAX_PIXEL_SIZE, True, False), "margin": non_negative, "max_height": positive,
             "max_depth": positive, "flying_jump": positive, "plane_threshold": positive,
             "plane_iterations": (1, None, False, True), "plane_sample": (3, None, False, True),
             "max_table_offset": positive, "table_band": positive,

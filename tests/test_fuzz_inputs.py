@@ -30,7 +30,7 @@ import math
 import os
 import re
 import tempfile
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any, Callable
 
@@ -44,9 +44,12 @@ from hypothesis import strategies as st
 from app.cli import main
 from app.config import AppConfig, load_config
 from calibration.procedure import CALIBRATION_FORMAT, load_mount
+from perception.config import PerceptionConfig
 from perception.dataset_frames import load_image_pair
 from perception.errors import FrameFormatError
 from perception.frame_io import load_frame, load_ground_truth
+from perception.pipeline import perceive
+from planning.case_io import load_case
 from planning.errors import BadInputError
 
 REPO = Path(__file__).resolve().parents[1]
@@ -817,3 +820,39 @@ def test_cases_generate_flags(objects, count, workspace, capsys):
             assert not out.exists() or not any(out.iterdir())
         else:
             assert rc == 0 and any(out.glob("*.yaml"))
+
+
+# ------------------------------------------------------- 3b. perception numbers that load work
+_PERCEPTION_NUMBERS = [f.name for f in fields(PerceptionConfig)
+                       if f.name not in ("default_workspace", "sam_checkpoint", "sam_model_type")]
+
+
+@pytest.mark.parametrize("value", [0, -1])
+@pytest.mark.parametrize("name", _PERCEPTION_NUMBERS)
+def test_a_perception_number_that_loads_lets_the_pipeline_work(tmp_path, name, value):
+    """Every ``perception:`` number at 0 and -1 (a value that would divide by zero, loop
+    zero times or make no sense) is either refused by the loader, naming the field, or
+    leaves the pipeline finding every object of a recorded frame. (``pixel_size: 0`` once
+    crashed ``run`` with a ZeroDivisionError and ``plane_iterations: 0`` loaded and then
+    failed every observation.)"""
+    path = tmp_path / "perception.yaml"
+    path.write_text(yaml.safe_dump({"perception": {name: value}}))
+    try:
+        config = load_config(path)
+    except BadInputError as exc:
+        line = exc.one_line()
+        assert f"perception.{name}" in line and str(path) in line, line
+        return
+    frame_dir = REPO / "tests" / "data" / "frames" / "touching"
+    case = load_case(load_ground_truth(frame_dir).case)
+    result = perceive(load_frame(frame_dir), case, config=config.perception, strict=False)
+    assert len(result.objects) == case.n, (name, value)
+
+
+def test_a_bad_perception_number_stops_run_before_anything_moves(tmp_path, capsys):
+    path = tmp_path / "cell.yaml"
+    path.write_text("perception: {pixel_size: 0}\n")
+    assert main(["run", "--robot", "sim", "--config", str(path), "--out",
+                 str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "perception.pixel_size" in err and "must be > 0" in err
