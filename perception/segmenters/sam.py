@@ -20,6 +20,7 @@ module import.
 from __future__ import annotations
 
 import pickle
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -93,10 +94,15 @@ class SamSegmenter:
                                 field="sam_checkpoint")
         try:
             import torch
-            if self.model_type == MOBILE_SAM:
-                from mobile_sam import SamPredictor, sam_model_registry
-            else:
-                from segment_anything import SamPredictor, sam_model_registry
+            with warnings.catch_warnings():
+                # mobile_sam imports timm's deprecated paths and re-registers TinyViT names:
+                # warnings about the model code, not about the user's run
+                warnings.simplefilter("ignore", FutureWarning)
+                warnings.simplefilter("ignore", UserWarning)
+                if self.model_type == MOBILE_SAM:
+                    from mobile_sam import SamPredictor, sam_model_registry
+                else:
+                    from segment_anything import SamPredictor, sam_model_registry
         except ImportError as exc:
             raise BadInputError(f"the SAM model code is not installed ({exc.name}); install "
                                 f"the sam extra: {SAM_EXTRA}", field="--segmenter") from exc
