@@ -138,6 +138,25 @@ def _low_start(model: RobotTimeModel, case):
     return ik(T, model.home_joints_for(case.workspace), T_flange_tool=T_flange_tool())
 
 
+def _run_unlocking(robot, case, model: RobotTimeModel, run_dir) -> dict:
+    """The run loop on ``robot`` with recovery allowed to unlock a protective stop (no
+    waits); the run's summary."""
+    from app.run.loop import Episode, RunSettings, TruthObserver
+    from app.run.record import RunRecorder
+    from app.run.recovery import RecoveryPolicy
+    from planning.planners import PlannerOptions
+
+    recorder = RunRecorder(run_dir)
+    policy = RecoveryPolicy(backoff_s=0.0, backoff_max_s=0.0, protective_stop_wait_s=0.0,
+                            unlock_protective_stops=True)
+    try:
+        return Episode(robot, case, RunSettings(planner="astar", options=PlannerOptions()),
+                       TruthObserver(), recorder, model, draw_steps=False,
+                       recovery=policy).run()
+    finally:
+        recorder.close()
+
+
 def test_the_first_motion_is_confirmed_and_leaves_straight_up(closing):
     model, case = RobotTimeModel(), resolve_case("demo")
     answers, shown = io.StringIO("yes\n"), io.StringIO()
@@ -219,10 +238,6 @@ def test_a_stop_with_the_cup_on_keeps_the_vacuum_on(tmp_path):
     object is not released where the arm stopped), the suction output stays on through
     the stop and the end of the run, and the message says the object is left for the
     person."""
-    from app.run.loop import Episode, RunSettings, TruthObserver
-    from app.run.record import RunRecorder
-    from app.run.recovery import RecoveryPolicy
-    from planning.planners import PlannerOptions
     from robot.ur.loopback_world import create
 
     case = resolve_case("demo")
@@ -239,13 +254,7 @@ def test_a_stop_with_the_cup_on_keeps_the_vacuum_on(tmp_path):
         return send(text_for, label)
 
     robot._run = stop_after_the_seal
-    recorder = RunRecorder(tmp_path / "run")
-    policy = RecoveryPolicy(backoff_s=0.0, backoff_max_s=0.0, protective_stop_wait_s=0.0,
-                            unlock_protective_stops=True)
-    summary = Episode(robot, case, RunSettings(planner="astar", options=PlannerOptions()),
-                      TruthObserver(), recorder, model, draw_steps=False,
-                      recovery=policy).run()
-    recorder.close()
+    summary = _run_unlocking(robot, case, model, tmp_path / "run")
     assert summary["stop_reason"] == "robot_fault" and summary["actions"] == 0
     assert "the vacuum is kept on" in summary["error"] and "left for you" in summary["error"]
     assert robot.controller.state.tool_outputs & 1  # still on after the run's stop
@@ -258,10 +267,6 @@ def test_a_stop_with_the_cup_on_keeps_the_vacuum_on(tmp_path):
 
 def test_a_stop_that_reports_a_collision_ends_the_run(tmp_path):
     """Unlocking allowed, but the controller's report names a collision: the run ends."""
-    from app.run.loop import Episode, RunSettings, TruthObserver
-    from app.run.record import RunRecorder
-    from app.run.recovery import RecoveryPolicy
-    from planning.planners import PlannerOptions
     from robot.ur.loopback_world import create
 
     case = resolve_case("demo")
@@ -275,13 +280,7 @@ def test_a_stop_that_reports_a_collision_ends_the_run(tmp_path):
         return send(text_for, label)
 
     robot._run = collide
-    recorder = RunRecorder(tmp_path / "run")
-    policy = RecoveryPolicy(backoff_s=0.0, backoff_max_s=0.0, protective_stop_wait_s=0.0,
-                            unlock_protective_stops=True)
-    summary = Episode(robot, case, RunSettings(planner="astar", options=PlannerOptions()),
-                      TruthObserver(), recorder, model, draw_steps=False,
-                      recovery=policy).run()
-    recorder.close()
+    summary = _run_unlocking(robot, case, model, tmp_path / "run")
     assert summary["stop_reason"] == "robot_fault"
     assert "collision" in summary["error"] and "points at a collision" in summary["error"]
     assert "the cup is off" in summary["error"]
