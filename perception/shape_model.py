@@ -31,13 +31,15 @@ from shapely.ops import polylabel
 
 from perception.heightmap import Heightmap
 from perception.pose_fit import principal_yaw
+from planning.arm.tool import PERCEPTION_SPARE_M, suction_clearance
 
 #: The centroid is the suction point when its distance to the outline is at least this
 #: share of the largest distance any inner point has.
 CENTROID_CLEARANCE = 0.7
-#: ... and at least this far (m) from it: a 16 mm cup's 9 mm (its radius and seal margin,
-#: :mod:`robot.suction_model`) plus 4 mm for where perception puts the outline.
-MIN_CENTROID_CLEARANCE = 0.013
+#: ... and at least this far (m) from it: the default cup's reach (its radius and seal
+#: margin, :func:`planning.arm.tool.suction_clearance`; 9 mm for the 16 mm cup) plus
+#: ``PERCEPTION_SPARE_M`` (4 mm) for where perception puts the outline: 13 mm.
+MIN_CENTROID_CLEARANCE = suction_clearance(spare_m=PERCEPTION_SPARE_M)
 #: Rotational symmetry orders tried, largest first (36: round).
 SYMMETRY_ORDERS = (36, 12, 8, 6, 5, 4, 3, 2)
 

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import shapely
 
+from planning.arm.tool import DEFAULT_CUP_DIAMETER_M, DEFAULT_SEAL_MARGIN_M, suction_clearance
 from planning.case import BOWL, ObjectSpec
 from planning.errors import SettingError
 from planning.object_models import bowl_geometry
@@ -49,11 +50,11 @@ class SuctionModel:
     """
 
     cups: int = 1
-    cup_diameter_m: float = 0.016
+    cup_diameter_m: float = DEFAULT_CUP_DIAMETER_M
     vacuum_kpa: float = 60.0
     safety_factor: float = 2.0
     tilt_tolerance_deg: float = 10.0
-    seal_margin_m: float = 0.001
+    seal_margin_m: float = DEFAULT_SEAL_MARGIN_M
 
     def __post_init__(self) -> None:
         if not isinstance(self.cups, int) or self.cups < 1:
@@ -68,6 +69,11 @@ class SuctionModel:
         if not 0.0 <= self.tilt_tolerance_deg < 90.0:
             raise SettingError("tilt_tolerance_deg",
                                f"must lie in [0, 90), got {self.tilt_tolerance_deg}")
+
+    def clearance(self, spare_m: float = 0.0) -> float:
+        """Distance (m) a suction point keeps from an outline for this cup: its radius,
+        the seal margin and ``spare_m`` (:func:`planning.arm.tool.suction_clearance`)."""
+        return suction_clearance(self.cup_diameter_m, self.seal_margin_m, spare_m)
 
     @property
     def holding_force_n(self) -> float:

@@ -26,6 +26,7 @@ import shapely
 from shapely.geometry import Polygon
 from shapely.ops import polylabel
 
+from planning.arm.tool import GENERATOR_SPARE_M, suction_clearance
 from planning.geometry import is_simple_polygon, signed_area
 
 FAMILIES = ("rect", "ellipse", "convex", "L", "T", "star")
@@ -130,9 +131,10 @@ def star_polygon(rng: np.random.Generator, target_diameter: float) -> np.ndarray
     raise RuntimeError("star_polygon: no non-convex draw")  # pragma: no cover
 
 
-#: Distance (m) the suction point keeps from the outline: the 16 mm cup's radius, its
-#: seal margin (:mod:`robot.suction_model`) and 2 mm to spare.
-SUCTION_CLEARANCE = 0.011
+#: Distance (m) the suction point keeps from the outline: the default cup's radius, its
+#: seal margin (:func:`planning.arm.tool.suction_clearance`) and ``GENERATOR_SPARE_M``
+#: (2 mm) to spare: 11 mm for the 16 mm cup.
+SUCTION_CLEARANCE = suction_clearance(spare_m=GENERATOR_SPARE_M)
 
 SAMPLERS = {"rect": rectangle, "ellipse": ellipse, "convex": convex_polygon,
             "L": l_shape, "T": t_shape, "star": star_polygon}
