@@ -40,15 +40,16 @@ class Arm:
         q, qd: ``(6,)`` joint positions (rad) and velocities (rad/s).
     """
 
-    def __init__(self, client, urdf_dir=None, cup_radius: float = CUP_RADIUS):
-        """Load the arm, with a cup of ``cup_radius`` (m), into ``client``; its URDF is
+    def __init__(self, client, urdf_dir=None, cup_radius: float = CUP_RADIUS, tool=None):
+        """Load the arm, with a cup of ``cup_radius`` (m) on ``tool``'s TCP (the
+        configured :class:`~planning.arm.tool.Tool`; ``None``: nominal), into ``client``; its URDF is
         written to ``urdf_dir`` (kept), or to a temporary folder removed once PyBullet
         has read it (the meshes stay in the description's package)."""
         self.client = client
         with contextlib.ExitStack() as stack:
             folder = urdf_dir if urdf_dir is not None else stack.enter_context(
                 tempfile.TemporaryDirectory(prefix="remp_ur5e_"))
-            urdf_path = write_urdf(folder, cup_radius=cup_radius)
+            urdf_path = write_urdf(folder, cup_radius=cup_radius, tool=tool)
             self.body = client.loadURDF(str(urdf_path), basePosition=[0, 0, 0],
                                         baseOrientation=client.getQuaternionFromEuler(
                                             [0.0, 0.0, BASE_YAW]),

@@ -38,8 +38,9 @@ import numpy as np
 from perception.frame import D455_848x480, Frame, Intrinsics
 from planning.actions import Action
 from planning.arm.kinematics import fk, ik, tool_down_pose, tool_yaw
-from planning.arm.mounts import T_flange_camera, T_flange_tool
+from planning.arm.mounts import T_flange_camera
 from planning.arm.phases import ATTACH, MOVE, RELEASE, PhasePlan, plan_action
+from planning.arm.tool import DEFAULT_TOOL, Tool
 from planning.arm.tool_motion import ToolWaypoint, segment_samples, trapezoid_progress
 from planning.arm.transit import home_seed
 from planning.case import PICK_PLACE, Case
@@ -116,6 +117,9 @@ class SimRobot:
             (:class:`~robot.sim.depth_camera_noise.DepthCameraNoise`, seeded by ``seed``
             and the frame's number; its mount error is drawn once per robot); ``None``:
             the ideal camera (what the app's ``--camera ideal`` gives).
+        tool: the configured suction tool (:class:`~planning.arm.tool.Tool`, the
+            configuration's ``tool`` section, passed by the application): the cup link
+            reaches its TCP, and the IK solves for it; ``None``: the nominal tool.
     """
 
     name = "sim"
@@ -124,7 +128,7 @@ class SimRobot:
     def __init__(self, case: Case, *, gui: bool = False, seed: int = 0, start=None,
                  time_model: RobotTimeModel | None = None, margin: float = PENETRATION_TOL,
                  intrinsics: Intrinsics = D455_848x480, config: Any = None,
-                 camera_noise: DepthCameraNoise | None = None):
+                 camera_noise: DepthCameraNoise | None = None, tool: Tool | None = None):
         self.case = case
         self.gui = bool(gui)
         self.seed = int(seed)
@@ -157,7 +161,9 @@ class SimRobot:
         self._steps = 0
         self._actions = 0
         self._frames = 0
-        self._T_tool = T_flange_tool()
+        #: the configured suction tool (TCP and payload; the configuration's ``tool``)
+        self.tool = tool if tool is not None else DEFAULT_TOOL
+        self._T_tool = self.tool.T_flange_tcp()
         self._home_q: np.ndarray | None = None
         self._before: np.ndarray | None = None
         self._last_wp: ToolWaypoint | None = None
@@ -202,7 +208,7 @@ class SimRobot:
         self.scene = Scene(p, self.case, table_z=self.time_model.table_z)
         self.scene.set_poses(self.start)
         # the cup link is the configured cup, so its contacts are the real cup's
-        self.arm = Arm(p, cup_radius=self.suction_model.cup_diameter_m / 2.0)
+        self.arm = Arm(p, cup_radius=self.suction_model.cup_diameter_m / 2.0, tool=self.tool)
         self.suction = Suction(p, self.arm)
         self._cup_links = (self.arm.cup_link, self.arm.tool_link)
         self.camera = WristCamera(p, self.intrinsics)

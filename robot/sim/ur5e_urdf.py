@@ -11,8 +11,9 @@ the ``tool0`` frame (= DH frame 6, our flange):
 - ``camera``: the wrist camera's housing (a D455-sized box, ``CAMERA_BOX`` m), around
   the optical centre of :func:`planning.arm.mounts.T_flange_camera`, behind its lens;
 - ``cup``: the suction tool, a cylinder of the configured cup's radius (``CUP_RADIUS``
-  by default) x ``TOOL_LENGTH`` along the flange z axis;
-- ``tool``: the cup tip (TCP), ``TOOL_LENGTH`` below the flange (:func:`T_flange_tool`).
+  by default) x the configured TCP's distance along the flange z axis (``tool``
+  section, :class:`planning.arm.tool.Tool`; ``TOOL_LENGTH`` by default);
+- ``tool``: the cup tip (TCP), at the configured TCP pose in the flange frame.
 
 Frames: the description's ``base_link`` is REP-103 aligned, half a turn about z from the
 controller's base (DH frame 0, our base frame), so :class:`robot.sim.arm.Arm` loads it
@@ -29,9 +30,11 @@ import re
 import tempfile
 from pathlib import Path
 
+import numpy as np
 from scipy.spatial.transform import Rotation
 
-from planning.arm.mounts import CUP_RADIUS, TOOL_LENGTH, T_flange_camera
+from planning.arm.mounts import CUP_RADIUS, T_flange_camera
+from planning.arm.tool import DEFAULT_TOOL, Tool
 
 #: Names of the six revolute joints, in order (the description's).
 JOINT_NAMES = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
@@ -84,34 +87,42 @@ def _shape(geometry: str, xyz, rpy, color: str) -> str:
             f'</visual><collision>{origin}<geometry>{geometry}</geometry></collision>')
 
 
-def tool_links(cup_radius: float = CUP_RADIUS) -> str:
+def tool_links(cup_radius: float = CUP_RADIUS, tool: Tool | None = None) -> str:
     """URDF text of the camera housing, the cup (``cup_radius``, m) and the TCP, fixed
-    under ``tool0``."""
+    under ``tool0``: the cup a cylinder from the flange plane to the TCP of ``tool``
+    (the configured :class:`~planning.arm.tool.Tool`; ``None``: the nominal one) along
+    the flange z axis, under the TCP, and the ``tool`` link at the TCP's pose."""
+    tool = tool if tool is not None else DEFAULT_TOOL
+    length = tool.length
+    tx, ty, tz = tool.tcp_xyz_m
+    roll, pitch, yaw = np.radians(tool.tcp_rpy_deg)
     T_cam = T_flange_camera()
     # the box's centre: half its depth behind the lens, along the camera's -z
     centre = T_cam[:3, 3] - T_cam[:3, 2] * (CAMERA_BOX[2] / 2.0)
     box = f'<box size="{CAMERA_BOX[0]} {CAMERA_BOX[1]} {CAMERA_BOX[2]}"/>'
-    cylinder = f'<cylinder radius="{cup_radius:.6f}" length="{TOOL_LENGTH}"/>'
+    cylinder = f'<cylinder radius="{cup_radius:.6f}" length="{length}"/>'
     parts = [
         f'<link name="{CAMERA_LINK}">{_inertial(0.37, 0.1)}'
         f'{_shape(box, centre, Rotation.from_matrix(T_cam[:3, :3]).as_euler("xyz"), _CAMERA_COLOR)}</link>',
         f'<joint name="camera_fixed" type="fixed"><parent link="{FLANGE_LINK}"/>'
         f'<child link="{CAMERA_LINK}"/><origin xyz="0 0 0" rpy="0 0 0"/></joint>',
-        f'<link name="{CUP_LINK}">{_inertial(0.05, TOOL_LENGTH)}'
-        f'{_shape(cylinder, (0.0, 0.0, TOOL_LENGTH / 2), (0.0, 0.0, 0.0), _CUP_COLOR)}</link>',
+        f'<link name="{CUP_LINK}">{_inertial(0.05, length)}'
+        f'{_shape(cylinder, (tx, ty, length / 2), (0.0, 0.0, 0.0), _CUP_COLOR)}</link>',
         f'<joint name="cup_fixed" type="fixed"><parent link="{FLANGE_LINK}"/>'
         f'<child link="{CUP_LINK}"/><origin xyz="0 0 0" rpy="0 0 0"/></joint>',
         f'<link name="{TOOL_LINK}">{_frame_inertial()}</link>',
         f'<joint name="tool_fixed" type="fixed"><parent link="{CUP_LINK}"/>'
-        f'<child link="{TOOL_LINK}"/><origin xyz="0 0 {TOOL_LENGTH:.6f}" rpy="0 0 0"/></joint>',
+        f'<child link="{TOOL_LINK}"/><origin xyz="{tx:.6f} {ty:.6f} {tz:.6f}" '
+        f'rpy="{roll:.10f} {pitch:.10f} {yaw:.10f}"/></joint>',
     ]
     return "\n".join(parts)
 
 
-def urdf_text(description: Path | None = None, cup_radius: float = CUP_RADIUS) -> str:
+def urdf_text(description: Path | None = None, cup_radius: float = CUP_RADIUS,
+              tool: Tool | None = None) -> str:
     """The URDF document (a string): the description (``description_path()`` when
     ``None``) with absolute mesh paths, inertia for its frame links, and our tool (a cup
-    of ``cup_radius``, m)."""
+    of ``cup_radius``, m, on ``tool``'s TCP)."""
     source = Path(description) if description is not None else description_path()
     text = source.read_text()
     folder = source.parent.resolve()
@@ -123,14 +134,15 @@ def urdf_text(description: Path | None = None, cup_radius: float = CUP_RADIUS) -
     if "</robot>" not in text:
         raise ValueError(f"{source}: not a URDF document (no </robot>)")
     head, _, _ = text.rpartition("</robot>")
-    return f"{head}\n{tool_links(cup_radius)}\n</robot>\n"
+    return f"{head}\n{tool_links(cup_radius, tool)}\n</robot>\n"
 
 
-def write_urdf(directory: str | Path | None = None, cup_radius: float = CUP_RADIUS) -> Path:
+def write_urdf(directory: str | Path | None = None, cup_radius: float = CUP_RADIUS,
+               tool: Tool | None = None) -> Path:
     """Write the URDF (a cup of ``cup_radius``, m) into ``directory`` (a new temporary
     folder when ``None``, which the caller removes); its path."""
     folder = Path(directory) if directory is not None else Path(tempfile.mkdtemp(prefix="remp_ur5e_"))
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / "ur5e_suction.urdf"
-    path.write_text(urdf_text(cup_radius=cup_radius))
+    path.write_text(urdf_text(cup_radius=cup_radius, tool=tool))
     return path

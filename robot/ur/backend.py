@@ -20,6 +20,13 @@ is shown the controller, the workspace, the speed and the first move, which leav
 current pose straight up (to the approach height) before the joint move. Every program
 runs at ``ur5e.speed_fraction`` of its speeds (:func:`robot.ur.script.scale_motions`).
 
+The tool is the configuration's (``tool``, :class:`planning.arm.tool.Tool`, passed as
+``tool``): every program starts with its ``set_tcp`` and, when its mass is configured,
+the payload (``set_target_payload`` on PolyScope 5.10 and later, ``set_payload`` before;
+the tool plus the held object while an object of known mass is held). The envelope check
+is given the same TCP and exactly these payloads (:meth:`UR5eRobot.allowed_payloads`):
+a program that sets another TCP or payload is refused before it is sent.
+
 Faults: the client's typed faults (protective stop, dropped connection, script error,
 timeout) propagate with the action's index and object name filled in; :meth:`stop`
 sends ``stop program`` and switches the cup off, on any state. What the run loop's
@@ -53,8 +60,9 @@ import numpy as np
 from perception.frame import Frame
 from planning.actions import Action
 from planning.arm.kinematics import fk, ik, tool_yaw
-from planning.arm.mounts import T_flange_camera, T_flange_tool
+from planning.arm.mounts import T_flange_camera
 from planning.arm.phases import plan_action
+from planning.arm.tool import DEFAULT_TOOL, Tool
 from planning.case import Case
 from planning.cell_layout import OBSERVE_CAMERA_HEIGHT
 from planning.cost import RobotTimeModel, trapezoid_time
@@ -67,7 +75,8 @@ from robot.ur.dashboard import DashboardClient
 from robot.ur.envelope import SafetyEnvelope, check_program
 from robot.ur.primary import ROBOT_MODE_NAMES, TOOL_OUTPUT_BIT
 from robot.ur.primary_client import PrimaryClient
-from robot.ur.script import SuctionIO, action_program, movej_joints, scale_motions, urscript_pose
+from robot.ur.script import (SuctionIO, action_program, movej_joints, payload_function,
+                             payload_statement, scale_motions, urscript_pose)
 from robot.ur.settings import UR5eSettings
 
 #: Joint speed (rad/s) and acceleration (rad/s^2) of :meth:`UR5eRobot.reach`.
@@ -116,7 +125,10 @@ class UR5eRobot:
         settings: controller address, ports, suction output, timeouts.
         camera: the wrist camera source, or ``None`` (then :meth:`capture` raises).
         time_model: home pose, table height and the speeds of the phase plans.
-        T_flange_tcp: ``(4, 4)`` suction-cup tip in the flange frame (m).
+        T_flange_tcp: ``(4, 4)`` suction-cup tip in the flange frame (m); ``None``:
+            ``tool``'s TCP.
+        tool: the configured tool (TCP and payload; the configuration's ``tool``
+            section); ``None``: the nominal one (:data:`planning.arm.tool.DEFAULT_TOOL`).
         T_flange_cam: ``(4, 4)`` camera in the flange frame (the hand-eye calibration the
             application read from ``ur5e.calibration``); ``None``: the nominal mount.
         envelope: the limits every program is checked against before it is sent
@@ -140,7 +152,7 @@ class UR5eRobot:
                  camera: CameraSource | None = None, time_model: RobotTimeModel | None = None,
                  T_flange_tcp: np.ndarray | None = None, T_flange_cam: np.ndarray | None = None,
                  envelope: SafetyEnvelope | None = None, power_on: bool = False,
-                 confirm: Callable[[str], None] | None = None):
+                 confirm: Callable[[str], None] | None = None, tool: Tool | None = None):
         if not settings.host:
             raise BadInputError("no controller address: set ur5e.host in the configuration "
                                 "(--config)", source="--robot ur5e", field="ur5e.host")
@@ -148,7 +160,16 @@ class UR5eRobot:
         self.settings = settings
         self.camera = camera
         self.time_model = time_model if time_model is not None else RobotTimeModel()
-        self.T_flange_tcp = T_flange_tool() if T_flange_tcp is None else np.asarray(T_flange_tcp)
+        self.tool = tool if tool is not None else DEFAULT_TOOL
+        self.T_flange_tcp = self.tool.T_flange_tcp() if T_flange_tcp is None \
+            else np.asarray(T_flange_tcp)
+        #: ``(major, minor, bugfix)`` the dashboard reported at bring-up (``None`` before):
+        #: it chooses ``set_target_payload`` or ``set_payload``
+        self.polyscope_version: tuple[int, ...] | None = None
+        #: mass (kg) of the object the cup may hold now (after a protective stop that
+        #: left the cup on); ``None``: nothing, or a mass not known
+        self._held_mass: float | None = None
+        self._running_mass: float | None = None
         self.T_flange_cam = T_flange_camera() if T_flange_cam is None else np.asarray(T_flange_cam)
         self.suction = SuctionIO(settings.suction_pin, settings.suction_tool_output)
         self.envelope = envelope if envelope is not None else SafetyEnvelope()
@@ -199,6 +220,7 @@ class UR5eRobot:
         where = self._where()
         with DashboardClient(s.host, s.dashboard_port, s.connect_timeout_s) as dash:
             version, text = dash.polyscope_version()
+            self.polyscope_version = tuple(version)
             if version[:2] < MIN_POLYSCOPE:
                 raise BadInputError(
                     f"the controller runs {text}; remp-app needs PolyScope "
@@ -326,8 +348,8 @@ class UR5eRobot:
         T_goal = T.copy()
         T_goal[2, 3] = z_above
         seconds = max(trapezoid_time(rise, m.tool_speed, m.tool_accel), 1e-3)
-        tcp = urscript_pose(self.T_flange_tcp)
-        return lambda name: (f"def {name}():\n  set_tcp({tcp})\n"
+        head = self._preamble(self._held_mass)
+        return lambda name: (f"def {name}():\n{head}"
                              f"  movel({urscript_pose(T_goal)}, t={seconds:.3f})\nend\n")
 
     def unlock_protective_stop(self) -> None:
@@ -426,14 +448,41 @@ class UR5eRobot:
                             self.T_flange_cam, self.observe_height)
 
     # ----------------------------------------------------------------- motions
+    def _payload_line(self, held_mass: float | None) -> str:
+        """The payload statement with an object of ``held_mass`` kg held (``None``:
+        nothing held)."""
+        return payload_statement(self.tool.payload(held_mass), self.polyscope_version)
+
+    def _preamble(self, held_mass: float | None = None) -> str:
+        """A program's first lines: ``set_tcp`` of the configured TCP and, when the tool's
+        mass is configured, its payload (plus ``held_mass`` kg held)."""
+        head = f"  set_tcp({urscript_pose(self.T_flange_tcp)})\n"
+        if self.tool.sends_payload:
+            head += f"  {self._payload_line(held_mass)}\n"
+        return head
+
+    def allowed_payloads(self) -> tuple | None:
+        """The payloads the envelope admits: ``(statement, mass kg, cog m)`` of the tool
+        alone and of the tool with each object of the case whose mass is known
+        (:meth:`planning.arm.tool.Tool.payload`), in the statement this controller's
+        PolyScope takes; ``None`` when no tool mass is configured (then every payload
+        statement is refused)."""
+        if not self.tool.sends_payload:
+            return None
+        fn = payload_function(self.polyscope_version)
+        masses = [None] + sorted({o.mass for o in self.case.objects if o.mass})
+        return tuple((fn, p.mass_kg, p.cog_m) for p in map(self.tool.payload, masses))
+
     def _checked(self, text: str) -> float:
         """Check the program ``text`` against :attr:`envelope` from the reported joints
-        and the time model's table; its nominal seconds at full speed.
+        and the time model's table, with the configured TCP and the computed payloads
+        (:meth:`allowed_payloads`); its nominal seconds at full speed.
 
         Raises:
             EnvelopeViolation: it leaves the envelope or cannot be checked.
         """
-        return check_program(text, self.envelope, self.joints(), self.time_model.table_z)
+        return check_program(text, self.envelope, self.joints(), self.time_model.table_z,
+                             tcp=self.T_flange_tcp, payloads=self.allowed_payloads())
 
     def _run(self, text_for, label: str) -> float:
         """Run one program (``text_for(name)`` gives its text) once it passed the
@@ -453,6 +502,7 @@ class UR5eRobot:
             # an object on the cup stays there: no switching off where the arm stopped
             fault.cup = self.cup_state()
             self.keep_vacuum = fault.cup != "off"
+            self._held_mass = self._running_mass if self.keep_vacuum else None
             raise
         self._moved = True
         return report.wall_s
@@ -517,8 +567,8 @@ class UR5eRobot:
         if np.max(np.abs(q_goal - q_now)) < AT_JOINTS_TOL:
             return lifted
         seconds = self.time_model.joint_time(float(np.max(np.abs(q_goal - q_now))))
-        tcp = urscript_pose(self.T_flange_tcp)
-        return lifted + self._run(lambda name: f"def {name}():\n  set_tcp({tcp})\n"
+        head = self._preamble(self._held_mass)
+        return lifted + self._run(lambda name: f"def {name}():\n{head}"
                                   f"  {movej_joints(q_goal, seconds)}\nend\n", "move")
 
     def reach(self, T_goal: np.ndarray) -> float:
@@ -529,8 +579,8 @@ class UR5eRobot:
         if not self._moved:
             T_now = fk(self.joints()) @ self.T_flange_tcp
             lifted = self._first_motion(T_now, T_goal, None)
-        tcp = urscript_pose(self.T_flange_tcp)
-        return lifted + self._run(lambda name: f"def {name}():\n  set_tcp({tcp})\n"
+        head = self._preamble(self._held_mass)
+        return lifted + self._run(lambda name: f"def {name}():\n{head}"
                                   f"  movej({urscript_pose(T_goal)}, a={MOVEJ_ACCEL}, "
                                   f"v={MOVEJ_SPEED})\nend\n", "reach")
 
@@ -553,14 +603,21 @@ class UR5eRobot:
         index = self._actions
         self._actions += 1
         phases = plan_action(action, self.case, self.time_model)
+        mass = self.case.objects[action.obj].mass
+        payloads = (self._payload_line(None), self._payload_line(mass)) \
+            if self.tool.sends_payload else None
         t0 = self._clock()
         try:
             self.home()
             q_home = self.joints()
             home_yaw = self.time_model.home_yaw_for(self.case.workspace)
-            seconds = self._run(lambda name: action_program(name, phases, self.T_flange_tcp,
-                                                            self.suction, q_home, home_yaw),
-                                "action")
+            self._running_mass = mass
+            try:
+                seconds = self._run(lambda name: action_program(
+                    name, phases, self.T_flange_tcp, self.suction, q_home, home_yaw,
+                    payloads), "action")
+            finally:
+                self._running_mass = None
         except RobotFault as fault:
             fault.action_index = index
             fault.obj = self.case.objects[action.obj].name
@@ -579,12 +636,13 @@ class UR5eRobot:
 def create(case: Case, *, gui: bool = False, seed: int = 0,
            time_model: RobotTimeModel | None = None, config=None, start=None,
            camera_mount: np.ndarray | None = None, power_on: bool = False,
-           confirm: Callable[[str], None] | None = None) -> UR5eRobot:
+           confirm: Callable[[str], None] | None = None, tool: Tool | None = None) -> UR5eRobot:
     """The ``--robot ur5e`` backend (registry factory): ``config.ur5e`` settings (the
     defaults without a configuration), the RealSense of ``config.camera``
     (:class:`~robot.realsense.CameraSettings`; the first device found by default), and ``camera_mount``
     ``(4, 4)`` (the calibrated camera-in-flange transform; ``None``: the nominal one);
-    ``power_on`` and ``confirm`` as :class:`UR5eRobot` takes them.
+    ``power_on``, ``confirm`` and ``tool`` (the configuration's ``tool`` section, which
+    the application passes) as :class:`UR5eRobot` takes them.
     ``gui`` and ``seed`` mean nothing on hardware; ``start`` (placing objects) is refused."""
     from robot.realsense import CameraSettings, RealSenseCamera
 
@@ -595,6 +653,6 @@ def create(case: Case, *, gui: bool = False, seed: int = 0,
     camera = RealSenseCamera.from_settings(getattr(config, "camera", None) or CameraSettings())
     robot = UR5eRobot(case, settings=settings, camera=camera, time_model=time_model,
                       T_flange_cam=camera_mount, envelope=getattr(config, "safety", None),
-                      power_on=power_on, confirm=confirm)
+                      power_on=power_on, confirm=confirm, tool=tool)
     robot.observe_height = observe_height_of(config)
     return robot

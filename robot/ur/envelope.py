@@ -15,7 +15,13 @@ that
 Units: metres, radians, seconds; positions in the robot base frame (z up).
 
 Statements checked: ``def NAME():`` ... ``end``; ``set_tcp(p[...])`` (the TCP is the
-flange until one is seen); ``movel(p[...], a=, v=, t=, r=)``; ``movej([q1, ..., q6], a=,
+flange until one is seen; when the driver gives the configured TCP, ``tcp`` of
+:func:`check_program`, every ``set_tcp`` must set exactly that one (within
+``TCP_TOLERANCE``) and no motion may come before it, since the controller's TCP is then
+the installation's, not the one checked); ``set_payload(m, [cx, cy, cz])`` and
+``set_target_payload(m, [cx, cy, cz])`` only when the driver gives the payloads it
+computed (``payloads``: the statement's name, the mass in kg and the centre of gravity in
+the flange frame in m, each within ``PAYLOAD_TOLERANCE``), and then exactly those; ``movel(p[...], a=, v=, t=, r=)``; ``movej([q1, ..., q6], a=,
 v=, t=, r=)`` and ``movej(p[...], ...)`` (the pose solved with
 :func:`planning.arm.kinematics.ik` from the current joints, the closest solution, as the
 controller picks it); ``sleep(s)``; ``set_tool_digital_out(n, b)``,
@@ -108,6 +114,11 @@ LIMIT_SLACK = 1e-9
 JOINT_NAMES = ("base", "shoulder", "elbow", "wrist 1", "wrist 2", "wrist 3")
 #: Longest statement text quoted in a message (characters).
 QUOTE_CHARS = 120
+#: Largest difference of a ``set_tcp`` from the configured TCP (m for its position, and
+#: for the entries of its rotation matrix): the programs write poses with 6 decimals.
+TCP_TOLERANCE = 2e-6
+#: Largest difference (kg, m) of a payload statement's values from an allowed payload.
+PAYLOAD_TOLERANCE = 2e-6
 
 _DEF = re.compile(r"def\s+([A-Za-z_][A-Za-z0-9_]*)\(\)\s*:")
 _CALL = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)\((.*)\)")
@@ -488,10 +499,13 @@ class _Program:
     """The arm's state through one program: joints (rad), TCP, elapsed nominal seconds."""
 
     def __init__(self, name: str, envelope: SafetyEnvelope, q_start: np.ndarray,
-                 table_z: float):
+                 table_z: float, tcp: np.ndarray | None = None, payloads=None):
         self.name, self.envelope, self.table_z = name, envelope, float(table_z)
         self.q = np.asarray(q_start, dtype=float).reshape(6).copy()
         self.tcp = np.eye(4)
+        self.expected_tcp = None if tcp is None else np.asarray(tcp, dtype=float)
+        self.tcp_set = False
+        self.payloads = None if payloads is None else tuple(payloads)
         self.seconds = 0.0
 
     def run(self, stmt: Statement) -> None:
@@ -509,6 +523,11 @@ class _Program:
             raise where.fault(f"not checkable: no joint solution for the target "
                               f"({exc.reason})") from None
 
+    def _tcp_known(self, where: _Where) -> None:
+        if self.expected_tcp is not None and not self.tcp_set:
+            raise where.fault("a motion before set_tcp: the controller's TCP would be the "
+                              "installation's, not the configured one (tool.tcp_xyz_m)")
+
     def _finish(self, where: _Where, path: PathSamples, timing: Timing, q1: np.ndarray):
         _check_points(where, path, self.envelope, self.table_z)
         _check_rates(where, path, timing, self.envelope)
@@ -517,6 +536,7 @@ class _Program:
 
     def movel(self, where: _Where, stmt: Statement) -> None:
         m = _motion_args(where, stmt, MOVEL_DEFAULTS)
+        self._tcp_known(where)
         if not isinstance(m.target, PoseLiteral):
             raise where.fault("not checkable: movel to a joint vector (send a pose)")
         T0, T1 = fk(self.q, T_flange_tool=self.tcp), m.target.matrix()
@@ -530,6 +550,7 @@ class _Program:
 
     def movej(self, where: _Where, stmt: Statement) -> None:
         m = _motion_args(where, stmt, MOVEJ_DEFAULTS)
+        self._tcp_known(where)
         if isinstance(m.target, PoseLiteral):
             q1 = self._solve(where, m.target.matrix())
         else:
@@ -547,7 +568,42 @@ class _Program:
     def set_tcp(self, where: _Where, stmt: Statement) -> None:
         if len(stmt.args) != 1 or stmt.kwargs or not isinstance(stmt.args[0], PoseLiteral):
             raise where.fault("not checkable: set_tcp takes one pose p[...]")
-        self.tcp = stmt.args[0].matrix()
+        tcp = stmt.args[0].matrix()
+        if self.expected_tcp is not None:
+            dp = float(np.max(np.abs(tcp[:3, 3] - self.expected_tcp[:3, 3])))
+            dr = float(np.max(np.abs(tcp[:3, :3] - self.expected_tcp[:3, :3])))
+            if max(dp, dr) > TCP_TOLERANCE:
+                x = self.expected_tcp[:3, 3]
+                rv = Rotation.from_matrix(self.expected_tcp[:3, :3]).as_rotvec()
+                raise where.fault(
+                    f"set_tcp differs from the configured TCP p[{x[0]:.6f}, {x[1]:.6f}, "
+                    f"{x[2]:.6f}, {rv[0]:.6f}, {rv[1]:.6f}, {rv[2]:.6f}] (tool.tcp_xyz_m, "
+                    f"tool.tcp_rpy_deg) by {1000 * dp:.3f} mm, rotation entries {dr:.2e}")
+        self.tcp = tcp
+        self.tcp_set = True
+
+    def payload(self, where: _Where, stmt: Statement) -> None:
+        if self.payloads is None:
+            raise where.fault(f"not checkable: {stmt.fn} (no payload is configured: "
+                              f"tool.mass_kg)")
+        args = stmt.args
+        try:
+            if len(args) != 2 or stmt.kwargs or not isinstance(args[1], list) \
+                    or len(args[1]) != 3:
+                raise ValueError
+            mass = finite_number(args[0])
+            cog = np.array([finite_number(v) for v in args[1]])
+        except (TypeError, ValueError):
+            raise where.fault(f"not checkable: {stmt.fn} takes a mass and [cx, cy, cz]") \
+                from None
+        for fn, m, c in self.payloads:
+            if fn == stmt.fn and abs(mass - m) <= PAYLOAD_TOLERANCE \
+                    and float(np.max(np.abs(cog - np.asarray(c)))) <= PAYLOAD_TOLERANCE:
+                return
+        allowed = "; ".join(f"{fn}({m:.6f}, [{c[0]:.6f}, {c[1]:.6f}, {c[2]:.6f}])"
+                            for fn, m, c in self.payloads)
+        raise where.fault(f"payload {mass:.6f} kg at {np.round(cog, 6).tolist()} m is none "
+                          f"of the computed ones (tool and held objects): {allowed}")
 
     def sleep(self, where: _Where, stmt: Statement) -> None:
         try:
@@ -575,6 +631,8 @@ _HANDLERS = {
     "movel": _Program.movel,
     "movej": _Program.movej,
     "set_tcp": _Program.set_tcp,
+    "set_payload": _Program.payload,
+    "set_target_payload": _Program.payload,
     "sleep": _Program.sleep,
     "set_tool_digital_out": _Program.digital_out,
     "set_standard_digital_out": _Program.digital_out,
@@ -583,7 +641,8 @@ _HANDLERS = {
 
 
 def check_program(text: str, envelope: SafetyEnvelope, q_start: np.ndarray,
-                  table_z: float) -> float:
+                  table_z: float, tcp: np.ndarray | None = None,
+                  payloads=None) -> float:
     """Check the program ``text`` against ``envelope`` (module docstring).
 
     Args:
@@ -591,6 +650,12 @@ def check_program(text: str, envelope: SafetyEnvelope, q_start: np.ndarray,
         envelope: the limits.
         q_start: ``(6,)`` the joints (rad) the program starts from (the reported ones).
         table_z: the table's height (m, base frame; the robot-time model's).
+        tcp: ``(4, 4)`` the configured TCP in the flange frame (m): every ``set_tcp``
+            must set it, before the first motion; ``None``: any ``set_tcp`` is followed.
+        payloads: the payload statements allowed, ``(name, mass kg, (cx, cy, cz) m)``
+            each (``set_payload`` or ``set_target_payload``; the tool alone and the tool
+            with each held object of known mass); ``None``: payload statements are
+            refused.
 
     Returns:
         The program's nominal duration (s): its motions' durations (``t``, or the
@@ -602,7 +667,7 @@ def check_program(text: str, envelope: SafetyEnvelope, q_start: np.ndarray,
             statement.
     """
     name, statements = parse_program(text)
-    program = _Program(name, envelope, q_start, table_z)
+    program = _Program(name, envelope, q_start, table_z, tcp, payloads)
     for stmt in statements:
         program.run(stmt)
     return program.seconds

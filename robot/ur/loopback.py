@@ -21,8 +21,9 @@ and the program does not start (what a real controller does with an undefined na
 
 Interpreted statements: ``movel(pose, a=, v=, t=)`` (straight in joint space here, not in
 tool space: the loopback checks reachability, not the path), ``movej(q or pose, a=, v=,
-t=)``, ``set_tcp(pose)``, ``set_tool_digital_out(n, b)``, ``set_standard_digital_out(n,
-b)``, ``sleep(s)``, ``textmsg(s)``, ``protective_stop()``; ``#`` comments. Motions and
+t=)``, ``set_tcp(pose)``, ``set_payload(m, cog)`` / ``set_target_payload(m, cog)``
+(recorded, no effect on the motion), ``set_tool_digital_out(n, b)``,
+``set_standard_digital_out(n, b)``, ``sleep(s)``, ``textmsg(s)``, ``protective_stop()``; ``#`` comments. Motions and
 sleeps take ``time_scale`` wall seconds per controller second (0: instantly), and the
 controller clock (:attr:`LoopbackController.clock_s`) advances by their full duration.
 
@@ -137,6 +138,8 @@ class ControllerState:
 
     q: np.ndarray = field(default_factory=lambda: DEFAULT_Q.copy())
     T_flange_tcp: np.ndarray = field(default_factory=lambda: np.eye(4))
+    #: the last ``set_payload`` / ``set_target_payload``: ``(kg, (cx, cy, cz) m)``
+    payload: tuple | None = None
     tool_outputs: int = 0
     standard_outputs: int = 0
     power_on: bool = True
@@ -693,6 +696,13 @@ class LoopbackController:
         with self._lock:
             self.state.T_flange_tcp = _pose_matrix(pose)
 
+    def _set_payload(self, mass, cog=(0.0, 0.0, 0.0), *rest, **kwargs):
+        """``set_payload`` / ``set_target_payload``: the mass (kg) and centre of gravity
+        (m, flange frame) are recorded (:attr:`ControllerState.payload`); the loopback
+        arm moves the same with any payload."""
+        with self._lock:
+            self.state.payload = (float(mass), tuple(float(v) for v in cog))
+
     def _set_tool_out(self, n, value):
         with self._lock:
             bit = 1 << int(n)
@@ -730,6 +740,8 @@ _HANDLERS = {
     "movel": LoopbackController._movel,
     "movej": LoopbackController._movej,
     "set_tcp": LoopbackController._set_tcp,
+    "set_payload": LoopbackController._set_payload,
+    "set_target_payload": LoopbackController._set_payload,
     "set_tool_digital_out": LoopbackController._set_tool_out,
     "set_standard_digital_out": LoopbackController._set_standard_out,
     "sleep": LoopbackController._sleep,

@@ -184,10 +184,11 @@ class LoopbackUR5e(UR5eRobot):
     def __init__(self, case: Case, controller: LoopbackController, world: LoopbackWorld,
                  time_model: RobotTimeModel | None = None, envelope: SafetyEnvelope | None = None,
                  camera: WorldCamera | None = None, ur5e: UR5eSettings | None = None,
-                 power_on: bool = False, confirm=None):
+                 power_on: bool = False, confirm=None, tool=None):
         """``ur5e``: the configuration's settings whose ``speed_fraction`` and
         ``power_on_timeout_s`` apply (address, ports and outputs are the loopback's);
-        ``power_on`` and ``confirm`` as :class:`UR5eRobot` takes them."""
+        ``power_on``, ``confirm`` and ``tool`` (the configured
+        :class:`~planning.arm.tool.Tool`) as :class:`UR5eRobot` takes them."""
         base = ur5e if ur5e is not None else UR5eSettings()
         settings = UR5eSettings(host="127.0.0.1", primary_port=controller.ports["primary"],
                                 dashboard_port=controller.ports["dashboard"],
@@ -197,7 +198,7 @@ class LoopbackUR5e(UR5eRobot):
         super().__init__(case, settings=settings,
                          camera=camera if camera is not None else WorldCamera(world),
                          time_model=time_model, envelope=envelope, power_on=power_on,
-                         confirm=confirm)
+                         confirm=confirm, tool=tool)
         self.controller, self.world = controller, world
         self._armed: tuple[str, np.random.Generator] | None = None
         self._program_fault: tuple[str, int] | None = None
@@ -256,7 +257,7 @@ class LoopbackUR5e(UR5eRobot):
 def create(case: Case, *, gui: bool = False, seed: int = 0,
            time_model: RobotTimeModel | None = None, config=None, start=None,
            world: Case | None = None, camera_noise=None, power_on: bool = False,
-           confirm=None) -> LoopbackUR5e:
+           confirm=None, tool=None) -> LoopbackUR5e:
     """The ``--robot ur5e-loopback`` backend: everything of ``--robot ur5e`` but the cell,
     which is the loopback controller and a kinematic world on this machine.
 
@@ -267,7 +268,8 @@ def create(case: Case, *, gui: bool = False, seed: int = 0,
     ``None``: ideal), seeded by ``seed``. The controller behaves as the configuration's
     ``loopback`` section says (:class:`~robot.ur.loopback.LoopbackSettings`: Remote or
     Local mode, the robot mode it starts in, power-on, brake-release and unlock delays);
-    ``power_on`` and ``confirm`` as :class:`~robot.ur.backend.UR5eRobot` takes them."""
+    ``power_on``, ``confirm`` and ``tool`` (the configuration's ``tool`` section, passed
+    by the application) as :class:`~robot.ur.backend.UR5eRobot` takes them."""
     if gui:
         raise BadInputError("the loopback cell has no window", source="--gui")
     model = time_model if time_model is not None else RobotTimeModel()
@@ -281,6 +283,6 @@ def create(case: Case, *, gui: bool = False, seed: int = 0,
                          envelope=getattr(config, "safety", None),
                          camera=WorldCamera(world, noise=camera_noise, seed=seed),
                          ur5e=getattr(config, "ur5e", None), power_on=power_on,
-                         confirm=confirm)
+                         confirm=confirm, tool=tool)
     robot.observe_height = observe_height_of(config)
     return robot

@@ -11,8 +11,15 @@ model, so the real motion follows the planned timing (the controller's speed sli
 still scales it). Suction is a tool digital output;
 ``suction_on`` / ``release`` set it and hold still for the phase's seconds.
 
+Every program starts with ``set_tcp`` (the configured tool's TCP,
+:class:`planning.arm.tool.Tool`) and, when the tool's mass is configured, the payload
+(:func:`payload_statement`: ``set_target_payload`` on PolyScope 5.10 and later,
+``set_payload`` before); an action's program sets the tool plus the object after the
+seal when the object's mass is known, and the tool alone again after the release.
+
 Units: URScript poses ``p[x, y, z, rx, ry, rz]`` in metres and a rotation vector (rad),
-base frame; the TCP is the suction-cup tip (``set_tcp`` from the flange).
+base frame; the TCP is the suction-cup tip (``set_tcp`` from the flange); masses in kg,
+centres of gravity in the flange frame (m).
 """
 from __future__ import annotations
 
@@ -25,6 +32,7 @@ from scipy.spatial.transform import Rotation
 from planning.arm.kinematics import fk, ik, tool_down_pose, tool_yaw
 from planning.arm.kinematics_batch import follow_path
 from planning.arm.phases import ATTACH, MOVE, RELEASE, PhasePlan
+from planning.arm.tool import Payload
 from planning.arm.tool_motion import ToolWaypoint
 from robot.errors import NoIKSolutionError
 
@@ -34,6 +42,26 @@ PROGRAM_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,30}")
 #: Decimals written for poses (m, rad) and durations (s).
 POSE_DECIMALS = 6
 TIME_DECIMALS = 4
+#: PolyScope from which the payload is set with ``set_target_payload`` (``set_payload``
+#: is deprecated there).
+TARGET_PAYLOAD_SINCE = (5, 10)
+
+
+def payload_function(version: tuple[int, ...] | None) -> str:
+    """``set_target_payload`` for PolyScope ``version`` 5.10 and later, ``set_payload``
+    before (and when the version is unknown: every PolyScope 5 accepts it)."""
+    if version is not None and tuple(version[:2]) >= TARGET_PAYLOAD_SINCE:
+        return "set_target_payload"
+    return "set_payload"
+
+
+def payload_statement(payload: Payload, version: tuple[int, ...] | None) -> str:
+    """``set_target_payload(m, [cx, cy, cz])`` or ``set_payload(...)``
+    (:func:`payload_function`): mass in kg, centre of gravity in the flange frame (m),
+    ``POSE_DECIMALS`` decimals."""
+    c = payload.cog_m
+    return (f"{payload_function(version)}({payload.mass_kg:.{POSE_DECIMALS}f}, "
+            f"[{c[0]:.{POSE_DECIMALS}f}, {c[1]:.{POSE_DECIMALS}f}, {c[2]:.{POSE_DECIMALS}f}])")
 
 
 @dataclass(frozen=True)
@@ -112,7 +140,8 @@ def _joints_after(seg, previous: ToolWaypoint | None, q: np.ndarray,
 
 def action_program(name: str, phases: list[PhasePlan], T_flange_tcp: np.ndarray,
                    suction: SuctionIO = SuctionIO(), q_start: np.ndarray | None = None,
-                   start_yaw: float | None = None) -> str:
+                   start_yaw: float | None = None,
+                   payloads: tuple[str, str] | None = None) -> str:
     """The URScript program that executes ``phases`` (one action's timed phase plan).
 
     Args:
@@ -128,6 +157,9 @@ def action_program(name: str, phases: list[PhasePlan], T_flange_tcp: np.ndarray,
             (the home yaw :func:`planning.arm.phases.plan_action` planned from); the
             transits' last wrist joint then turns by exactly the planned yaw change.
             ``None``: the yaw of the plan's last waypoint (its return home).
+        payloads: the payload statements (:func:`payload_statement`) of the tool alone,
+            sent after ``set_tcp`` and after the release, and of the tool with the
+            object, sent after the seal; ``None``: no payload is set.
 
     Raises:
         ValueError: a name the controller would refuse, or joint segments without
@@ -137,6 +169,8 @@ def action_program(name: str, phases: list[PhasePlan], T_flange_tcp: np.ndarray,
     if not PROGRAM_NAME.fullmatch(name):
         raise ValueError(f"program name {name!r} must match {PROGRAM_NAME.pattern}")
     lines = [f"def {name}():", f"  set_tcp({urscript_pose(T_flange_tcp)})"]
+    if payloads is not None:
+        lines.append(f"  {payloads[0]}")
     q = None if q_start is None else np.asarray(q_start, dtype=float).reshape(6)
     previous: ToolWaypoint | None = None
     if q is not None:
@@ -162,6 +196,8 @@ def action_program(name: str, phases: list[PhasePlan], T_flange_tcp: np.ndarray,
         elif phase.kind in (ATTACH, RELEASE):
             lines.append(f"  {suction.command(phase.kind == ATTACH)}")
             lines.append(f"  sleep({phase.seconds:.{TIME_DECIMALS}f})")
+            if payloads is not None:
+                lines.append(f"  {payloads[1] if phase.kind == ATTACH else payloads[0]}")
         else:
             raise ValueError(f"unknown phase kind {phase.kind!r} in phase {phase.name!r}")
     lines.append("end")
