@@ -14,7 +14,8 @@ import dataclasses
 import numpy as np
 
 from calibration.procedure import load_mount
-from planning.arm.mounts import T_flange_camera, T_flange_tool
+from planning.arm.mounts import T_flange_camera
+from planning.arm.tool import DEFAULT_TOOL, Tool
 from planning.case import Case
 from planning.errors import BadInputError
 from robot.cell_poses import observe_height_of, observe_pose
@@ -55,10 +56,15 @@ def camera_mount(robot: str, config) -> np.ndarray:
     return T_flange_camera()
 
 
+def tool_of(config) -> Tool:
+    """The configured suction tool (``tool`` section; the nominal one without)."""
+    return getattr(config, "tool", None) or DEFAULT_TOOL
+
+
 def checked_case(case: Case, robot: str, config, source: str | None = None) -> Case:
     """``case`` with ``Workspace.reach`` set, or :class:`BadInputError` (exit 2) when a
     start or goal pose, home or the observe pose is out of the arm's reach."""
-    T_tool = T_flange_tool()
+    T_tool = tool_of(config).T_flange_tcp()
     case = primitives_by_mass(case, config, source)
     observe = observe_pose(case.workspace, config.robot_time, T_tool, camera_mount(robot, config),
                            observe_height_of(config))

@@ -41,6 +41,15 @@ camera:                # robot.realsense.CameraSettings: the real cell's RealSen
   warmup_frames: 30    # framesets dropped after start (auto exposure settles)
   settle_frames: 3     # framesets dropped before each capture
   distortion: refuse   # refuse or ignore a non-zero distortion model (frames are pinhole)
+tool:                  # planning.arm.tool.Tool: the suction tool on the flange (DH frame 6)
+  tcp_xyz_m: [0.0, 0.0, 0.10]   # m, the cup tip (TCP) in the flange frame (z > 0)
+  tcp_rpy_deg: [0, 0, 0]        # degrees, the TCP frame's roll, pitch, yaw in the flange frame
+  mass_kg: 0.0         # kg, the tool; 0: no payload is sent (the installation's stays)
+  cog_m: [0.0, 0.0, 0.05]       # m, its centre of gravity in the flange frame
+suction:               # robot.suction_model.SuctionModel: the cup's seal and hold
+  cup_diameter_m: 0.016   # m (with seal_margin_m: the suction clearances' defaults)
+  seal_margin_m: 0.001
+  vacuum_kpa: 60.0
 safety:                # robot.ur.envelope.SafetyEnvelope: every program is checked first
   box: [-0.95, 0.95, -0.95, 0.95, -0.05, 1.0]   # m, cup tip: x_min x_max y_min y_max z_min z_max
                        # (without box: z_min is 0.05 m below robot_time.table_z)
@@ -70,6 +79,7 @@ import yaml
 
 from app.run.recovery import RecoveryPolicy
 from perception.config import CaseBuildingConfig, PerceptionConfig
+from planning.arm.tool import Tool
 from planning.case import PAPER_WORKSPACE
 from planning.cell_layout import OBSERVE_CAMERA_HEIGHT
 from planning.cost import RobotTimeModel
@@ -134,6 +144,7 @@ class AppConfig:
     recovery: RecoveryPolicy = field(default_factory=RecoveryPolicy)
     sim_camera: DepthCameraNoise = field(default_factory=DepthCameraNoise)
     suction: SuctionModel = field(default_factory=SuctionModel)
+    tool: Tool = field(default_factory=Tool)
     loopback: LoopbackSettings = field(default_factory=LoopbackSettings)
     camera: CameraSettings = field(default_factory=CameraSettings)
 
@@ -348,4 +359,5 @@ def _read_config(path: str | Path | None) -> tuple[AppConfig, frozenset[str]]:
                      sim_camera=_section(config.sim_camera, raw.get("sim_camera"), source,
                                          "sim_camera"),
                      suction=_section(config.suction, raw.get("suction"), source,
-                                      "suction")), given
+                                      "suction"),
+                     tool=_section(config.tool, raw.get("tool"), source, "tool")), given

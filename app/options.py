@@ -25,7 +25,9 @@ def camera_options(args: argparse.Namespace, config: AppConfig) -> dict:
     ``ur5e-loopback``): the configuration's ``sim_camera``, its model replaced by
     ``--camera``; ``{"camera_mount": T}`` for the real cell, whose camera is real
     (``--camera`` there is a BadInputError) and mounted as ``ur5e.calibration`` says
-    (:func:`app.cell_check.camera_mount`); on the UR5e cells also the bring-up options
+    (:func:`app.cell_check.camera_mount`); on every cell ``{"tool": config.tool}`` (the
+    configured TCP and payload, :class:`planning.arm.tool.Tool`: the backends read no
+    configuration of their own); on the UR5e cells also the bring-up options
     (:func:`motion_options`)."""
     chosen = getattr(args, "camera", None)
     robot = getattr(args, "robot", "sim")
@@ -34,11 +36,11 @@ def camera_options(args: argparse.Namespace, config: AppConfig) -> dict:
         if chosen is not None:
             raise BadInputError("the real cell's camera is real: --camera is for simulated "
                                 "cells", field="--camera")
-        return {"camera_mount": camera_mount("ur5e", config), **motion}
+        return {"camera_mount": camera_mount("ur5e", config), "tool": config.tool, **motion}
     noise = config.sim_camera
     if chosen is not None and chosen != noise.model:
         noise = dataclasses.replace(noise, model=chosen)
-    return {"camera_noise": noise, **motion}
+    return {"camera_noise": noise, "tool": config.tool, **motion}
 
 
 class FirstMotionPrompt:

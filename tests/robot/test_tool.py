@@ -1,0 +1,266 @@
+"""The suction tool as configured (``tool:``): its TCP and payload in every program sent
+and in the envelope's check, the suction clearances derived from the cup, the simulator's
+cup link."""
+from __future__ import annotations
+
+import json
+import re
+
+import numpy as np
+import pytest
+import yaml
+
+from app.config import load_config
+from planning.actions import Action
+from planning.arm.kinematics import fk
+from planning.arm.mounts import T_flange_tool
+from planning.arm.phases import plan_action
+from planning.arm.tool import (DEFAULT_TOOL, GENERATOR_SPARE_M, PERCEPTION_SPARE_M, Tool,
+                               suction_clearance)
+from planning.case_io import resolve_case
+from planning.cost import RobotTimeModel
+from planning.errors import BadInputError
+from robot.errors import EnvelopeViolation
+from robot.suction_model import SuctionModel
+from robot.ur.envelope import SafetyEnvelope, check_program
+from robot.ur.script import action_program, payload_statement, urscript_pose
+
+_TCP_LINE = re.compile(r"^\s*set_tcp\((p\[[^\]]*\])\)\s*$", re.M)
+_PAYLOAD_LINE = re.compile(r"^\s*(set_payload|set_target_payload)\(.*\)\s*$", re.M)
+
+
+# ----------------------------------------------------------------- the tool and its payload
+def test_default_tool_is_todays_nominal_tcp_with_no_payload():
+    np.testing.assert_array_equal(DEFAULT_TOOL.T_flange_tcp(), T_flange_tool())
+    assert not DEFAULT_TOOL.sends_payload
+    assert load_config(None).tool == DEFAULT_TOOL
+
+
+def test_payload_of_the_tool_and_of_the_tool_with_a_held_object():
+    tool = Tool(tcp_xyz_m=(0.0, 0.01, 0.12), mass_kg=0.8, cog_m=(0.0, 0.0, 0.04))
+    alone = tool.payload()
+    assert alone.mass_kg == 0.8 and alone.cog_m == (0.0, 0.0, 0.04)
+    assert tool.payload(0.0) == alone  # a held object of unknown mass: the tool alone
+    held = tool.payload(0.2)
+    assert held.mass_kg == pytest.approx(1.0)
+    # the object's mass at the cup tip, weighted with the tool's
+    np.testing.assert_allclose(held.cog_m, [0.0, 0.2 * 0.01, 0.8 * 0.04 + 0.2 * 0.12],
+                               atol=1e-12)
+
+
+def test_tcp_pose_from_roll_pitch_yaw():
+    tool = Tool(tcp_xyz_m=(0.01, 0.0, 0.15), tcp_rpy_deg=(0.0, 0.0, 90.0))
+    T = tool.T_flange_tcp()
+    np.testing.assert_allclose(T[:3, 3], [0.01, 0.0, 0.15])
+    np.testing.assert_allclose(T[:3, 0], [0.0, 1.0, 0.0], atol=1e-12)  # x turned onto y
+    np.testing.assert_allclose(T[:3, 2], [0.0, 0.0, 1.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("section, field", [
+    ({"tcp_xyz_m": [0.0, 0.0, -0.1]}, "tool.tcp_xyz_m"),
+    ({"tcp_xyz_m": [0.0, 0.0, 0.9]}, "tool.tcp_xyz_m"),
+    ({"tcp_xyz_m": [0.0, 0.1]}, "tool.tcp_xyz_m"),
+    ({"tcp_rpy_deg": [0.0, "x", 0.0]}, "tool.tcp_rpy_deg"),
+    ({"mass_kg": 7.5}, "tool.mass_kg"),
+    ({"mass_kg": -1.0}, "tool.mass_kg"),
+    ({"cog_m": [0.0, 0.0, 2.0]}, "tool.cog_m"),
+    ({"tcp": [0, 0, 0.1]}, "tool.tcp"),
+])
+def test_bad_tool_values_name_the_file_and_field(tmp_path, section, field):
+    path = tmp_path / "cell.yaml"
+    path.write_text(yaml.safe_dump({"tool": section}))
+    with pytest.raises(BadInputError) as info:
+        load_config(str(path))
+    assert info.value.field == field and str(path) in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+def test_payload_statement_follows_the_polyscope_version():
+    p = Tool(mass_kg=0.5, cog_m=(0.0, 0.0, 0.03)).payload()
+    assert payload_statement(p, (5, 12, 6)) == \
+        "set_target_payload(0.500000, [0.000000, 0.000000, 0.030000])"
+    assert payload_statement(p, (5, 10, 0)).startswith("set_target_payload(")
+    assert payload_statement(p, (5, 9, 4)).startswith("set_payload(")
+    assert payload_statement(p, None).startswith("set_payload(")
+
+
+# ----------------------------------------------------------------- programs and envelope
+def _action_text(tool: Tool, payloads=None) -> str:
+    case = resolve_case("demo")
+    model = RobotTimeModel()
+    obj = next(i for i, o in enumerate(case.objects) if o.can_pick)
+    phases = plan_action(Action.pick_place(obj, case.start[obj], case.goal[obj]), case, model)
+    return action_program("remp_action_0", phases, tool.T_flange_tcp(),
+                          q_start=model.home_joints_for(case.workspace), payloads=payloads)
+
+
+def test_action_program_sets_the_configured_tcp_and_payloads():
+    tool = Tool(tcp_xyz_m=(0.0, 0.0, 0.12), mass_kg=0.8, cog_m=(0.0, 0.0, 0.04))
+    alone, held = (payload_statement(tool.payload(m), (5, 12, 6)) for m in (None, 0.3))
+    text = _action_text(tool, (alone, held))
+    lines = [line.strip() for line in text.splitlines()]
+    assert lines[1] == f"set_tcp({urscript_pose(tool.T_flange_tcp())})"
+    assert "0.120000" in lines[1]
+    assert lines[2] == alone
+    on = next(k for k, line in enumerate(lines) if line.startswith("set_tool_digital_out(0, True"))
+    off = next(k for k, line in enumerate(lines) if line.startswith("set_tool_digital_out(0, False"))
+    assert lines[on + 1].startswith("sleep(") and lines[on + 2] == held
+    assert lines[off + 1].startswith("sleep(") and lines[off + 2] == alone
+    # without payloads (no tool mass configured): no payload statement at all
+    plain = _action_text(tool)
+    assert not _PAYLOAD_LINE.search(plain)
+
+
+def _move_program(tcp: np.ndarray, extra: str = "") -> str:
+    case = resolve_case("demo")
+    model = RobotTimeModel()
+    q = model.home_joints_for(case.workspace)
+    T = fk(q) @ tcp
+    T[2, 3] += 0.02
+    return (f"def p():\n  set_tcp({urscript_pose(tcp)})\n{extra}"
+            f"  movel({urscript_pose(T)}, t=1.0)\nend\n"), q
+
+
+def test_envelope_refuses_a_set_tcp_other_than_the_configured_one():
+    configured = Tool(tcp_xyz_m=(0.0, 0.0, 0.12)).T_flange_tcp()
+    text, q = _move_program(configured)
+    assert check_program(text, SafetyEnvelope(), q, 0.0, tcp=configured) > 0
+    other, _ = _move_program(T_flange_tool())  # today's 0.10 m TCP
+    with pytest.raises(EnvelopeViolation, match="differs from the configured TCP"):
+        check_program(other, SafetyEnvelope(), q, 0.0, tcp=configured)
+    # no set_tcp before the motion: the controller's TCP is unknown
+    bare = "\n".join(line for line in text.splitlines() if "set_tcp" not in line) + "\n"
+    with pytest.raises(EnvelopeViolation, match="before set_tcp"):
+        check_program(bare, SafetyEnvelope(), q, 0.0, tcp=configured)
+
+
+def test_envelope_allows_exactly_the_computed_payloads():
+    tool = Tool(mass_kg=0.8, cog_m=(0.0, 0.0, 0.04))
+    p = tool.payload()
+    allowed = (("set_target_payload", p.mass_kg, p.cog_m),)
+    good = f"  {payload_statement(p, (5, 12, 6))}\n"
+    text, q = _move_program(tool.T_flange_tcp(), good)
+    assert check_program(text, SafetyEnvelope(), q, 0.0, tcp=tool.T_flange_tcp(),
+                         payloads=allowed) > 0
+    for wrong in (payload_statement(Tool(mass_kg=0.9, cog_m=(0, 0, 0.04)).payload(), (5, 12)),
+                  payload_statement(p, (5, 9)),  # the other statement
+                  "set_target_payload(0.8, [0.0, 0.0, 0.05])"):
+        text, q = _move_program(tool.T_flange_tcp(), f"  {wrong}\n")
+        with pytest.raises(EnvelopeViolation):
+            check_program(text, SafetyEnvelope(), q, 0.0, tcp=tool.T_flange_tcp(),
+                          payloads=allowed)
+    # no payload configured: every payload statement is refused, as before
+    text, q = _move_program(tool.T_flange_tcp(), good)
+    with pytest.raises(EnvelopeViolation, match="no payload is configured"):
+        check_program(text, SafetyEnvelope(), q, 0.0)
+
+
+def test_backend_allows_the_tool_and_the_tool_with_each_known_mass():
+    import dataclasses
+
+    from robot.ur.backend import UR5eRobot
+    from robot.ur.settings import UR5eSettings
+
+    case = resolve_case("demo")
+    objects = list(case.objects)
+    objects[0] = dataclasses.replace(objects[0], mass=0.25)
+    case = dataclasses.replace(case, objects=tuple(objects))
+    tool = Tool(mass_kg=0.8, cog_m=(0.0, 0.0, 0.04))
+    robot = UR5eRobot(case, settings=UR5eSettings(host="127.0.0.1"), tool=tool)
+    np.testing.assert_array_equal(robot.T_flange_tcp, tool.T_flange_tcp())
+    robot.polyscope_version = (5, 12, 6)
+    allowed = robot.allowed_payloads()
+    assert [a[0] for a in allowed] == ["set_target_payload"] * 2
+    assert allowed[0][1] == 0.8 and allowed[1][1] == pytest.approx(1.05)
+    robot.polyscope_version = (5, 9, 1)
+    assert robot.allowed_payloads()[0][0] == "set_payload"
+    assert UR5eRobot(case, settings=UR5eSettings(host="127.0.0.1")).allowed_payloads() is None
+
+
+# ----------------------------------------------------------------- done when
+def _run_recording(tmp_path, monkeypatch, config: dict | None, name: str):
+    """``remp-app run --robot ur5e-loopback`` (with ``config``): every script the
+    loopback controller received over its socket, and every TCP the envelope checked."""
+    from app.cli import main
+    from robot.ur import backend as backend_module
+    from robot.ur import envelope
+    from robot.ur.loopback import LoopbackController
+
+    monkeypatch.undo()  # the originals, not an earlier run's recorders
+    received, checked = [], []
+    receive = LoopbackController._receive_script
+
+    def recording_receive(self, text):
+        received.append(text)
+        return receive(self, text)
+
+    check = envelope.check_program
+
+    def recording_check(text, envelope, q, table_z, tcp=None, payloads=None):
+        checked.append((tcp, payloads))
+        return check(text, envelope, q, table_z, tcp=tcp, payloads=payloads)
+
+    monkeypatch.setattr(LoopbackController, "_receive_script", recording_receive)
+    monkeypatch.setattr(backend_module, "check_program", recording_check)
+    args = ["run", "--robot", "ur5e-loopback", "--out", str(tmp_path / name), "--no-images",
+            "--yes"]
+    if config is not None:
+        path = tmp_path / f"{name}.yaml"
+        path.write_text(yaml.safe_dump(config))
+        args += ["--config", str(path)]
+    code = main(args)
+    summary = json.loads((tmp_path / name / "summary.json").read_text())
+    programs = [t for t in received if t.lstrip().startswith("def ")]
+    return code, summary, programs, checked
+
+
+def test_the_configured_tcp_is_in_every_program_sent_and_in_the_envelope(tmp_path, monkeypatch):
+    """Done when: change the TCP in the configuration, and both the programs sent over the
+    loopback sockets (127.0.0.1) and the TCP the envelope checks change with it."""
+    _, _, default_programs, default_checked = _run_recording(tmp_path, monkeypatch, None,
+                                                             "default")
+    tool = {"tcp_xyz_m": [0.0, 0.0, 0.125], "mass_kg": 0.8, "cog_m": [0.0, 0.0, 0.04]}
+    _, summary, programs, checked = _run_recording(tmp_path, monkeypatch, {"tool": tool},
+                                                   "longer")
+    assert summary["actions"] >= 1 and programs and default_programs
+    default_tcp = urscript_pose(T_flange_tool())
+    configured_tcp = urscript_pose(Tool(tcp_xyz_m=(0.0, 0.0, 0.125)).T_flange_tcp())
+    assert default_tcp != configured_tcp
+    for text in default_programs:
+        assert _TCP_LINE.findall(text) == [default_tcp]
+        assert not _PAYLOAD_LINE.search(text)
+    for text in programs:
+        assert _TCP_LINE.findall(text) == [configured_tcp]
+        # PolyScope 5.12 (the loopback's): set_target_payload, the tool's 0.8 kg first
+        first = text.splitlines()[2].strip()
+        assert first == "set_target_payload(0.800000, [0.000000, 0.000000, 0.040000])"
+    assert any("set_tool_digital_out" in t for t in programs)  # an action was sent
+    np.testing.assert_array_equal(default_checked[0][0], T_flange_tool())
+    assert all(np.array_equal(tcp, T_flange_tool()) and payloads is None
+               for tcp, payloads in default_checked)
+    expected = Tool(tcp_xyz_m=(0.0, 0.0, 0.125)).T_flange_tcp()
+    assert len(checked) == len(programs)
+    for tcp, payloads in checked:
+        np.testing.assert_allclose(tcp, expected, atol=1e-12)
+        assert payloads[0] == ("set_target_payload", 0.8, (0.0, 0.0, 0.04))
+
+
+# ----------------------------------------------------------------- clearances, sim
+def test_suction_clearances_are_derived_from_the_cup():
+    from perception.shape_model import MIN_CENTROID_CLEARANCE
+    from planning.generator.shapes import SUCTION_CLEARANCE
+
+    default = SuctionModel()
+    assert default.clearance() == suction_clearance() == pytest.approx(0.009)
+    assert MIN_CENTROID_CLEARANCE == default.clearance(PERCEPTION_SPARE_M) == 0.013
+    assert SUCTION_CLEARANCE == default.clearance(GENERATOR_SPARE_M) == 0.011
+    wide = SuctionModel(cup_diameter_m=0.03, seal_margin_m=0.002)
+    assert wide.clearance(PERCEPTION_SPARE_M) == pytest.approx(0.015 + 0.002 + 0.004)
+
+
+def test_sim_cup_link_reaches_the_configured_tcp():
+    from robot.sim.ur5e_urdf import tool_links
+
+    text = tool_links(0.008, Tool(tcp_xyz_m=(0.0, 0.0, 0.13)))
+    assert 'length="0.13"' in text and 'xyz="0.000000 0.000000 0.130000"' in text
+    assert 'length="0.1"' in tool_links(0.008)
