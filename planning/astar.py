@@ -55,6 +55,14 @@ which grow the pool (4, 5, then 8 buffer poses per object by default). With ``wo
 (a portfolio: the guided schedule of the params and ``PORTFOLIO_SCHEDULE``
 unguided) and the better plan wins; a proven-optimal plan stops the other.
 
+Node budget. With ``budget_nodes`` (``--budget-nodes N``) the budget is counted in node
+units instead of seconds and nothing the search decides depends on the clock: every
+deadline and share above is on the node count (:meth:`AStarSearch.now`), OMPL checks end
+on their check count, the shortening runs to completion, and the portfolio runs both
+members to their own node budget and keeps the better plan (the first member's on a tie)
+instead of letting the first proven plan stop the other. Same case, params and seed: the
+same plan on any machine (``AStarParams.budget_nodes``).
+
 Shortening. The last ``SHORTEN_SHARE`` of the budget goes to
 :func:`planning.plan_shortening.shorten` (merge or drop repeated moves of one
 object); a shorter plan is kept only if it validates in exact geometry, and the
@@ -99,6 +107,13 @@ STATE_KEY_STEP = 0.002
 #: machine's load; and the wall-clock cap (s) that backs it.
 OMPL_MAX_CHECKS = 30000
 OMPL_TIMEOUT_S = 3.0
+#: The wall-clock cap (s) of an OMPL check under a node budget (``budget_nodes``): only a
+#: guard against a hang, far above what ``OMPL_MAX_CHECKS`` checks take, so that each check
+#: ends on its check count and the search does not depend on the clock.
+OMPL_TIMEOUT_NODES_S = 120.0
+#: Under a node budget, how often (s) the portfolio looks whether a member died while it
+#: waits for both members' results.
+PORTFOLIO_POLL_S = 1.0
 #: Share of the budget kept for shortening the plan found (merging repeated moves).
 SHORTEN_SHARE = 0.1
 #: Runs of the targeted rollout policy tried for an incumbent, and the largest share of
@@ -125,7 +140,18 @@ class AStarParams:
         seed: seed of the push planner's randomness (OMPL); the search itself is
             deterministic.
         workers: 1 = one schedule in this process; 2 = a portfolio of two schedules.
-        budget_s: total wall-clock budget (s).
+        budget_s: total wall-clock budget (s); unused with ``budget_nodes``.
+        budget_nodes: ``None`` (default): the budget is ``budget_s`` seconds. Else a
+            deterministic budget in node units instead of seconds, and no decision of the
+            search reads the clock: each node popped by a round counts 1, each rollout run of
+            the incumbent phase counts the moves it made (a failed run: its action limit);
+            every share of the time budget becomes the same share of the nodes left (the
+            rollout phase's ``INCUMBENT_SHARE``), the rounds share the one node budget, the
+            shortening runs to completion (no share kept for it: it pops no node), OMPL
+            checks end on ``OMPL_MAX_CHECKS`` (cap ``OMPL_TIMEOUT_NODES_S``), and the
+            two-worker portfolio runs both members to their own budget and keeps the better
+            plan, the first member's on a tie. The same case, params and seed give the same
+            plan on any machine, loaded or not.
         max_actions: plans longer than this are not searched.
         margin: safety margin (m) of buffer placements and pushes.
         weights: heuristic weight of each round.
@@ -152,6 +178,7 @@ class AStarParams:
     seed: int = 0
     workers: int = 1
     budget_s: float = 30.0
+    budget_nodes: int | None = None
     max_actions: int = 20
     margin: float = DEFAULT_MARGIN
     weights: tuple[float, ...] = (3.0, 2.0, 1.5, 1.0, 1.0, 1.0)
@@ -218,10 +245,14 @@ class AStarSearch:
         if params.secondary not in SECONDARY_OBJECTIVES:
             raise BadInputError(f"unknown secondary objective {params.secondary!r} (known: "
                                 f"{', '.join(SECONDARY_OBJECTIVES)})", field="--secondary")
+        if params.budget_nodes is not None and params.budget_nodes <= 0:
+            raise BadInputError(f"must be positive, got {params.budget_nodes}",
+                                field="--budget-nodes")
         self.case = case
         self.params = params
+        ompl_cap = OMPL_TIMEOUT_S if params.budget_nodes is None else OMPL_TIMEOUT_NODES_S
         push = PushMotion(case, margin=params.margin, seed=params.seed + 1,
-                          ompl_timeout_s=OMPL_TIMEOUT_S, ompl_max_checks=OMPL_MAX_CHECKS,
+                          ompl_timeout_s=ompl_cap, ompl_max_checks=OMPL_MAX_CHECKS,
                           grid_resolution=params.grid_resolution, yaw_bins=params.yaw_bins)
         self.checker = MoveChecker(case, margin=params.margin, push_motion=push)
         #: a coarser push C-space, only to filter buffer poses by reachability (cheap)
@@ -240,6 +271,26 @@ class AStarSearch:
         #: the rollout phase, set by :meth:`plan` and run once by :meth:`round`
         self._rollout_hook = None
         self.expanded = 0
+        #: node units spent (``AStarParams.budget_nodes``): nodes popped, rollout moves
+        self.spent = 0
+
+    # -- the budget's clock ----------------------------------------------------
+    @property
+    def by_nodes(self) -> bool:
+        """Whether the budget is in node units (``params.budget_nodes``), not seconds."""
+        return self.params.budget_nodes is not None
+
+    def now(self) -> float:
+        """The budget's clock: node units spent (:attr:`spent`) under a node budget, else
+        ``time.monotonic()`` (s). Deadlines and shares are in its unit."""
+        return float(self.spent) if self.by_nodes else time.monotonic()
+
+    def budget_end(self, t0: float | None = None) -> float:
+        """The deadline of the whole budget on :meth:`now`'s clock: ``budget_nodes`` node
+        units, or ``budget_s`` seconds after ``t0`` (default: now)."""
+        if self.by_nodes:
+            return float(self.params.budget_nodes)
+        return (time.monotonic() if t0 is None else t0) + self.params.budget_s
 
     # -- secondary objective ---------------------------------------------------
     def step_cost(self, action: Action) -> float:
@@ -494,7 +545,7 @@ class AStarSearch:
         open_list = [(weight * h0, h0, 0.0, next(counter), start)]
         best_g = {self.key(start.state): 0}
         while open_list:
-            if time.monotonic() > deadline:
+            if self.now() > deadline:
                 return None, False
             if self._rollout_hook is not None and self.expanded >= INCUMBENT_AFTER_EXPANSIONS:
                 hook, self._rollout_hook = self._rollout_hook, None
@@ -503,6 +554,7 @@ class AStarSearch:
                     return None, False  # weighted rounds are for a first plan: hand over
                 incumbent = min(incumbent, supplied)
             node = heapq.heappop(open_list)[-1]
+            self.spent += 1
             if node.move is not None and node.action is None:
                 obj, pose = node.move
                 node.action = self.checker.make_action(node.parent.state, obj, pose)
@@ -546,13 +598,14 @@ class AStarSearch:
         rng = np.random.default_rng(np.random.SeedSequence([self.params.seed, 11]))
         best = None
         for k in range(INCUMBENT_ROLLOUTS):
-            if time.monotonic() > deadline:
+            if self.now() > deadline:
                 break
             limit = min(incumbent, self.params.max_actions + 1) - 1
             if best is not None:
                 limit = min(limit, len(best) - 1)
             moves = targeted_plan(self.case, self._rollout_checker, self.case.start, rng,
                                   limit, defer=bool(k % 2))
+            self.spent += max(1, limit) if moves is None else len(moves)
             if moves is None:
                 continue
             actions = self.checker.actions_for(self.case.start, moves)
@@ -565,15 +618,20 @@ class AStarSearch:
         return best
 
     def plan(self, weights, pools, deadline: float) -> tuple[list[Action], Certificate]:
-        """Run the rounds until ``deadline`` (``time.monotonic()`` s) less the share kept for
-        shortening the plan found (:mod:`planning.plan_shortening`), then shorten it.
+        """Run the rounds until ``deadline`` (on :meth:`now`'s clock: ``time.monotonic()`` s,
+        or node units under a node budget) less the share kept for shortening the plan
+        found (:mod:`planning.plan_shortening`; none under a node budget, where the
+        shortening runs to completion), then shorten it.
 
         On hard cases (once ``INCUMBENT_AFTER_EXPANSIONS`` expansions are spent without
         a plan at the bound, inside whichever round; easy cases never pay for it) the
         targeted rollout policy gets up to ``INCUMBENT_SHARE`` of the remaining budget
         for a shorter incumbent (:meth:`rollout_incumbent`), which prunes the rest."""
-        final_deadline = deadline
-        deadline -= SHORTEN_SHARE * max(0.0, deadline - time.monotonic())
+        if self.by_nodes:
+            final_deadline = float("inf")  # the shortening pops no node: it runs to the end
+        else:
+            final_deadline = deadline
+            deadline -= SHORTEN_SHARE * max(0.0, deadline - time.monotonic())
         bound = robust_lower_bound(self.case).actions
         moveset_bound = self.heuristic(self.case.start)
         # The rounds stop at the move-set bound: no round of any pool can beat it (nor the
@@ -587,9 +645,9 @@ class AStarSearch:
         def rollout_hook(incumbent: int, round_deadline: float) -> int:
             """Called once by :meth:`round` on a hard case: the rollout phase."""
             nonlocal rollout_plan
-            t0 = time.monotonic()
-            share = INCUMBENT_SHARE * max(0.0, round_deadline - t0)
-            plan = self.rollout_incumbent(t0 + share, incumbent, stop_at)
+            t0, n0 = time.monotonic(), self.now()
+            share = INCUMBENT_SHARE * max(0.0, round_deadline - n0)
+            plan = self.rollout_incumbent(n0 + share, incumbent, stop_at)
             rounds.append({"rollouts": True, "found": None if plan is None else len(plan),
                            "seconds": round(time.monotonic() - t0, 3)})
             if plan is None:
@@ -599,7 +657,7 @@ class AStarSearch:
 
         self._rollout_hook = rollout_hook if self.params.rollout_incumbent else None
         for weight, pool in zip(weights, pools):
-            if time.monotonic() > deadline:
+            if self.now() > deadline:
                 break
             if weight > 1.0 and rollout_plan is not None:
                 continue  # the rollout phase supplied the first plan
@@ -644,11 +702,12 @@ class AStarSearch:
         return actions, cert
 
 
-def _member(case: Case, params: AStarParams, weights, pools, deadline_s: float, out) -> None:
-    """A portfolio member (in its own process): plan and put the result on ``out``."""
+def _member(case: Case, params: AStarParams, weights, pools, index: int, out) -> None:
+    """Portfolio member ``index`` (in its own process): plan within its own budget (from
+    its start) and put the result on ``out``."""
     search = AStarSearch(case, params)
-    actions, cert = search.plan(weights, pools, time.monotonic() + deadline_s)
-    out.put(([(a.kind, a.obj, a.path) for a in actions], asdict(cert), search.expanded))
+    actions, cert = search.plan(weights, pools, search.budget_end())
+    out.put(([(a.kind, a.obj, a.path) for a in actions], asdict(cert), search.expanded, index))
 
 
 def plan_astar(case: Case, params: AStarParams = AStarParams(), progress=None) -> Plan:
@@ -656,7 +715,7 @@ def plan_astar(case: Case, params: AStarParams = AStarParams(), progress=None) -
     t0 = time.monotonic()
     if params.workers <= 1:
         search = AStarSearch(case, params)
-        actions, cert = search.plan(params.weights, params.pools, t0 + params.budget_s)
+        actions, cert = search.plan(params.weights, params.pools, search.budget_end(t0))
         results = [(actions, asdict(cert), search.expanded)]
     else:
         results = _portfolio(case, params)
@@ -696,19 +755,25 @@ def _portfolio(case: Case, params: AStarParams) -> list:
     members = [(params, params.weights, params.pools),
                (replace(params, guided=False, seed=params.seed + PORTFOLIO_SEED_OFFSET),
                 *PORTFOLIO_SCHEDULE)]
-    procs = [ctx.Process(target=_member, args=(case, prm, w, p, params.budget_s, out),
-                         daemon=True) for prm, w, p in members]
+    procs = [ctx.Process(target=_member, args=(case, prm, w, p, index, out), daemon=True)
+             for index, (prm, w, p) in enumerate(members)]
     for p in procs:
         p.start()
+    by_nodes = params.budget_nodes is not None
     results = []
     try:
         while len(results) < len(procs):
             try:
-                raw, cert, expanded = out.get(timeout=params.budget_s + 30.0)
+                raw, cert, expanded, index = out.get(
+                    timeout=PORTFOLIO_POLL_S if by_nodes else params.budget_s + 30.0)
             except queue_mod.Empty:
+                if by_nodes and any(p.is_alive() for p in procs):
+                    continue  # a node budget has no deadline: wait for both members
                 break
             actions = [Action(kind, obj, path) for kind, obj, path in raw]
-            results.append((actions, cert, expanded))
+            results.append((actions, cert, expanded, index))
+            if by_nodes:
+                continue  # both members run to their own budget: no race decides
             if actions and cert["actions"] <= max(cert["lower_bound"], cert["moveset_bound"]):
                 # each member's own stopping rule: no move set has a shorter plan (the
                 # other member's rollouts or shortening might still find one, rarely)
@@ -718,4 +783,7 @@ def _portfolio(case: Case, params: AStarParams) -> list:
             if p.is_alive():
                 p.terminate()
             p.join(timeout=5)
-    return results or [([], asdict(Certificate(0, 0, 0, False, False)), 0)]
+    if by_nodes:
+        results.sort(key=lambda r: r[3])  # members in order: a tie goes to the first
+    return ([r[:3] for r in results]
+            or [([], asdict(Certificate(0, 0, 0, False, False)), 0)])

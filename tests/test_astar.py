@@ -284,3 +284,69 @@ def test_unknown_secondary_objective_is_bad_input(small_case):
 
     with pytest.raises(BadInputError, match="secondary"):
         AStarSearch(small_case, AStarParams(secondary="travel"))
+
+
+def _same_plan(a, b) -> bool:
+    return (len(a.actions) == len(b.actions)
+            and all(x.kind == y.kind and x.obj == y.obj and np.array_equal(x.path, y.path)
+                    for x, y in zip(a.actions, b.actions)))
+
+
+class _JumpingClock:
+    """A ``time`` module whose ``monotonic`` jumps by an hour at every call: a search that
+    read it for a decision would stop at once (any time budget is over)."""
+
+    def __init__(self):
+        self.t = 0.0
+
+    def monotonic(self) -> float:
+        self.t += 3600.0
+        return self.t
+
+
+def test_node_budget_cuts_the_search_alike_and_never_reads_the_clock(monkeypatch):
+    """gen_8_a needs more than 20 node units for its best plan (the time budget's run finds 9
+    actions): cut at 20, the plan is the same twice, and the same again when the clock
+    jumps by an hour at every read (no deadline or share depends on it)."""
+    import planning.astar as astar_module
+
+    case = resolve_case("gen_8_a")
+    params = AStarParams(seed=3, budget_nodes=20)
+    a = plan_astar(case, params)
+    b = plan_astar(case, params)
+    cert = a.extra["certificate"]
+    assert a.solved and validate_actions(case, a.actions).valid
+    assert not all(r.get("complete", True) for r in cert["rounds"])  # the budget cut a round
+    assert _same_plan(a, b)
+    assert a.params["budget_nodes"] == 20
+    monkeypatch.setattr(astar_module, "time", _JumpingClock())
+    assert _same_plan(a, plan_astar(case, params))
+
+
+def test_node_budget_shares_are_shares_of_the_nodes():
+    """Under a node budget the rounds and the rollout phase spend node units: the search
+    stops within the budget plus the last rollout run's moves (at most ``max_actions``)."""
+    case = resolve_case("gen_8_a")
+    search = AStarSearch(case, AStarParams(budget_nodes=60))
+    actions, cert = search.plan(search.params.weights, search.params.pools,
+                                search.budget_end())
+    assert actions and search.spent <= 60 + 1 + search.params.max_actions
+    assert search.now() == float(search.spent)
+
+
+def test_portfolio_under_a_node_budget_is_deterministic():
+    """workers 2 under a node budget: both members run to their own budget, and the better
+    plan (the first member's on a tie) wins, whichever finishes first."""
+    case = resolve_case("gen_8_a")
+    params = AStarParams(seed=1, workers=2, budget_nodes=20)
+    a = plan_astar(case, params)
+    b = plan_astar(case, params)
+    assert a.solved and _same_plan(a, b)
+
+
+def test_node_budget_must_be_positive(small_case):
+    from planning.errors import BadInputError
+
+    with pytest.raises(BadInputError) as info:
+        plan_astar(small_case, AStarParams(budget_nodes=0))
+    assert info.value.field == "--budget-nodes"
