@@ -5,7 +5,7 @@ Sections (every field is optional; defaults are the dataclass defaults):
 ```yaml
 planning:
   margin: 0.004        # m, safety inflation of the moved footprint
-  max_actions: 20      # actions before a plan stops unsolved
+  max_actions: null    # actions before a plan stops unsolved (null: max(20, 2 x the case's sound lower bound))
 robot_time:            # planning.cost.RobotTimeModel; see its docstring for units
   table_z: 0.0         # m, the table in the base frame (any sign: a table below the base is < 0)
   joint_speed: 1.05    # rad/s, joint-space transits
@@ -99,11 +99,13 @@ class PlanningConfig:
 
     Attributes:
         margin: safety inflation (m) of the moved object's footprint in collision checks.
-        max_actions: a plan stops unsolved after this many actions.
+        max_actions: a plan stops unsolved after this many actions; ``None`` (the
+            default): derived from each case (:func:`planning.planners.default_max_actions`);
+            a value below a case's sound lower bound is refused (exit 2) naming this field.
     """
 
     margin: float = 0.004
-    max_actions: int = 20
+    max_actions: int | None = None
 
 
 @dataclass(frozen=True)
@@ -218,6 +220,12 @@ def _coerce(value: Any, default: Any, source: str, name: str, type_hint: str = "
             raise BadInputError(f"expected a list of finite numbers, got {value!r}",
                                 source=source, field=name)
         return tuple(float(v) for v in value)
+    if default is None and type_hint.replace(" ", "") == "int|None":
+        # an optional count (planning.max_actions: None is derived from the case)
+        if integer_problem(value, low=0, below=INT_LIMIT) is not None:
+            raise BadInputError(f"expected an integer from 0 to {INT_LIMIT - 1}, got "
+                                f"{_short(value)}", source=source, field=name)
+        return value
     if default is None and "float" in type_hint:
         # optional numbers of any sign (cell.home_yaw_deg)
         problem = number_problem(value)

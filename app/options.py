@@ -11,7 +11,7 @@ import sys
 from app.cell_check import UR_CELLS, camera_mount
 from app.config import AppConfig, load_config
 from planning.errors import BadInputError
-from planning.planners import PlannerOptions, check_options, split_planner
+from planning.planners import PlannerOptions, check_max_actions, check_options, split_planner
 
 
 def push_only_names(text: str) -> tuple[str, ...]:
@@ -155,10 +155,28 @@ def planner_options(args: argparse.Namespace, config: AppConfig) -> PlannerOptio
     extra = planner_extra(args)
     if extra.get("secondary") == "robot_time":
         extra["time_model"] = config.robot_time  # the configured model, not the default
+    if "budget_nodes" in extra and args.budget not in (None, []):
+        raise BadInputError("a node budget replaces the seconds: give --budget or "
+                            "--budget-nodes, not both", field="--budget-nodes")
+    check_positive(config.planning.max_actions, "planning.max_actions")
     return PlannerOptions(
         seed=args.seed, workers=args.workers, budget_s=budget,
         max_actions=args.max_actions if args.max_actions is not None else config.planning.max_actions,
         margin=config.planning.margin, extra=extra)
+
+
+def check_action_limit(options: PlannerOptions, cases, args: argparse.Namespace) -> None:
+    """An action limit the user set (``--max-actions``, else ``planning.max_actions`` of
+    the configuration) below the sound lower bound of one of ``cases`` is a
+    :class:`BadInputError` naming it and the bound (:func:`planning.planners.check_max_actions`);
+    an unset one (``None``) is derived per case when planning."""
+    if options.max_actions is None:
+        return
+    flag = getattr(args, "max_actions", None) is not None
+    for case in cases:
+        check_max_actions(options.max_actions, case,
+                          field="--max-actions" if flag else "planning.max_actions",
+                          source=None if flag else getattr(args, "config", None))
 
 
 def budgets_by_planner(terms: list[tuple[str | None, list[float]]] | None,
@@ -194,7 +212,8 @@ def planner_extra(args: argparse.Namespace) -> dict:
     """The planner-specific flags the user set, validated; keys of ``PLANNER_OPTIONS``."""
     extra = {}
     for flag, key in (("--restarts", "restarts"), ("--iterations", "iterations"),
-                      ("--depth", "depth"), ("--top-k", "top_k")):
+                      ("--depth", "depth"), ("--top-k", "top_k"),
+                      ("--budget-nodes", "budget_nodes")):
         value = getattr(args, key, None)
         if value is not None:
             check_positive(value, flag)

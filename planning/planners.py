@@ -15,6 +15,7 @@ from planning.case import Case
 from planning.errors import BadInputError
 from planning.moves import DEFAULT_MARGIN
 from planning.plan_io import Plan
+from planning.robust_dependency import robust_lower_bound
 
 
 @dataclass(frozen=True)
@@ -26,7 +27,8 @@ class PlannerOptions:
         workers: worker processes.
         budget_s: wall-clock budget in seconds (its meaning is the planner's: total for
             HBFS; per step for PMMR, "PMMR-X"), ``None`` for the planner's default.
-        max_actions: a plan stops unsolved after this many actions.
+        max_actions: a plan stops unsolved after this many actions; ``None`` (the
+            default): derived from the case, :func:`default_max_actions`.
         margin: safety margin (m) of collision checks.
         extra: planner-specific settings, e.g. ``{"restarts": 8}`` (``PLANNER_OPTIONS``);
             each planner takes its own and ignores the others'.
@@ -35,15 +37,52 @@ class PlannerOptions:
     seed: int = 0
     workers: int = 1
     budget_s: float | None = None
-    max_actions: int = 20
+    max_actions: int | None = None
     margin: float = DEFAULT_MARGIN
     extra: dict[str, Any] = field(default_factory=dict)
+
+
+#: The smallest derived action limit: the release's fixed cap, which every paper case's
+#: plans fit (their sound bounds are at most 10 actions).
+MIN_MAX_ACTIONS = 20
+#: The derived limit is this many times the case's sound lower bound (when above
+#: ``MIN_MAX_ACTIONS``): room for every move the bound counts plus one buffer detour each.
+MAX_ACTIONS_PER_BOUND = 2
+
+
+def default_max_actions(case: Case) -> int:
+    """The action limit of ``case`` when none is set: ``max(MIN_MAX_ACTIONS,
+    MAX_ACTIONS_PER_BOUND x`` the sound lower bound
+    (:func:`planning.robust_dependency.robust_lower_bound`)``)``, in actions. 20 on the
+    paper's cases (as the release); 50 on a hard 22-object case whose bound is 25."""
+    return max(MIN_MAX_ACTIONS, MAX_ACTIONS_PER_BOUND * robust_lower_bound(case).actions)
+
+
+def check_max_actions(limit: int, case: Case, field: str = "--max-actions",
+                      source: str | None = None) -> None:
+    """Refuse an action limit the user set that is below ``case``'s sound lower bound (no
+    plan within it can solve the case): a :class:`BadInputError` naming ``field`` (the
+    flag or the configuration field) and the bound."""
+    bound = robust_lower_bound(case).actions
+    if limit < bound:
+        raise BadInputError(f"{limit} actions is below the sound lower bound of case "
+                            f"{case.name}, {bound} actions: no plan within it solves the case "
+                            f"(unset, the limit is max({MIN_MAX_ACTIONS}, "
+                            f"{MAX_ACTIONS_PER_BOUND} x the bound) = "
+                            f"{default_max_actions(case)})", source=source, field=field)
+
+
+def with_max_actions(options: PlannerOptions, case: Case) -> PlannerOptions:
+    """``options`` with an action limit: its own, or (``None``) :func:`default_max_actions`."""
+    if options.max_actions is not None:
+        return options
+    return dataclasses.replace(options, max_actions=default_max_actions(case))
 
 
 #: Planner-specific options (keys of ``PlannerOptions.extra``) each planner accepts.
 PLANNER_OPTIONS: dict[str, set[str]] = {
     "hbfs": {"restarts", "step_budget_s", "published"},
-    "astar": {"secondary", "time_model"},
+    "astar": {"secondary", "time_model", "budget_nodes"},
     "pmmr": {"iterations", "depth", "base_reward", "c", "top_k", "rollouts_per_task",
              "reuse_subtree", "widen_k", "widen_alpha", "incumbent", "action_set",
              "follow_incumbent", "plan_limit", "anytime", "plan_wait"},
@@ -153,8 +192,10 @@ def check_options(planners: list[str], extra: dict[str, Any]) -> None:
 def run_planner(name: str, case: Case, options: PlannerOptions, progress=None) -> Plan:
     """Plan ``case`` with planner ``name`` (``PLANNER[:VARIANT]``, e.g. ``pmmr:paper``);
     raises :class:`BadInputError` for an unknown planner or variant. A variant other than
-    the default is recorded in the plan (``planner`` ``"pmmr:paper"``, ``params.variant``)."""
+    the default is recorded in the plan (``planner`` ``"pmmr:paper"``, ``params.variant``).
+    An unset ``max_actions`` is the case's :func:`default_max_actions`."""
     planner, options = variant_options(name, options)
+    options = with_max_actions(options, case)
     _, variant = split_planner(name)
     plan = PLANNERS[planner](case, options, progress)
     if variant != next(iter(VARIANTS[planner])):

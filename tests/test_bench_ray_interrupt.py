@@ -36,15 +36,17 @@ def _default_sigint() -> None:
 
 def test_ctrl_c_on_the_command_keeps_the_rows_written(tmp_path):
     """A real ``remp-app bench --executor ray`` (its own local instance) gets SIGINT after
-    its HBFS rows are written, while PMMR tasks that cannot end soon are in flight (at most
-    2 actions, so no complete plan ends a step early, and 10^8 simulations per step): it
+    its HBFS rows are written, while PMMR tasks that cannot end soon are in flight
+    (``pmmr:paper``, whose steps never end early on a complete plan, at demo's sound bound of
+    5 actions, the lowest limit accepted, and 10^8 simulations per step): it
     exits 130 and its results.csv holds exactly the finished rows, ready for --resume."""
     pytest.importorskip("ray")
     out = tmp_path / "bench"
     code = "import sys; from app.cli import main; raise SystemExit(main(sys.argv[1:]))"
     proc = subprocess.Popen(
-        [sys.executable, "-c", code, "bench", "demo", "--planner", "hbfs,pmmr", "--restarts", "1",
-         "--iterations", "100000000", "--budget", "100000", "--max-actions", "2",
+        [sys.executable, "-c", code, "bench", "demo", "--planner", "hbfs,pmmr:paper",
+         "--restarts", "1", "--iterations", "100000000", "--budget", "100000",
+         "--max-actions", "5",
          "--trials", "2", "--executor", "ray", "--out", str(out)],
         preexec_fn=_default_sigint,
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=REPO)

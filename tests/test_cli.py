@@ -361,3 +361,64 @@ def test_variant_reaches_budget_terms_and_is_refused_on_a_resumed_run(small_yaml
     assert main(["run", "--resume", str(tmp_path / "no-run"), "--variant", "paper"]) == 2
     err = capsys.readouterr().err
     assert "--variant" in err and "keeps its planner" in err
+
+
+def test_default_action_limit_follows_the_case(monkeypatch):
+    """Unset, the limit is max(20, 2 x the sound lower bound), for every planner."""
+    import planning.planners as planners
+    from planning.case_io import resolve_case
+    from planning.planners import PlannerOptions, default_max_actions, run_planner
+
+    case = resolve_case("demo")  # bound 5: the release's 20
+    assert default_max_actions(case) == 20
+    plan = run_planner("greedy", case, PlannerOptions())
+    assert plan.params["max_actions"] == 20
+    bound = type("Bound", (), {"actions": 25})()
+    monkeypatch.setattr(planners, "robust_lower_bound", lambda c: bound)
+    assert default_max_actions(case) == 50
+    assert run_planner("greedy", case, PlannerOptions()).params["max_actions"] == 50
+    assert run_planner("greedy", case, PlannerOptions(max_actions=7)).params["max_actions"] == 7
+
+
+def test_an_action_limit_below_the_sound_bound_is_exit_2(tmp_path, capsys):
+    """``--max-actions`` (or ``planning.max_actions``) below the case's sound lower bound
+    (demo: 5) is refused before planning, naming the flag or field and the bound; at the
+    bound it plans."""
+    assert main(["plan", "demo", "--planner", "greedy", "--max-actions", "4"]) == 2
+    err = capsys.readouterr().err
+    assert "--max-actions" in err and "sound lower bound" in err and "5 actions" in err
+    config = tmp_path / "c.yaml"
+    config.write_text("planning: {max_actions: 3}\n")
+    for argv in (["plan", "demo", "--planner", "greedy"],
+                 ["bench", "demo", "--planner", "greedy", "--trials", "1",
+                  "--out", str(tmp_path / "b")],
+                 ["run", "--case", "demo", "--planner", "greedy", "--no-images",
+                  "--out", str(tmp_path / "r")]):
+        assert main(argv + ["--config", str(config)]) == 2
+        err = capsys.readouterr().err
+        assert "planning.max_actions" in err and "5 actions" in err
+    assert not (tmp_path / "r").exists()  # refused before the run started
+    assert main(["plan", "demo", "--planner", "greedy", "--max-actions", "5"]) in (0, 1)
+
+
+def test_budget_nodes_gives_the_same_plan_twice(tmp_path, capsys):
+    """``--budget-nodes`` on plan (and bench): the same plan twice, recorded in the params;
+    it is A*'s, and replaces --budget."""
+    plans = []
+    for k in range(2):
+        path = tmp_path / f"p{k}.json"
+        assert main(["plan", "gen_8_a", "--budget-nodes", "20", "--json", str(path)]) == 0
+        plans.append(json.loads(path.read_text()))
+    assert plans[0]["actions"] == plans[1]["actions"]
+    assert plans[0]["params"]["budget_nodes"] == 20
+    capsys.readouterr()
+    assert main(["plan", "demo", "--planner", "pmmr", "--budget-nodes", "20"]) == 2
+    assert "--budget-nodes" in capsys.readouterr().err
+    assert main(["plan", "demo", "--budget", "5", "--budget-nodes", "20"]) == 2
+    assert "--budget-nodes" in capsys.readouterr().err
+    out = tmp_path / "bench"
+    assert main(["bench", "demo", "--planner", "astar,greedy", "--trials", "1",
+                 "--budget-nodes", "50", "--out", str(out)]) == 0
+    rows = list(csv.DictReader((out / "results.csv").open()))
+    assert {r["planner"] for r in rows} == {"astar", "greedy"} and all(r["solved"] == "True"
+                                                                        for r in rows)

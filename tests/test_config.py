@@ -9,7 +9,8 @@ from planning.errors import BadInputError
 
 def test_defaults():
     cfg = load_config(None)
-    assert cfg.planning.margin == 0.004 and cfg.planning.max_actions == 20
+    # None: the action limit is derived from each case (planning.planners.default_max_actions)
+    assert cfg.planning.margin == 0.004 and cfg.planning.max_actions is None
     assert cfg.robot_time.push_speed < cfg.robot_time.tool_speed
 
 
@@ -17,7 +18,7 @@ def test_overrides(tmp_path):
     p = tmp_path / "c.yaml"
     p.write_text("planning: {margin: 0.002}\nrobot_time: {home: [0.0, -0.4, 0.5], push_speed: 0.05}\n")
     cfg = load_config(p)
-    assert cfg.planning.margin == 0.002 and cfg.planning.max_actions == 20
+    assert cfg.planning.margin == 0.002 and cfg.planning.max_actions is None
     assert cfg.robot_time.home == (0.0, -0.4, 0.5) and cfg.robot_time.push_speed == 0.05
 
 
@@ -44,6 +45,8 @@ def test_ur5e_section(tmp_path):
     ("planning: {margn: 1}\n", "planning.margn"),
     ("planning: {margin: fast}\n", "planning.margin"),
     ("planning: {max_actions: 2.5}\n", "planning.max_actions"),
+    ("planning: {max_actions: -1}\n", "planning.max_actions"),
+    ("planning: {max_actions: many}\n", "planning.max_actions"),
     ("robot_time: {home: [0, 1]}\n", "robot_time.home"),
     ("perception: {pixel_size: -1}\n", "perception.pixel_size"),
     ("perception: {sam_model_type: 3}\n", "perception.sam_model_type"),

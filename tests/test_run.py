@@ -86,8 +86,9 @@ def test_replan_never_plans_once_and_verifies(tmp_path):
 
 def test_camera_ideal_is_recorded_and_the_real_cell_refuses_a_camera_model(tmp_path, capsys):
     out = tmp_path / "run"
+    # 4 actions: gen_4_a's sound lower bound (a limit below it is refused, exit 2)
     assert main(["run", "--robot", "sim", "--case", "gen_4_a", "--camera", "ideal",
-                 "--max-actions", "1", "--no-images", "--out", str(out)]) in (0, 1)
+                 "--max-actions", "4", "--no-images", "--out", str(out)]) in (0, 1)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["camera"] == "ideal" and summary["perception_error"]["max_mm"] < 10
     capsys.readouterr()

@@ -41,7 +41,7 @@ from app.bench.executors import run_jobs
 from app.bench.jobs import Job, Row, row_key
 from app.bench.paper_results import PaperResults
 from app.bench.ray_executor import RayExecutor
-from app.bench.reproduce_report import write_reports
+from app.bench.reproduce_report import UNSOLVED_STEPS, write_reports
 from app.bench.results import read_finished_rows
 from app.config import AppConfig
 from planning.case import Case
@@ -51,6 +51,10 @@ from planning.planners import PlannerOptions, check_options, variant_options
 #: Where the paper's cases are looked for when ``--cases`` is not given (after the
 #: ``REMP_PAPER_CASES`` environment variable): the project's shared data beside a checkout.
 DEFAULT_CASES = Path("../shared/cases/paper")
+#: The action cap of every reproduce row when ``planning.max_actions`` is unset: the
+#: release's 20-step cap (its loop runs an unsolved trial to it, ``UNSOLVED_STEPS``), not
+#: the case-derived default of ``plan``/``bench`` (:func:`planning.planners.default_max_actions`).
+RELEASE_MAX_ACTIONS = UNSOLVED_STEPS
 #: The settings a resumed ``--out`` must share with the run that started it.
 PROTOCOL_KEYS = ("budget_scale", "seed", "workers", "max_actions", "margin", "config",
                  "cases")
@@ -163,6 +167,16 @@ def reproduce_jobs(rows: list[ReproRow], cases, trials: int, base: PlannerOption
                         f"{budget}; use another --out", source=case.name, field="results.csv")
                 index += 1
     return jobs, index
+
+
+def release_config(config: AppConfig) -> AppConfig:
+    """``config`` with ``planning.max_actions`` at ``RELEASE_MAX_ACTIONS`` when unset: the
+    paper's protocol (and the configuration digest of ``reproduce.json``, as before the
+    case-derived default)."""
+    if config.planning.max_actions is not None:
+        return config
+    return dataclasses.replace(config, planning=dataclasses.replace(
+        config.planning, max_actions=RELEASE_MAX_ACTIONS))
 
 
 def _same_budget(a: float | None, b: float | None) -> bool:

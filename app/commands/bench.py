@@ -32,7 +32,8 @@ from app.bench.results import read_finished_rows
 from app.cell_check import checked_case
 from app.commands.common_options import (add_executor_options, add_out_option, add_planner_options,
                                          add_trials_option)
-from app.options import budgets_by_planner, check_positive, config_from, planner_options
+from app.options import (budgets_by_planner, check_action_limit, check_positive, config_from,
+                         planner_options)
 from planning.planners import variant_options
 
 
@@ -67,6 +68,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         variant_options(planner, base)
     # the simulated cell's reach: refused before planning, and buffers only where it reaches
     cases = [checked_case(c, "sim", config) for c in collect_cases(args.cases)]
+    check_action_limit(base, cases, args)  # a limit below a case's sound bound: exit 2
     budgets = budgets_by_planner(args.budget, planners)
     resume = getattr(args, "resume", None)
     out = Path(resume if resume else args.out)

@@ -93,8 +93,21 @@ def add_budget_sweep_option(p) -> None:
 
 
 def add_max_actions_option(p) -> None:
-    """``--max-actions N`` (default: ``planning.max_actions`` of the configuration)."""
-    p.add_argument("--max-actions", type=int, default=None, help="stop unsolved after this many actions (default 20)")
+    """``--max-actions N`` (default: ``planning.max_actions`` of the configuration, else
+    derived from the case: :func:`planning.planners.default_max_actions`)."""
+    p.add_argument("--max-actions", type=int, default=None,
+                   help="stop unsolved after this many actions (default: planning.max_actions "
+                   "of the configuration, else max(20, 2 x the case's sound lower bound); "
+                   "below the bound: exit 2)")
+
+
+def add_budget_nodes_option(p) -> None:
+    """``--budget-nodes N``: A*'s deterministic budget in node expansions instead of seconds
+    (:attr:`planning.astar.AStarParams.budget_nodes`)."""
+    p.add_argument("--budget-nodes", type=int, default=None, metavar="N",
+                   help="A*: a budget of N node expansions instead of seconds, every share of "
+                   "the search (rollouts, rounds, the two-worker portfolio) counted in nodes, "
+                   "so the plan is the same on any machine (not with --budget)")
 
 
 def add_secondary_option(p, help: str) -> None:
@@ -115,6 +128,7 @@ def add_planner_options(p, multi: bool = False) -> None:
         add_budget_sweep_option(p)
     else:
         add_budget_option(p, "planning budget in seconds (HBFS: total; PMMR: per step, PMMR-X)")
+    add_budget_nodes_option(p)
     add_max_actions_option(p)
     p.add_argument("--restarts", type=int, default=None, help="HBFS restarts (default 6)")
     p.add_argument("--iterations", type=int, default=None,

@@ -13,7 +13,7 @@ from rich.console import Console
 from app.cell_check import checked_case
 from app.commands.common_options import (CELL_HELP, add_json_option, add_out_option,
                                          add_planner_options, add_robot_option)
-from app.options import config_from, planner_options
+from app.options import check_action_limit, config_from, planner_options
 from app.plan_report import print_plan
 from planning.case_io import resolve_case
 from planning.plan_io import write_plan
@@ -36,6 +36,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     config = config_from(args)
     case = checked_case(resolve_case(args.case), args.robot, config, args.case)
     options = planner_options(args, config)
+    check_action_limit(options, [case], args)  # a limit below the sound bound: exit 2
     console = Console(stderr=True)
     with console.status(f"planning {case.name} with {args.planner}..."):
         plan = run_planner(args.planner, case, options)

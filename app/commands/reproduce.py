@@ -14,11 +14,12 @@ from rich.console import Console
 from app.bench.executors import executor_from_args
 from app.bench.jobs import collect_cases
 from app.bench.paper_results import load_paper_results
-from app.bench.reproduce import DEFAULT_CASES, paper_cases_dir, run_target, target_rows
+from app.bench.reproduce import (DEFAULT_CASES, paper_cases_dir, release_config, run_target,
+                                 target_rows)
 from app.cell_check import checked_case
 from app.commands.common_options import (add_config_option, add_executor_options, add_out_option,
                                          add_seed_option, add_trials_option, add_workers_option)
-from app.options import check_positive, config_from
+from app.options import check_action_limit, check_positive, config_from
 from planning.errors import BadInputError
 from planning.planners import PlannerOptions
 
@@ -49,7 +50,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """Run ``reproduce``; returns the exit code (0: every plan valid, 1: some invalid)."""
-    config = config_from(args)
+    config = release_config(config_from(args))  # the release's 20-step cap when unset
     check_positive(args.trials, "--trials")
     check_positive(args.workers, "--workers")
     if not math.isfinite(args.budget_scale):
@@ -63,6 +64,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
                           max_actions=config.planning.max_actions, margin=config.planning.margin)
     cases_dir = paper_cases_dir(args.cases)
     cases = [checked_case(c, "sim", config) for c in collect_cases([str(cases_dir)])]
+    check_action_limit(base, cases, args)  # planning.max_actions below a case's bound: exit 2
     mine = run_target(args.target, rows, paper, cases, cases_dir, base=base, config=config,
                       budget_scale=args.budget_scale, trials=args.trials, out=Path(args.out),
                       ray_executor=ray_executor, console=Console(stderr=True),

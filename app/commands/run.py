@@ -13,16 +13,17 @@ from pathlib import Path
 from rich.console import Console
 
 from app.cell_check import check_real_cell, checked_case
-from app.commands.common_options import (add_bring_up_options, add_budget_option, add_camera_option,
-                                         add_config_option, add_host_option, add_max_actions_option,
-                                         add_out_option, add_planner_option, add_push_only_options,
+from app.commands.common_options import (add_bring_up_options, add_budget_nodes_option,
+                                         add_budget_option, add_camera_option, add_config_option,
+                                         add_host_option, add_max_actions_option, add_out_option,
+                                         add_planner_option, add_push_only_options,
                                          add_robot_option, add_secondary_option, add_seed_option,
                                          add_segmenter_option, add_variant_option,
                                          add_workers_option)
 from app.config import given_keys
 from app.exit_codes import EXIT_NOT_SOLVED, EXIT_OK, EXIT_ROBOT_FAULT
-from app.options import (camera_options, check_confirmation, check_positive, config_from,
-                         planner_options)
+from app.options import (camera_options, check_action_limit, check_confirmation, check_positive,
+                         config_from, planner_options)
 from app.run.fault_injection import Injector, check_kinds, parse_inject
 from app.run.image_task import ImageTask, cell_case, prepare_image_task
 from app.run.loop import Episode, RgbdObserver, RunSettings, TruthObserver
@@ -34,6 +35,7 @@ from perception.segmenters import create_segmenter
 from planning.case import Case
 from planning.case_io import load_case, resolve_case, save_case
 from planning.errors import BadInputError
+from planning.planners import with_max_actions
 from robot.errors import RobotFault
 from robot.registry import capture_arrangement, create_robot, injectable_kinds
 
@@ -78,6 +80,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    "plan no longer holds from the observed state (PMMR: a new search every "
                    "action) (default); never: plan once and verify at the end")
     add_max_actions_option(p)
+    add_budget_nodes_option(p)
     p.add_argument("--gui", action="store_true", help="show the simulator's window")
     add_out_option(p, "run directory (default: runs/<case>-<time>)")
     p.add_argument("--no-images", action="store_true",
@@ -210,11 +213,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     check_real_cell(args.robot, config, given_keys(args.config))
     check_confirmation(args)
     case = _run_case(args, config, image_task)
+    if not image_task:
+        check_action_limit(options, [case], args)  # below the sound bound: exit 2, no motion
     out = _new_run_dir(args, case)
     console = Console(stderr=True)
     recorder = RunRecorder(out)
     robot, case, verdict = _set_up_task(args, config, case, camera, image_task, out, recorder,
                                         console)
+    if image_task:
+        check_action_limit(options, [case], args)
+    options = with_max_actions(options, case)  # unset: derived from the case of the run
     settings = RunSettings(planner=args.planner, options=options, replan=args.replan,
                            max_actions=options.max_actions, camera=_camera_model(args, config))
     summary = _run_episode(args, config, robot, case, settings, recorder, console, inject,
