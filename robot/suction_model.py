@@ -32,6 +32,9 @@ from planning.object_models import bowl_geometry
 
 #: Standard gravity (m/s^2).
 GRAVITY = 9.81
+#: Deepest press of a seal (m) and fastest final approach (m/s) accepted.
+MAX_PRESS_DEPTH = 0.02
+MAX_PRESS_SPEED = 0.05
 
 
 @dataclass(frozen=True)
@@ -47,6 +50,13 @@ class SuctionModel:
         tilt_tolerance_deg: largest angle (degrees) between the top and the cup's axis
             that still seals.
         seal_margin_m: the cup's lip must lie this far (m) inside the top's edge.
+        press_depth_m: on the UR5e cells, how far (m, 0 to ``MAX_PRESS_DEPTH``) below the
+            perceived grasp surface the cup tip is driven to seal, compressing its lip
+            (:func:`robot.ur.script.action_program`: a final approach at
+            ``press_speed_mps`` from the seal height, ``SEAL_GAP`` above the surface);
+            0: the cup stops at the seal height, as in the simulator.
+        press_speed_mps: the speed (m/s, 0 to ``MAX_PRESS_SPEED``) of that final approach
+            (a speed-limited ``movel``: plain URScript has no force-limited move).
     """
 
     cups: int = 1
@@ -55,6 +65,8 @@ class SuctionModel:
     safety_factor: float = 2.0
     tilt_tolerance_deg: float = 10.0
     seal_margin_m: float = DEFAULT_SEAL_MARGIN_M
+    press_depth_m: float = 0.0
+    press_speed_mps: float = 0.01
 
     def __post_init__(self) -> None:
         if not isinstance(self.cups, int) or self.cups < 1:
@@ -66,6 +78,12 @@ class SuctionModel:
             raise SettingError("safety_factor", f"must be at least 1, got {self.safety_factor}")
         if not self.seal_margin_m >= 0.0:
             raise SettingError("seal_margin_m", f"must be non-negative, got {self.seal_margin_m}")
+        if not 0.0 <= self.press_depth_m <= MAX_PRESS_DEPTH:
+            raise SettingError("press_depth_m", f"must lie in [0, {MAX_PRESS_DEPTH}] m, got "
+                                                f"{self.press_depth_m}")
+        if not 0.0 < self.press_speed_mps <= MAX_PRESS_SPEED:
+            raise SettingError("press_speed_mps", f"must lie in (0, {MAX_PRESS_SPEED}] m/s, "
+                                                  f"got {self.press_speed_mps}")
         if not 0.0 <= self.tilt_tolerance_deg < 90.0:
             raise SettingError("tilt_tolerance_deg",
                                f"must lie in [0, 90), got {self.tilt_tolerance_deg}")

@@ -129,6 +129,9 @@ class UR5eRobot:
             ``tool``'s TCP.
         tool: the configured tool (TCP and payload; the configuration's ``tool``
             section); ``None``: the nominal one (:data:`planning.arm.tool.DEFAULT_TOOL`).
+        press: ``(depth m, speed m/s)`` of the seal's press (``suction.press_depth_m``,
+            ``suction.press_speed_mps``; :func:`robot.ur.script.action_program`);
+            ``None``: the cup stops at the seal height.
         T_flange_cam: ``(4, 4)`` camera in the flange frame (the hand-eye calibration the
             application read from ``ur5e.calibration``); ``None``: the nominal mount.
         envelope: the limits every program is checked against before it is sent
@@ -152,7 +155,8 @@ class UR5eRobot:
                  camera: CameraSource | None = None, time_model: RobotTimeModel | None = None,
                  T_flange_tcp: np.ndarray | None = None, T_flange_cam: np.ndarray | None = None,
                  envelope: SafetyEnvelope | None = None, power_on: bool = False,
-                 confirm: Callable[[str], None] | None = None, tool: Tool | None = None):
+                 confirm: Callable[[str], None] | None = None, tool: Tool | None = None,
+                 press: tuple[float, float] | None = None):
         if not settings.host:
             raise BadInputError("no controller address: set ur5e.host in the configuration "
                                 "(--config)", source="--robot ur5e", field="ur5e.host")
@@ -161,6 +165,7 @@ class UR5eRobot:
         self.camera = camera
         self.time_model = time_model if time_model is not None else RobotTimeModel()
         self.tool = tool if tool is not None else DEFAULT_TOOL
+        self.press = press
         self.T_flange_tcp = self.tool.T_flange_tcp() if T_flange_tcp is None \
             else np.asarray(T_flange_tcp)
         #: ``(major, minor, bugfix)`` the dashboard reported at bring-up (``None`` before):
@@ -615,7 +620,7 @@ class UR5eRobot:
             try:
                 seconds = self._run(lambda name: action_program(
                     name, phases, self.T_flange_tcp, self.suction, q_home, home_yaw,
-                    payloads), "action")
+                    payloads, self.press), "action")
             finally:
                 self._running_mass = None
         except RobotFault as fault:
@@ -631,6 +636,15 @@ class UR5eRobot:
     def _clock(self) -> float:
         """The clock robot time is read from (s): wall time on a real cell."""
         return time.monotonic()
+
+
+def press_of(config) -> tuple[float, float] | None:
+    """``(depth m, speed m/s)`` of the configuration's ``suction`` section, or ``None``
+    when it sets no press depth (or there is no configuration)."""
+    model = getattr(config, "suction", None)
+    if model is None or not model.press_depth_m > 0.0:
+        return None
+    return float(model.press_depth_m), float(model.press_speed_mps)
 
 
 def create(case: Case, *, gui: bool = False, seed: int = 0,
@@ -653,6 +667,7 @@ def create(case: Case, *, gui: bool = False, seed: int = 0,
     camera = RealSenseCamera.from_settings(getattr(config, "camera", None) or CameraSettings())
     robot = UR5eRobot(case, settings=settings, camera=camera, time_model=time_model,
                       T_flange_cam=camera_mount, envelope=getattr(config, "safety", None),
-                      power_on=power_on, confirm=confirm, tool=tool)
+                      power_on=power_on, confirm=confirm, tool=tool,
+                      press=press_of(config))
     robot.observe_height = observe_height_of(config)
     return robot

@@ -42,7 +42,7 @@ from planning.geometry import wrap_angle
 from robot.cell_poses import observe_height_of
 from robot.fault_models import nudged_pose
 from robot.interface import ExecutionResult
-from robot.ur.backend import UR5eRobot
+from robot.ur.backend import UR5eRobot, press_of
 from robot.ur.envelope import SafetyEnvelope
 from robot.ur.loopback import LoopbackController, LoopbackSettings
 from robot.ur.settings import UR5eSettings
@@ -59,10 +59,14 @@ class LoopbackWorld:
         start: initial poses ``(n, 3)``; the case's start when ``None``.
         table_z: the table's height (m) in the base frame.
         suction_pin: the tool output that switches the cup.
+        press_depth: how far (m) below the grasp surface a pressed cup's tip may be and
+            still seal (``suction.press_depth_m``), beyond ``SEAL_HEIGHT_TOL``.
     """
 
-    def __init__(self, case: Case, start=None, table_z: float = 0.0, suction_pin: int = 0):
+    def __init__(self, case: Case, start=None, table_z: float = 0.0, suction_pin: int = 0,
+                 press_depth: float = 0.0):
         self.case = case
+        self.press_depth = float(press_depth)
         self.poses = np.array(case.start if start is None else start, dtype=float)
         self.table_z = float(table_z)
         self.suction_pin = int(suction_pin)
@@ -90,7 +94,9 @@ class LoopbackWorld:
             tip = T_base_tcp[:3, 3]
             for i, spec in enumerate(self.case.objects):
                 top = self.table_z + spec.grasp_height + SEAL_GAP
-                if abs(tip[2] - top) <= SEAL_HEIGHT_TOL and shapely.contains_xy(
+                # a pressed cup (its lip compressed) seals down to press_depth below
+                if -SEAL_HEIGHT_TOL - SEAL_GAP - self.press_depth <= tip[2] - top \
+                        <= SEAL_HEIGHT_TOL and shapely.contains_xy(
                         spec.footprint(self.poses[i]), tip[0], tip[1]):
                     tcp = np.array([tip[0], tip[1], tool_yaw(T_base_tcp)])
                     self.held, self._grasp = i, (tcp, self.poses[i].copy())
@@ -184,11 +190,11 @@ class LoopbackUR5e(UR5eRobot):
     def __init__(self, case: Case, controller: LoopbackController, world: LoopbackWorld,
                  time_model: RobotTimeModel | None = None, envelope: SafetyEnvelope | None = None,
                  camera: WorldCamera | None = None, ur5e: UR5eSettings | None = None,
-                 power_on: bool = False, confirm=None, tool=None):
+                 power_on: bool = False, confirm=None, tool=None, press=None):
         """``ur5e``: the configuration's settings whose ``speed_fraction`` and
         ``power_on_timeout_s`` apply (address, ports and outputs are the loopback's);
-        ``power_on``, ``confirm`` and ``tool`` (the configured
-        :class:`~planning.arm.tool.Tool`) as :class:`UR5eRobot` takes them."""
+        ``power_on``, ``confirm``, ``tool`` (the configured
+        :class:`~planning.arm.tool.Tool`) and ``press`` as :class:`UR5eRobot` takes them."""
         base = ur5e if ur5e is not None else UR5eSettings()
         settings = UR5eSettings(host="127.0.0.1", primary_port=controller.ports["primary"],
                                 dashboard_port=controller.ports["dashboard"],
@@ -198,7 +204,7 @@ class LoopbackUR5e(UR5eRobot):
         super().__init__(case, settings=settings,
                          camera=camera if camera is not None else WorldCamera(world),
                          time_model=time_model, envelope=envelope, power_on=power_on,
-                         confirm=confirm, tool=tool)
+                         confirm=confirm, tool=tool, press=press)
         self.controller, self.world = controller, world
         self._armed: tuple[str, np.random.Generator] | None = None
         self._program_fault: tuple[str, int] | None = None
@@ -273,8 +279,9 @@ def create(case: Case, *, gui: bool = False, seed: int = 0,
     if gui:
         raise BadInputError("the loopback cell has no window", source="--gui")
     model = time_model if time_model is not None else RobotTimeModel()
+    press = press_of(config)
     world = LoopbackWorld(world if world is not None else case, start=start,
-                          table_z=model.table_z)
+                          table_z=model.table_z, press_depth=press[0] if press else 0.0)
     # the arm starts at home for the case's workspace (a real cell is homed by hand)
     controller = LoopbackController(
         q_start=model.home_joints_for(case.workspace), world=world,
@@ -283,6 +290,6 @@ def create(case: Case, *, gui: bool = False, seed: int = 0,
                          envelope=getattr(config, "safety", None),
                          camera=WorldCamera(world, noise=camera_noise, seed=seed),
                          ur5e=getattr(config, "ur5e", None), power_on=power_on,
-                         confirm=confirm, tool=tool)
+                         confirm=confirm, tool=tool, press=press)
     robot.observe_height = observe_height_of(config)
     return robot

@@ -23,6 +23,7 @@ centres of gravity in the flange frame (m).
 """
 from __future__ import annotations
 
+import dataclasses
 import re
 from dataclasses import dataclass
 
@@ -31,7 +32,7 @@ from scipy.spatial.transform import Rotation
 
 from planning.arm.kinematics import fk, ik, tool_down_pose, tool_yaw
 from planning.arm.kinematics_batch import follow_path
-from planning.arm.phases import ATTACH, MOVE, RELEASE, PhasePlan
+from planning.arm.phases import ATTACH, MOVE, RELEASE, SEAL_GAP, PhasePlan, Segment
 from planning.arm.tool import Payload
 from planning.arm.tool_motion import ToolWaypoint
 from robot.errors import NoIKSolutionError
@@ -42,6 +43,8 @@ PROGRAM_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,30}")
 #: Decimals written for poses (m, rad) and durations (s).
 POSE_DECIMALS = 6
 TIME_DECIMALS = 4
+#: Tool acceleration (m/s^2) of the press's final approach (``action_program``).
+PRESS_ACCEL = 0.5
 #: PolyScope from which the payload is set with ``set_target_payload`` (``set_payload``
 #: is deprecated there).
 TARGET_PAYLOAD_SINCE = (5, 10)
@@ -141,7 +144,8 @@ def _joints_after(seg, previous: ToolWaypoint | None, q: np.ndarray,
 def action_program(name: str, phases: list[PhasePlan], T_flange_tcp: np.ndarray,
                    suction: SuctionIO = SuctionIO(), q_start: np.ndarray | None = None,
                    start_yaw: float | None = None,
-                   payloads: tuple[str, str] | None = None) -> str:
+                   payloads: tuple[str, str] | None = None,
+                   press: tuple[float, float] | None = None) -> str:
     """The URScript program that executes ``phases`` (one action's timed phase plan).
 
     Args:
@@ -160,6 +164,11 @@ def action_program(name: str, phases: list[PhasePlan], T_flange_tcp: np.ndarray,
         payloads: the payload statements (:func:`payload_statement`) of the tool alone,
             sent after ``set_tcp`` and after the release, and of the tool with the
             object, sent after the seal; ``None``: no payload is set.
+        press: ``(depth m, speed m/s)``: after the descent (which stops ``SEAL_GAP`` above
+            the grasp surface) a speed-limited final approach, ``movel(..., a=PRESS_ACCEL,
+            v=speed)``, straight down to ``depth`` below the surface (the
+            configuration's ``suction.press_depth_m``, ``suction.press_speed_mps``); the
+            lift or the drag starts from there. ``None``: no press.
 
     Raises:
         ValueError: a name the controller would refuse, or joint segments without
@@ -181,6 +190,8 @@ def action_program(name: str, phases: list[PhasePlan], T_flange_tcp: np.ndarray,
         previous = ToolWaypoint((fk(q) @ T_flange_tcp)[:3, 3].copy(), float(start_yaw))
     for phase in phases:
         lines.append(f"  # {phase.name}")
+        if phase.kind == MOVE and phase.name == "descend" and press is not None:
+            phase = _with_press(phase, *press)
         if phase.kind == MOVE:
             for seg in phase.segments:
                 if q is not None:
@@ -190,6 +201,9 @@ def action_program(name: str, phases: list[PhasePlan], T_flange_tcp: np.ndarray,
                     if q is None:
                         raise ValueError(f"phase {phase.name!r} is a joint move: q_start is needed")
                     lines.append(f"  {movej_joints(q, seg.seconds)}")
+                elif isinstance(seg, PressSegment):  # speed-limited, timed by the controller
+                    lines.append(f"  movel({waypoint_pose(seg.end)}, a={PRESS_ACCEL}, "
+                                 f"v={seg.speed:.{TIME_DECIMALS + 2}f})")
                 else:
                     lines.append(f"  movel({waypoint_pose(seg.end)}, "
                                  f"t={max(seg.seconds, 10 ** -TIME_DECIMALS):.{TIME_DECIMALS}f})")
@@ -202,6 +216,23 @@ def action_program(name: str, phases: list[PhasePlan], T_flange_tcp: np.ndarray,
             raise ValueError(f"unknown phase kind {phase.kind!r} in phase {phase.name!r}")
     lines.append("end")
     return "\n".join(lines) + "\n"
+
+
+@dataclass(frozen=True)
+class PressSegment(Segment):
+    """The press's final approach: a straight line at ``speed`` (m/s), untimed (the
+    controller's trapezoid at ``PRESS_ACCEL``)."""
+
+    speed: float = 0.0
+
+
+def _with_press(phase: PhasePlan, depth: float, speed: float) -> PhasePlan:
+    """``phase`` (the descent) followed by the press: straight down to ``depth`` (m)
+    below the grasp surface at ``speed`` (m/s)."""
+    end = phase.segments[-1].end
+    pressed = ToolWaypoint.at(end.xyz[0], end.xyz[1], end.xyz[2] - SEAL_GAP - depth, end.yaw)
+    press = PressSegment(pressed, 0.0, 0.0, speed=speed)
+    return dataclasses.replace(phase, segments=phase.segments + (press,))
 
 
 _MOTION = re.compile(r"^(\s*)(movel|movej)\((.*)\)\s*$")

@@ -264,3 +264,49 @@ def test_sim_cup_link_reaches_the_configured_tcp():
     text = tool_links(0.008, Tool(tcp_xyz_m=(0.0, 0.0, 0.13)))
     assert 'length="0.13"' in text and 'xyz="0.000000 0.000000 0.130000"' in text
     assert 'length="0.1"' in tool_links(0.008)
+
+
+# ----------------------------------------------------------------- the press of a seal
+def test_action_program_presses_the_seal_at_a_limited_speed():
+    from planning.arm.phases import SEAL_GAP
+
+    case = resolve_case("demo")
+    model = RobotTimeModel()
+    obj = next(i for i, o in enumerate(case.objects) if o.can_pick)
+    phases = plan_action(Action.pick_place(obj, case.start[obj], case.goal[obj]), case, model)
+    q = model.home_joints_for(case.workspace)
+    plain = action_program("a", phases, T_flange_tool(), q_start=q)
+    pressed = action_program("a", phases, T_flange_tool(), q_start=q, press=(0.003, 0.01))
+    extra = [line for line in pressed.splitlines() if line not in plain.splitlines()]
+    assert len(extra) == 1 and extra[0].strip().endswith("a=0.5, v=0.010000)")
+    z = float(extra[0].split("p[")[1].split(",")[2])
+    surface = model.table_z + case.objects[obj].grasp_height
+    assert z == pytest.approx(surface - 0.003, abs=1e-6)
+    lines = pressed.splitlines()
+    k = lines.index(extra[0])
+    assert lines[k - 2].strip() == "# descend" and "set_tool_digital_out" in lines[k + 2]
+    assert surface + SEAL_GAP == pytest.approx(float(lines[k - 1].split("p[")[1].split(",")[2]))
+
+
+def test_bad_press_values_name_the_field(tmp_path):
+    path = tmp_path / "cell.yaml"
+    path.write_text(yaml.safe_dump({"suction": {"press_depth_m": 0.05}}))
+    with pytest.raises(BadInputError) as info:
+        load_config(str(path))
+    assert info.value.field == "suction.press_depth_m"
+    path.write_text(yaml.safe_dump({"suction": {"press_speed_mps": 0.0}}))
+    with pytest.raises(BadInputError) as info:
+        load_config(str(path))
+    assert info.value.field == "suction.press_speed_mps"
+
+
+def test_a_pressed_seal_runs_on_the_loopback(tmp_path, monkeypatch):
+    """``suction.press_depth_m`` on ``ur5e-loopback``: every action's program presses
+    (a speed-limited movel after the descent), the envelope admits it, the world seals and
+    the demo is solved."""
+    code, summary, programs, _ = _run_recording(
+        tmp_path, monkeypatch, {"suction": {"press_depth_m": 0.003, "press_speed_mps": 0.02}},
+        "pressed")
+    assert code == 0 and summary["solved"]
+    actions = [t for t in programs if "set_tool_digital_out" in t]
+    assert actions and all("a=0.5, v=0.020000)" in t for t in actions)
