@@ -50,6 +50,8 @@ suction:               # robot.suction_model.SuctionModel: the cup's seal and ho
   cup_diameter_m: 0.016   # m (with seal_margin_m: the suction clearances' defaults)
   seal_margin_m: 0.001
   vacuum_kpa: 60.0
+  press_depth_m: 0.003    # m below the perceived top the cup is driven to seal (UR5e cells; default 0)
+  press_speed_mps: 0.01   # m/s, the speed-limited final approach of that press
 safety:                # robot.ur.envelope.SafetyEnvelope: every program is checked first
   box: [-0.95, 0.95, -0.95, 0.95, -0.05, 1.0]   # m, cup tip: x_min x_max y_min y_max z_min z_max
                        # (without box: z_min is 0.05 m below robot_time.table_z)
