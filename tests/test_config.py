@@ -131,3 +131,27 @@ def test_the_file_keys_given_and_the_new_sections(tmp_path):
     assert cfg.ur5e.speed_fraction == 0.25 and cfg.recovery.unlock_protective_stops
     assert not cfg.loopback.remote_control and cfg.loopback.robot_mode == "POWER_OFF"
     assert not load_config(None).recovery.unlock_protective_stops
+
+
+def test_the_cell_example_loads_and_sets_every_key_of_every_section():
+    """``docs/cell.example.yaml`` (the walkthrough's example, docs/real-cell.md) loads and
+    sets every section of :class:`AppConfig` and every field of each, so a new key
+    cannot leave the example behind silently; its controller is a placeholder name."""
+    from dataclasses import fields
+    from pathlib import Path
+
+    import yaml
+
+    from app.config import SECTIONS, AppConfig
+
+    path = Path(__file__).resolve().parent.parent / "docs" / "cell.example.yaml"
+    cfg = load_config(path)
+    raw = yaml.safe_load(path.read_text())
+    assert set(raw) == set(SECTIONS)
+    defaults = AppConfig()
+    for name in SECTIONS:
+        expected = {f.name for f in fields(getattr(defaults, name))}
+        assert set(raw[name]) == expected, name
+    assert given_keys(path) == frozenset(f"{s}.{k}" for s in SECTIONS for k in raw[s])
+    assert cfg.ur5e.host == "ur5e.example"
+    assert cfg.cell.workspace == tuple(raw["cell"]["workspace"])
