@@ -245,6 +245,24 @@ def test_pmmr_searches_again_after_every_action(tmp_path):
     assert len(plans) == summary["actions"] and not any(e.get("reused") for e in plans)
 
 
+def test_the_loop_says_what_it_is_doing_while_it_observes_and_plans(tmp_path):
+    """The progress line (``on_step``) names each observation before it runs, so a slow
+    segmenter (SAM on a CPU) is not a silent wait; then the planning."""
+    case = resolve_case("gen_4_a")
+    lines: list[str] = []
+    rec = RunRecorder(tmp_path / "run")
+    try:
+        summary = Episode(KinematicRobot(case), case,
+                          RunSettings(planner="astar", options=PlannerOptions(seed=0)),
+                          TruthObserver(), rec, RobotTimeModel(), on_step=lines.append,
+                          draw_steps=False).run()
+    finally:
+        rec.close()
+    observing = [t for t in lines if "observing (truth)" in t]
+    assert summary["solved"] and len(observing) == summary["actions"] + 1
+    assert lines.index(observing[0]) < lines.index(next(t for t in lines if "planning" in t))
+
+
 def test_the_loop_counts_robot_time_from_the_robot(tmp_path):
     case = resolve_case("gen_4_a")
     robot = KinematicRobot(case)

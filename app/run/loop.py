@@ -214,6 +214,9 @@ class Episode:
 
     # -- pieces ----------------------------------------------------------------
     def _observe(self) -> np.ndarray:
+        segmenter = getattr(getattr(self.observer, "segmenter", None), "name", None)
+        self.on_step(f"step {self.step}: observing ({self.observer.name}"
+                     + (f", {segmenter} masks" if segmenter else "") + ")")
         t0 = time.monotonic()
         state, details = self.observer.observe(self.robot, self.case, self.expected)
         seconds = time.monotonic() - t0
