@@ -19,8 +19,9 @@ def push_only_names(text: str) -> tuple[str, ...]:
     return tuple(n.strip() for n in (text or "").split(",") if n.strip())
 
 
-def camera_options(args: argparse.Namespace, config: AppConfig) -> dict:
-    """The backend options of the cell ``--robot`` names that come from the command line.
+def backend_options(args: argparse.Namespace, config: AppConfig) -> dict:
+    """The options of the backend ``--robot`` names, from the command line and the
+    configuration.
     ``{"camera_noise": model}`` for a simulated cell's backend (``sim``,
     ``ur5e-loopback``): the configuration's ``sim_camera``, its model replaced by
     ``--camera``; ``{"camera_mount": T}`` for the real cell, whose camera is real

@@ -60,11 +60,8 @@ def categories(folder: Path) -> dict[str, str]:
     index = folder / "index.json"
     if not index.is_file():
         return {}
-    doc = json.loads(index.read_text())
-    entries = doc.get("frames", doc) if isinstance(doc, dict) else doc
-    if isinstance(entries, dict):
-        return {str(k): str(v.get("category", "")) for k, v in entries.items()}
-    return {str(e.get("frame", e.get("name"))): str(e.get("category", "")) for e in entries}
+    frames = json.loads(index.read_text())["frames"]    # [{"frame", "category", ...}, ...]
+    return {str(e["frame"]): str(e.get("category", "")) for e in frames}
 
 
 def run(folders: list[Path], segmenters: list[str], out: Path) -> list[dict]:

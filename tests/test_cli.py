@@ -283,7 +283,7 @@ def test_calibrate_in_simulation_writes_the_mount(tmp_path, capsys):
     import argparse
 
     from app.config import load_config
-    from app.options import camera_options
+    from app.options import backend_options
     from planning.case_io import resolve_case
     from robot.ur.backend import UR5eRobot
     from robot.ur.settings import UR5eSettings
@@ -292,7 +292,7 @@ def test_calibrate_in_simulation_writes_the_mount(tmp_path, capsys):
     config_path.write_text(yaml.safe_dump({"ur5e": {"host": "127.0.0.1",
                                                     "calibration": str(out)}}))
     config = load_config(str(config_path))
-    options = camera_options(argparse.Namespace(robot="ur5e", camera=None), config)
+    options = backend_options(argparse.Namespace(robot="ur5e", camera=None), config)
     np.testing.assert_allclose(options["camera_mount"], T, atol=1e-9)
     robot = UR5eRobot(resolve_case("demo"), settings=config.ur5e,
                       T_flange_cam=options["camera_mount"])

@@ -25,7 +25,7 @@ from app.commands.common_options import (add_bring_up_options, add_camera_option
                                          add_seed_option)
 from app.config import given_keys
 from app.exit_codes import EXIT_OK
-from app.options import camera_options, check_confirmation, config_from
+from app.options import backend_options, check_confirmation, config_from
 from app.run.image_task import cell_case
 from perception.frame_io import CASE_FILE, GroundTruth, save_frame
 from planning.case_io import resolve_case, save_case
@@ -54,7 +54,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 def cmd_record(args: argparse.Namespace) -> int:
     """Capture and save one frame; returns the exit code. Raises RempError subclasses."""
     config = config_from(args)
-    camera = camera_options(args, config)  # --camera on the real cell: exit 2 here
+    camera = backend_options(args, config)  # --camera on the real cell: exit 2 here
     # the real cell's address and workspace: exit 2 before any socket is opened
     check_real_cell(args.robot, config, given_keys(args.config))
     check_confirmation(args)

@@ -22,7 +22,7 @@ from app.commands.common_options import (add_bring_up_options, add_budget_nodes_
                                          add_workers_option)
 from app.config import given_keys
 from app.exit_codes import EXIT_NOT_SOLVED, EXIT_OK, EXIT_ROBOT_FAULT
-from app.options import (camera_options, check_action_limit, check_confirmation, check_positive,
+from app.options import (backend_options, check_action_limit, check_confirmation, check_positive,
                          config_from, planner_options)
 from app.run.fault_injection import Injector, check_kinds, parse_inject
 from app.run.image_task import ImageTask, cell_case, prepare_image_task
@@ -131,7 +131,7 @@ def goal_from_image(case, args, config, out: Path):
     # seed + 1: the goal frame's noise is not the run's first frame's
     frame, _ = capture_arrangement("sim", case, case.goal, seed=args.seed + 1,
                                    time_model=config.robot_time,
-                                   **camera_options(args, config))
+                                   **backend_options(args, config))
     save_frame(frame, out / "goal_frame")
     result = perceive(frame, case, segmenter=_segmenter(args, config), config=config.perception,
                       reference=case.goal)
@@ -189,7 +189,7 @@ def _prepare_image_task(args, config, case, out: Path, recorder: RunRecorder,
 
 def _camera_model(args: argparse.Namespace, config) -> str | None:
     """The simulated camera's model name for the record, ``None`` on the real cell."""
-    noise = camera_options(args, config).get("camera_noise")
+    noise = backend_options(args, config).get("camera_noise")
     return noise.model if noise is not None else None
 
 
@@ -205,7 +205,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     check_positive(args.max_actions, "--max-actions")
     _planner_defaults(args)
     options = planner_options(args, config)
-    camera = camera_options(args, config)  # --camera on the real cell: exit 2 here
+    camera = backend_options(args, config)  # --camera on the real cell: exit 2 here
     image_task = bool(args.goal_frame or args.shapes_from_image)
     _check_image_flags(args)
     # the real cell's address and workspace, and a way to confirm the first motion:
@@ -357,7 +357,7 @@ def _resume(args: argparse.Namespace, config) -> int:
     case = checked_case(case, args.robot, config, str(out / "case.yaml"))
     robot = create_robot(args.robot, case, gui=args.gui, seed=args.seed,
                          time_model=config.robot_time, config=config,
-                         **camera_options(args, config),
+                         **backend_options(args, config),
                          **({} if args.robot == "ur5e" or point.true_poses is None
                             else {"start": point.true_poses}))
     settings = RunSettings(planner=args.planner, options=options, replan=args.replan,

@@ -18,7 +18,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from app.options import camera_options, push_only_names
+from app.options import backend_options, push_only_names
 from app.run.truth_link import (TruthLink, label_from_truth, link_to_truth, shape_report,
                                 true_verdict)
 from perception.case_builder import build_case
@@ -131,7 +131,7 @@ def prepare_image_task(args, config, world: Case, out: Path, recorder, segmenter
     Raises:
         CaseBuildError: the frames do not make a case (recorded as an ``error`` event).
     """
-    camera = camera_options(args, config)
+    camera = backend_options(args, config)
     options = dict(gui=args.gui, seed=args.seed, time_model=config.robot_time, config=config,
                    **camera)
     goal_frame, goal_source = _goal_frame(args, config, world, camera)

@@ -36,7 +36,6 @@ from planning.errors import BadInputError
 #: MobileSAM's model type (``mobile_sam``); SAM's (``segment_anything``) follow it in
 #: :data:`perception.config.SAM_MODEL_TYPES`.
 MOBILE_SAM = "vit_t"
-MODEL_TYPES = SAM_MODEL_TYPES
 #: Pixels added around each region's box prompt.
 BOX_PAD_PX = 2
 
@@ -85,9 +84,9 @@ class SamSegmenter:
         unknown model type, a missing extra, a missing or foreign checkpoint."""
         if self._predictor is not None:
             return self._predictor
-        if self.model_type not in MODEL_TYPES:
+        if self.model_type not in SAM_MODEL_TYPES:
             raise BadInputError(f"unknown SAM model type {self.model_type!r}; choose one of "
-                                f"{', '.join(MODEL_TYPES)}", field="sam_model_type")
+                                f"{', '.join(SAM_MODEL_TYPES)}", field="sam_model_type")
         if self.checkpoint is None and self.model_type != MOBILE_SAM:
             raise BadInputError(f"SAM {self.model_type} needs a checkpoint file (only "
                                 f"MobileSAM's {MOBILE_SAM} weights are installed)",
