@@ -25,6 +25,8 @@ case_building:         # perception.config.CaseBuildingConfig: cases from two fr
 ur5e:                  # robot.ur.settings.UR5eSettings: the real cell's controller
   host: ur5e.example   # your controller's address (no default)
   suction_pin: 0
+  vacuum_input: 0      # the vacuum switch's digital input (default null: no vacuum sensing)
+  vacuum_settle_s: 0.5 # s the input is given to report the seal, before the lift
   calibration: calibration.yaml   # the camera mount from remp-app calibrate
   speed_fraction: 0.5  # (0, 1]: every program's speeds scaled by it (accelerations by its square)
   power_on_timeout_s: 60   # s, --power-on waits this long for each robot mode

@@ -4,11 +4,13 @@ A fault is classified by :func:`fault_kind`. The kinds in ``RECOVERABLE`` are re
 by :class:`Recovery` within the bounds of a :class:`RecoveryPolicy`, then the loop
 re-observes and plans again from what it sees:
 
-- ``suction_miss`` (the cup did not seal, the object was not lifted) and ``drop`` (the
-  object fell, the seal broke): stop, cup off, retreat straight up, wait the backoff;
+- ``suction_miss`` (the cup did not seal, the object was not lifted: the simulator's
+  seal check, or the UR5e's vacuum input before the lift) and ``drop`` (the object fell,
+  the seal broke: in the simulator, or the UR5e's vacuum input lost during the carry,
+  the program stopped there): stop, cup off, retreat straight up, wait the backoff;
 - ``off_pose`` (the observation after an action shows an object far from where the
-  robot believes it: a slip, a nudge, a seal that gripped nothing without a vacuum
-  check): nothing to do on the robot;
+  robot believes it: a slip, a nudge, a seal that gripped nothing or a drop on a UR5e
+  without a vacuum input, ``ur5e.vacuum_input``): nothing to do on the robot;
 - ``protective_stop``: on an arm whose stops want a person (the UR5e backends,
   ``protective_stops_want_a_person``) the run ends (:class:`PersonNeeded`: a robot
   fault whose message says what the cup holds and what to check), unless
