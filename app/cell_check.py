@@ -3,7 +3,9 @@
 :func:`checked_case` runs :func:`robot.reach.check_case_reach` with the cup mount and the
 observe pose of the chosen cell (the simulator's nominal camera mount, or the real cell's
 hand-eye calibration when the configuration names one) and returns the case with its
-reach annulus set, so the planners sample buffers only where the arm reaches.
+reach annulus set, so the planners sample buffers only where the arm reaches, and with
+every object's seal point chosen for the configured cup (:func:`with_seal_points`: an
+object whose flat top leaves the cup too little margin is refused).
 ``plan``, ``validate``, ``run`` and ``record`` call it; a refusal is a
 :class:`~planning.errors.BadInputError` (exit 2) naming the object and the pose.
 """
@@ -18,6 +20,7 @@ from planning.arm.mounts import T_flange_camera
 from planning.arm.tool import DEFAULT_TOOL, Tool
 from planning.case import Case
 from planning.errors import BadInputError
+from planning.seal import choose_seal_point
 from robot.cell_poses import observe_height_of, observe_pose
 from robot.reach import check_case_reach
 from robot.suction_model import SuctionModel, primitives_from_mass
@@ -66,9 +69,34 @@ def checked_case(case: Case, robot: str, config, source: str | None = None) -> C
     start or goal pose, home or the observe pose is out of the arm's reach."""
     T_tool = tool_of(config).T_flange_tcp()
     case = primitives_by_mass(case, config, source)
+    case = with_seal_points(case, config, source)
     observe = observe_pose(case.workspace, config.robot_time, T_tool, camera_mount(robot, config),
                            observe_height_of(config))
     return check_case_reach(case, config.robot_time, T_tool, observe, source)
+
+
+def with_seal_points(case: Case, config, source: str | None = None) -> Case:
+    """``case`` with every object's seal point chosen for the configured cup
+    (:func:`planning.seal.choose_seal_point`: with ``suction.seal_tolerance_m`` of margin,
+    nearest the footprint's centroid), or a :class:`BadInputError` naming the first object
+    whose flat top has too little margin anywhere (a pick and a drag need the same seal:
+    it can be neither; refused here, never attempted and retried)."""
+    model = getattr(config, "suction", None) or SuctionModel()
+    check = model.seal_check()
+    objects = []
+    for spec in case.objects:
+        choice = choose_seal_point(spec, check)
+        if not choice.ok:
+            x, y = (1000 * v for v in choice.point)
+            raise BadInputError(
+                f"the {check.cup_diameter_m * 1000:.0f} mm cup has at most "
+                f"{choice.margin_m * 1000:.1f} mm of margin on its flat top (at ({x:+.1f}, "
+                f"{y:+.1f}) mm, object frame; the seal needs {check.tolerance_m * 1000:.1f} mm, "
+                f"suction.seal_tolerance_m): it can be neither picked nor pushed",
+                source=source or case.name, obj=spec.name, field="polygon")
+        point = (float(choice.point[0]), float(choice.point[1]))
+        objects.append(dataclasses.replace(spec, seal_point=point))
+    return dataclasses.replace(case, objects=tuple(objects))
 
 
 def primitives_by_mass(case: Case, config, source: str | None = None) -> Case:

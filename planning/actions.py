@@ -27,28 +27,35 @@ class Action:
         kind: ``"pick_place"`` or ``"push"``.
         obj: object index.
         path: ``(k, 3)`` poses ``[x, y, yaw]``; ``k == 2`` for pick-n-place.
+        seal_point: ``(x, y)`` (m, object frame) where the cup holds the object, as the
+            planner chose it (:mod:`planning.seal`; recorded as ``seal_point`` in plans),
+            or ``None``: the object's own (:func:`planning.seal.action_seal_point`).
     """
 
     kind: str
     obj: int
     path: np.ndarray
+    seal_point: tuple[float, float] | None = None
 
     def __post_init__(self):
         path = np.array(self.path, dtype=float).reshape(-1, 3)
         path[:, 2] = wrap_angle(path[:, 2])
         object.__setattr__(self, "path", path)
+        if self.seal_point is not None:
+            x, y = (float(v) for v in self.seal_point)
+            object.__setattr__(self, "seal_point", (x, y))
         if self.kind not in (PICK_PLACE, PUSH):
             raise ValueError(f"unknown action kind {self.kind!r}")
         if len(path) < 2:
             raise ValueError("an action needs at least a from and a to pose")
 
     @classmethod
-    def pick_place(cls, obj: int, from_pose, to_pose) -> "Action":
-        return cls(PICK_PLACE, obj, np.array([from_pose, to_pose], dtype=float))
+    def pick_place(cls, obj: int, from_pose, to_pose, seal_point=None) -> "Action":
+        return cls(PICK_PLACE, obj, np.array([from_pose, to_pose], dtype=float), seal_point)
 
     @classmethod
-    def push(cls, obj: int, path) -> "Action":
-        return cls(PUSH, obj, np.asarray(path, dtype=float))
+    def push(cls, obj: int, path, seal_point=None) -> "Action":
+        return cls(PUSH, obj, np.asarray(path, dtype=float), seal_point)
 
     @property
     def from_pose(self) -> np.ndarray:

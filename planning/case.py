@@ -133,6 +133,10 @@ class ObjectSpec:
         mass: kilograms, when the case gives it (an extension of ``remp-case/1``); then
             whether the suction cup can lift it decides pick-n-place
             (:mod:`robot.suction_model`), and the simulator's body weighs that much.
+        seal_point: ``(x, y)`` (m, object frame) where the cup seals, for a pick and a
+            drag alike, when the program has chosen it for the configured cup
+            (:mod:`planning.seal`, ``app.cell_check``); not part of the case file.
+            ``None``: :func:`planning.seal.default_seal_point` (the default cup's).
     """
 
     name: str
@@ -143,6 +147,7 @@ class ObjectSpec:
     color: tuple[float, float, float] | None = None
     model: ObjectModel | None = None
     mass: float | None = None
+    seal_point: tuple[float, float] | None = None
 
     @property
     def model_type(self) -> str:
@@ -151,8 +156,8 @@ class ObjectSpec:
 
     @property
     def grasp_height(self) -> float:
-        """Height (m above the table) of the surface the suction cup seals on at the
-        suction point (the object-frame origin): ``height`` for prisms, cylinders and
+        """Height (m above the table) of the surface the suction cup seals on (the flat
+        top, :func:`planning.seal.seal_region`): ``height`` for prisms, cylinders and
         boxes, the inside of the bottom (``model.bottom``) for a bowl."""
         if self.model is not None and self.model.type == BOWL:
             return float(self.model.value("bottom"))

@@ -27,6 +27,7 @@ from planning.arm.transit import home_joints, joint_spread, tool_down_joints, to
 from planning.case import PICK_PLACE, Case, Workspace
 from planning.cell_layout import default_home, default_home_yaw
 from planning.geometry import segment_distance_to_origin, wrap_angle
+from planning.seal import action_seal_point, cup_path
 
 PICK_BASE_COST = 0.3
 PICK_DISTANCE_COST = 0.06      # per metre
@@ -204,13 +205,15 @@ class RobotTimeModel:
         return max(self.joint_time(joint_spread(q_home, q)), floor)
 
     def phases(self, action: Action, case: Case) -> list[tuple[str, float]]:
-        """The action's phases ``(name, seconds)`` in execution order."""
+        """The action's phases ``(name, seconds)`` in execution order. The tool moves
+        with the cup's axis at the action's seal point (:func:`planning.seal.cup_path`)."""
         obj = case.objects[action.obj]
         # the cup seals at the grasp height (an object's top; a bowl's inside bottom)
         top = self.table_z + obj.grasp_height
         above = self.table_z + self.approach_height
-        start = np.array([*action.from_pose[:2], above])
-        end = np.array([*action.to_pose[:2], above])
+        path = cup_path(action.path, action_seal_point(action, case))
+        start = np.array([*path[0, :2], above])
+        end = np.array([*path[-1, :2], above])
         tool_yaws = action_tool_yaws(action.path, self.home_yaw_for(case.workspace))
         out = [("approach", self.transit_time(case.workspace, start, float(tool_yaws[0]))),
                ("descend", self._free(above - top)),
@@ -221,17 +224,16 @@ class RobotTimeModel:
             tallest = max(o.height for o in case.objects)
             transfer_z = max(above, self.table_z + tallest + obj.grasp_height
                              + self.lift_clearance)
-            d_xy = float(np.linalg.norm(action.to_pose[:2] - action.from_pose[:2]))
-            d_yaw = abs(float(wrap_angle(action.to_pose[2] - action.from_pose[2])))
+            d_xy = float(np.linalg.norm(path[-1, :2] - path[0, :2]))
+            d_yaw = abs(float(wrap_angle(path[-1, 2] - path[0, 2])))
             out += [("lift", self._free(transfer_z - top)),
                     ("transfer", max(self._free(d_xy), self._rot(d_yaw),
-                                     self.line_joint_floor(action.from_pose, action.to_pose,
-                                                           d_yaw))),
+                                     self.line_joint_floor(path[0], path[-1], d_yaw))),
                     ("place", self._free(transfer_z - top)),
                     ("release", self.suction_off_s)]
         else:
             drag = 0.0
-            for a, b in zip(action.path[:-1], action.path[1:]):
+            for a, b in zip(path[:-1], path[1:]):
                 d = float(np.linalg.norm(b[:2] - a[:2]))
                 r = abs(float(wrap_angle(b[2] - a[2])))
                 drag += max(trapezoid_time(d, self.push_speed, self.push_accel), self._rot(r),

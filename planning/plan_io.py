@@ -61,6 +61,8 @@ def plan_to_dict(plan: Plan, case: Case, model: RobotTimeModel) -> dict[str, Any
             entry["to"] = _pose(a.to_pose)
         else:
             entry["path"] = [_pose(p) for p in a.path]
+        if a.seal_point is not None:
+            entry["seal_point"] = [float(v) for v in a.seal_point]
         entry["cost"] = cost
         entry["robot_time_s"] = t
         actions.append(entry)
@@ -115,8 +117,9 @@ def _pose_field(value: Any, source: str, index: int, obj: str, name: str) -> np.
 def actions_from_dict(doc: Any, case: Case, source: str = "<plan>") -> list[Action]:
     """Parse the actions of a ``remp-plan/1`` document against ``case``'s objects.
 
-    Only structure is checked here (format, fields, names, poses); geometry is the
-    validator's job (:mod:`planning.validator`).
+    Only structure is checked here (format, fields, names, poses, the optional
+    ``seal_point``); geometry, a seal point's margin included, is the validator's job
+    (:mod:`planning.validator`).
     """
     if not isinstance(doc, dict):
         _fail(source, "a plan must be a JSON object")
@@ -140,10 +143,15 @@ def actions_from_dict(doc: Any, case: Case, source: str = "<plan>") -> list[Acti
         problem = number_problem(entry.get("cost", 0.0))   # checked, not used
         if problem is not None:
             _fail(source, problem, k, name, "cost")
+        seal = entry.get("seal_point")
+        if seal is not None and (not isinstance(seal, (list, tuple)) or len(seal) != 2
+                                 or not all(is_finite_number(v) for v in seal)):
+            _fail(source, f"expected a seal point [x, y] of 2 finite numbers (m, object "
+                          f"frame), got {seal!r}", k, name, "seal_point")
         if kind == PICK_PLACE:
             src = _pose_field(entry.get("from"), source, k, name, "from")
             dst = _pose_field(entry.get("to"), source, k, name, "to")
-            out.append(Action.pick_place(obj, src, dst))
+            out.append(Action.pick_place(obj, src, dst, seal))
         else:
             path = entry.get("path")
             if not isinstance(path, list) or len(path) < 2:
@@ -153,7 +161,7 @@ def actions_from_dict(doc: Any, case: Case, source: str = "<plan>") -> list[Acti
                 src = _pose_field(entry["from"], source, k, name, "from")
                 if not np.allclose(src, poses[0], atol=1e-9):
                     _fail(source, "'from' differs from path[0]", k, name, "from")
-            out.append(Action.push(obj, np.array(poses)))
+            out.append(Action.push(obj, np.array(poses), seal))
     return out
 
 

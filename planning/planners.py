@@ -16,6 +16,7 @@ from planning.errors import BadInputError
 from planning.moves import DEFAULT_MARGIN
 from planning.plan_io import Plan
 from planning.robust_dependency import robust_lower_bound
+from planning.seal import default_seal_point
 
 
 @dataclass(frozen=True)
@@ -82,7 +83,7 @@ def with_max_actions(options: PlannerOptions, case: Case) -> PlannerOptions:
 #: Planner-specific options (keys of ``PlannerOptions.extra``) each planner accepts.
 PLANNER_OPTIONS: dict[str, set[str]] = {
     "hbfs": {"restarts", "step_budget_s", "published"},
-    "astar": {"secondary", "time_model", "budget_nodes"},
+    "astar": {"secondary", "time_model", "budget_nodes", "prove"},
     "pmmr": {"iterations", "depth", "base_reward", "c", "top_k", "rollouts_per_task",
              "reuse_subtree", "widen_k", "widen_alpha", "incumbent", "action_set",
              "follow_incumbent", "plan_limit", "anytime", "plan_wait"},
@@ -161,7 +162,10 @@ def _pmmr(case: Case, opts: PlannerOptions, progress) -> Plan:
 
 def _astar(case: Case, opts: PlannerOptions, progress) -> Plan:
     astar = import_module("planning.astar")
-    return astar.plan_astar(case, astar.AStarParams(**_common(opts, "astar")), progress=progress)
+    kwargs = _common(opts, "astar")
+    if kwargs.get("prove") and opts.budget_s is None:
+        kwargs["budget_s"] = astar.PROVE_BUDGET_S  # proof mode's own default budget
+    return astar.plan_astar(case, astar.AStarParams(**kwargs), progress=progress)
 
 
 def _greedy(case: Case, opts: PlannerOptions, progress) -> Plan:
@@ -193,11 +197,16 @@ def run_planner(name: str, case: Case, options: PlannerOptions, progress=None) -
     """Plan ``case`` with planner ``name`` (``PLANNER[:VARIANT]``, e.g. ``pmmr:paper``);
     raises :class:`BadInputError` for an unknown planner or variant. A variant other than
     the default is recorded in the plan (``planner`` ``"pmmr:paper"``, ``params.variant``).
-    An unset ``max_actions`` is the case's :func:`default_max_actions`."""
+    An unset ``max_actions`` is the case's :func:`default_max_actions`. Every action of
+    the plan carries its object's seal point (:func:`planning.seal.default_seal_point`)."""
     planner, options = variant_options(name, options)
     options = with_max_actions(options, case)
     _, variant = split_planner(name)
     plan = PLANNERS[planner](case, options, progress)
+    # every action records where the cup holds its object (planning.seal)
+    plan.actions = [a if a.seal_point is not None
+                    else dataclasses.replace(a, seal_point=default_seal_point(case.objects[a.obj]))
+                    for a in plan.actions]
     if variant != next(iter(VARIANTS[planner])):
         plan.planner = f"{planner}:{variant}"
         plan.params = {**plan.params, "variant": variant}

@@ -7,7 +7,11 @@ object allows, from the pose the object is at; a pick-n-place lands on a free
 pose inside the workspace; no push segment turns by 179 degrees or more between
 two waypoints (``sweep.MAX_SEGMENT_TURN``: at half a turn both arcs are the shorter
 one, and a simulator or an arm may turn either way); every sampled pose of every
-push segment is free; the declared ``solved`` flag, costs and totals are true.
+push segment is free; a recorded ``seal_point`` leaves the cup the margin the seal needs
+(:mod:`planning.seal`: its distance to the flat top's outline, less the cup's reach, at
+least the tolerance of the :class:`~planning.seal.SealCheck` given: the default cup's
+unless the caller passes the configured one); the declared ``solved`` flag, costs and
+totals are true. It shares the seal-region geometry of :mod:`planning.seal` too.
 """
 from __future__ import annotations
 
@@ -21,6 +25,7 @@ from planning.case import PICK_PLACE, Case
 from planning.cost import action_cost
 from planning.geometry import any_collision, inside_workspace, wrap_angle
 from planning.motion.sweep import MAX_SEGMENT_TURN, SWEEP_STEP, first_collision, segment_turns
+from planning.seal import DEFAULT_SEAL_CHECK, SealCheck, seal_margin
 
 #: How far (m) an action's ``from`` may be from the object's current position.
 FROM_POSITION_TOL = 1e-6
@@ -28,6 +33,9 @@ FROM_POSITION_TOL = 1e-6
 FROM_YAW_TOL = 1e-6
 #: Allowed difference between a declared and a recomputed cost (paper units).
 COST_TOL = 1e-6
+#: How far (m) a seal point's margin may fall short of the tolerance (rounding of the
+#: recorded point).
+SEAL_MARGIN_TOL = 1e-6
 
 
 @dataclass
@@ -42,12 +50,20 @@ class ValidationReport:
 
 
 def _check_action(case: Case, state: np.ndarray, k: int, action: Action,
-                  max_step: float) -> str | None:
+                  max_step: float, seal: SealCheck) -> str | None:
     obj = case.objects[action.obj]
     name = obj.name
     if action.kind not in obj.primitives:
         return (f"action {k} ({action.kind} {name}): object allows only "
                 f"{', '.join(obj.primitives)}")
+    if action.seal_point is not None:
+        margin = seal_margin(obj, action.seal_point, seal)
+        if margin < seal.tolerance_m - SEAL_MARGIN_TOL:
+            x, y = (1000 * v for v in action.seal_point)
+            return (f"action {k} ({action.kind} {name}): the seal point ({x:+.1f}, {y:+.1f}) "
+                    f"mm leaves the {seal.cup_diameter_m * 1000:.0f} mm cup "
+                    f"{margin * 1000:.1f} mm of margin on the flat top; the seal needs "
+                    f"{seal.tolerance_m * 1000:.1f} mm")
     cur = state[action.obj]
     d_pos = float(np.max(np.abs(action.from_pose[:2] - cur[:2])))
     d_yaw = abs(float(wrap_angle(action.from_pose[2] - cur[2])))
@@ -80,11 +96,15 @@ def _check_action(case: Case, state: np.ndarray, k: int, action: Action,
 
 
 def validate_actions(case: Case, actions: list[Action], start: np.ndarray | None = None,
-                     max_step: float = SWEEP_STEP) -> ValidationReport:
+                     max_step: float = SWEEP_STEP, seal: SealCheck | None = None
+                     ) -> ValidationReport:
     """Replay ``actions`` from ``start`` (default: the case's start) with true footprints.
 
-    Stops at the first invalid action; ``final_state`` is the state reached so far.
+    ``seal``: the cup and tolerance recorded seal points are checked with (default: the
+    default cup's, :data:`planning.seal.DEFAULT_SEAL_CHECK`). Stops at the first invalid
+    action; ``final_state`` is the state reached so far.
     """
+    seal = DEFAULT_SEAL_CHECK if seal is None else seal
     state = np.array(case.start if start is None else start, dtype=float)
     errors: list[str] = []
     checked = 0
@@ -92,7 +112,7 @@ def validate_actions(case: Case, actions: list[Action], start: np.ndarray | None
         if not 0 <= action.obj < case.n:
             errors.append(f"action {k}: object index {action.obj} out of range")
             break
-        err = _check_action(case, state, k, action, max_step)
+        err = _check_action(case, state, k, action, max_step, seal)
         checked += 1
         if err:
             errors.append(err)
@@ -103,9 +123,11 @@ def validate_actions(case: Case, actions: list[Action], start: np.ndarray | None
 
 
 def validate_plan_document(case: Case, doc: dict[str, Any], actions: list[Action],
-                           max_step: float = SWEEP_STEP) -> ValidationReport:
-    """Validate a parsed ``remp-plan/1`` document: geometry plus its declared facts."""
-    report = validate_actions(case, actions, max_step=max_step)
+                           max_step: float = SWEEP_STEP, seal: SealCheck | None = None
+                           ) -> ValidationReport:
+    """Validate a parsed ``remp-plan/1`` document: geometry plus its declared facts
+    (``seal``: as :func:`validate_actions`)."""
+    report = validate_actions(case, actions, max_step=max_step, seal=seal)
     if doc.get("case") not in (None, case.name):
         report.errors.append(f"plan is for case {doc.get('case')!r}, not {case.name!r}")
     declared = doc.get("solved")

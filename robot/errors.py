@@ -20,7 +20,17 @@ class SuctionLostError(RobotFault):
 
 
 class SuctionMissError(SuctionLostError):
-    """The cup did not seal on the object (no vacuum): the object was not lifted."""
+    """The cup did not seal on the object (no vacuum): the object was not lifted.
+
+    Attributes:
+        cause: why, where the backend can tell: ``"geometry"`` (the cup overhangs the
+            flat top or the top is tilted where it came down: trying the same point
+            again gives the same refusal), ``"too_heavy"`` (sealed, but the cup cannot
+            lift the object); ``None``: unknown (no vacuum, an injected miss). The run
+            loop re-plans a deterministic cause differently (``docs/recovery.md``).
+    """
+
+    cause: str | None = None
 
 
 class ObjectDroppedError(SuctionLostError):

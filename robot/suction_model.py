@@ -3,9 +3,11 @@
 The configuration's ``suction`` section (:class:`SuctionModel`):
 
 - **Seal.** The cup seals when its footprint, a disc of ``cup_diameter_m`` around the
-  cup's axis, lies on the object's flat top (:func:`seal_region`: the polygon of a prism,
-  a box or a cylinder; the inside floor of a bowl), shrunk by ``seal_margin_m``, and the
-  top is tilted at most ``tilt_tolerance_deg`` from the cup's axis.
+  cup's axis, lies on the object's flat top (:func:`planning.seal.seal_region`: the
+  polygon of a prism, a box or a cylinder; the inside floor of a bowl), shrunk by
+  ``seal_margin_m``, and the top is tilted at most ``tilt_tolerance_deg`` from the cup's
+  axis. Where the cup is sent to seal is chosen with ``seal_tolerance_m`` of margin
+  (:mod:`planning.seal`, :meth:`SuctionModel.seal_check`).
 - **Hold.** The vacuum's holding force is ``cups * vacuum_kpa * 1000 * pi (d / 2)^2``
   (N: the pressure difference over the cups' area); a lift holds when the object's
   weight under the lift's acceleration, ``mass * (g + a)`` times ``safety_factor``, does
@@ -26,15 +28,17 @@ from dataclasses import dataclass
 import shapely
 
 from planning.arm.tool import DEFAULT_CUP_DIAMETER_M, DEFAULT_SEAL_MARGIN_M, suction_clearance
-from planning.case import BOWL, ObjectSpec
+from planning.case import ObjectSpec
 from planning.errors import SettingError
-from planning.object_models import bowl_geometry
+from planning.seal import SEAL_TOLERANCE_M, SealCheck, seal_region
 
 #: Standard gravity (m/s^2).
 GRAVITY = 9.81
 #: Deepest press of a seal (m) and fastest final approach (m/s) accepted.
 MAX_PRESS_DEPTH = 0.02
 MAX_PRESS_SPEED = 0.05
+#: Largest seal tolerance (m) accepted.
+MAX_SEAL_TOLERANCE = 0.02
 
 
 @dataclass(frozen=True)
@@ -57,6 +61,10 @@ class SuctionModel:
             0: the cup stops at the seal height, as in the simulator.
         press_speed_mps: the speed (m/s, 0 to ``MAX_PRESS_SPEED``) of that final approach
             (a speed-limited ``movel``: plain URScript has no force-limited move).
+        seal_tolerance_m: the margin (m) a seal point must keep beyond the cup's reach:
+            the error of where the cup lands on an object, perception's and execution's
+            (:data:`planning.seal.SEAL_TOLERANCE_M`, 3 mm, and its numbers); an object
+            with less anywhere on its flat top is refused before planning.
     """
 
     cups: int = 1
@@ -67,6 +75,7 @@ class SuctionModel:
     seal_margin_m: float = DEFAULT_SEAL_MARGIN_M
     press_depth_m: float = 0.0
     press_speed_mps: float = 0.01
+    seal_tolerance_m: float = SEAL_TOLERANCE_M
 
     def __post_init__(self) -> None:
         if not isinstance(self.cups, int) or self.cups < 1:
@@ -78,6 +87,9 @@ class SuctionModel:
             raise SettingError("safety_factor", f"must be at least 1, got {self.safety_factor}")
         if not self.seal_margin_m >= 0.0:
             raise SettingError("seal_margin_m", f"must be non-negative, got {self.seal_margin_m}")
+        if not 0.0 <= self.seal_tolerance_m <= MAX_SEAL_TOLERANCE:
+            raise SettingError("seal_tolerance_m", f"must lie in [0, {MAX_SEAL_TOLERANCE}] m, "
+                                                   f"got {self.seal_tolerance_m}")
         if not 0.0 <= self.press_depth_m <= MAX_PRESS_DEPTH:
             raise SettingError("press_depth_m", f"must lie in [0, {MAX_PRESS_DEPTH}] m, got "
                                                 f"{self.press_depth_m}")
@@ -87,6 +99,11 @@ class SuctionModel:
         if not 0.0 <= self.tilt_tolerance_deg < 90.0:
             raise SettingError("tilt_tolerance_deg",
                                f"must lie in [0, 90), got {self.tilt_tolerance_deg}")
+
+    def seal_check(self) -> SealCheck:
+        """This cup and tolerance, for choosing and checking seal points
+        (:mod:`planning.seal`)."""
+        return SealCheck(self.cup_diameter_m, self.seal_margin_m, self.seal_tolerance_m)
 
     def clearance(self, spare_m: float = 0.0) -> float:
         """Distance (m) a suction point keeps from an outline for this cup: its radius,
@@ -119,15 +136,6 @@ class SuctionModel:
             return (f"the cup ({self.cup_diameter_m * 1000:.0f} mm) overhangs the flat top at "
                     f"({axis_xy[0] * 1000:+.0f}, {axis_xy[1] * 1000:+.0f}) mm")
         return None
-
-
-def seal_region(spec: ObjectSpec) -> shapely.Geometry:
-    """The flat top the cup may seal on, in the object frame (m): the polygon, or a
-    bowl's inside floor (a disc about the suction point)."""
-    if spec.model is not None and spec.model.type == BOWL:
-
-        return shapely.Point(0.0, 0.0).buffer(bowl_geometry(spec).floor, quad_segs=32)
-    return shapely.Polygon(spec.polygon)
 
 
 def primitives_from_mass(spec: ObjectSpec, model: SuctionModel, accel: float

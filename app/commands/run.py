@@ -302,7 +302,8 @@ def _run_episode(args: argparse.Namespace, config, robot, case: Case, settings: 
             injector = Injector(inject, robot, args.seed, case.name)
         episode = Episode(robot, case, settings, _observer(args, config), recorder,
                           config.robot_time, on_step=on_step, draw_steps=not args.no_images,
-                          verdict=verdict, recovery=config.recovery, injector=injector)
+                          verdict=verdict, recovery=config.recovery, injector=injector,
+                          seal=config.suction.seal_check())
         return episode.run()
     finally:
         status.stop()
@@ -370,7 +371,7 @@ def _resume(args: argparse.Namespace, config) -> int:
         episode = Episode(robot, case, settings, _observer(args, config), recorder,
                           config.robot_time, on_step=console.log,
                           draw_steps=not args.no_images, resume=point,
-                          recovery=config.recovery)
+                          recovery=config.recovery, seal=config.suction.seal_check())
         summary = episode.run()
     finally:
         recorder.close()

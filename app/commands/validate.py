@@ -34,7 +34,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     doc = read_plan_document(args.plan)
     actions = actions_from_dict(doc, case, source=args.plan)
     check_plan_reach(case, actions, case.workspace.reach, source=args.plan)
-    report = validate_plan_document(case, doc, actions)
+    report = validate_plan_document(case, doc, actions, seal=config.suction.seal_check())
     if report.valid:
         print(f"{args.plan}: valid, {len(actions)} actions, "
               f"{'solved' if report.solved else 'NOT solved'}")

@@ -37,6 +37,7 @@ from typing import Callable, Protocol
 
 import numpy as np
 
+from app.run.lessons import Lessons
 from app.run.record import RunRecorder
 from app.run.recovery import PersonNeeded, Recovery, RecoveryFailed, RecoveryPolicy, fault_kind
 from perception.errors import PerceptionError
@@ -154,7 +155,7 @@ class Episode:
                  recorder: RunRecorder, time_model: RobotTimeModel,
                  on_step: Callable[[str], None] | None = None, draw_steps: bool = True,
                  verdict: Callable[[], dict] | None = None, resume=None,
-                 recovery: RecoveryPolicy | None = None, injector=None):
+                 recovery: RecoveryPolicy | None = None, injector=None, seal=None):
         self.robot = robot
         self.case = case
         self.settings = settings
@@ -186,6 +187,9 @@ class Episode:
         self.recovery = Recovery(recovery if recovery is not None else RecoveryPolicy(),
                                  robot, recorder.event, after=self._truth_fields)
         self.injector = injector
+        #: the seal points refused so far and what follows (``seal``: the configured cup's
+        #: :class:`planning.seal.SealCheck`, the default cup's when ``None``)
+        self.lessons = Lessons(seal)
         #: action attempts so far (executed or faulted), the kind injected into the
         #: current one, and one record per fault (``kind``, ``index``, ``injected``)
         self.attempts = 0
@@ -270,7 +274,7 @@ class Episode:
             if all(b.obj != a.obj for b in self.rest[:k]):  # its first move in the rest
                 path = a.path.copy()
                 path[0] = state[a.obj]
-                a = Action(a.kind, a.obj, path)
+                a = Action(a.kind, a.obj, path, a.seal_point)
             rebased.append(a)
         report = validate_actions(self.case, rebased, start=state)
         return rebased if report.valid and report.solved else None
@@ -317,8 +321,9 @@ class Episode:
         if self._injected:
             self.injections.append({"kind": self._injected, "attempt": self.attempts,
                                     "index": index})
+        seal = {} if action.seal_point is None else {"seal_point": list(action.seal_point)}
         self.rec.event("action_started", step=self.step, index=index, type=action.kind,
-                       object=name, path=action.path, attempt=self.attempts, **extra)
+                       object=name, path=action.path, attempt=self.attempts, **seal, **extra)
         self.on_step(f"action {index + 1}: {action.kind} {name}"
                      + (f" (injecting {self._injected})" if self._injected else ""))
         try:
@@ -352,17 +357,29 @@ class Episode:
 
     # -- faults ----------------------------------------------------------------
     def _on_fault(self, kind: str, index: int, message: str, injected: str | None,
-                  **details) -> None:
+                  lesson=None, **details) -> None:
         """Record a fault and recover from it (:class:`app.run.recovery.Recovery`); raises
-        :class:`RecoveryFailed` when the run must stop."""
+        :class:`RecoveryFailed` when the run must stop. ``lesson``: what a fault with a
+        deterministic cause changes (:class:`app.run.lessons.Lesson`): the case the loop
+        plans with from now on, or a stop with its reason."""
         self._last_fault = (kind, message)
         self.faults.append({"kind": kind, "index": index, "injected": injected})
         extra = {"injected": injected} if injected else {}
         self.rec.event("fault", kind=kind, index=index, step=self.step, message=message,
                        **extra, **details)
         self.on_step(f"fault ({kind}): {message}")
-        self.recovery.handle(kind, index, message, report=details.get("report"))
+        if lesson is not None and lesson.change == "stop" and self.recovery.retries(kind):
+            self.on_step(f"not retried: {lesson.reason}")
+            self.recovery.give_up(kind, index, lesson.reason, **lesson.fields)
+        learned = None if lesson is None or lesson.change == "stop" else \
+            {"change": lesson.change, "reason": lesson.reason, **lesson.fields}
+        self.recovery.handle(kind, index, message, report=details.get("report"),
+                             learned=learned)
         self.faults[-1]["recovered"] = True
+        if learned is not None:
+            # the objects as learned (a seal point, the primitives)
+            self.case = lesson.case
+            self.on_step(f"learned: {lesson.reason}")
 
     def _truth_fields(self) -> dict:
         """``{"true_poses": ...}`` where the backend knows the truth (for ``--resume``)."""
@@ -370,20 +387,26 @@ class Episode:
             return {}
         return {"true_poses": _state_dict(self.case, np.asarray(self.robot.true_poses()))}
 
-    def _robot_fault(self, fault: RobotFault, index: int) -> None:
+    def _robot_fault(self, fault: RobotFault, index: int, action: Action | None = None) -> None:
+        """Record and recover from ``fault``, met executing ``action`` (``None``: while
+        observing); a deterministic seal miss is learned from (:mod:`app.run.lessons`)."""
         injected, self._injected = self._injected, None
+        kind = fault_kind(fault)
+        lesson = self.lessons.after_miss(fault, action, self.case, bool(injected)) \
+            if kind == "suction_miss" and action is not None else None
         if fault.action_index is not None:
             # the backend counts its execute calls; the run counts executed actions
             fault.action_index = index
         details = {"object": fault.obj} if fault.obj else {}
         # a collision: the arm's link and what it touched; a UR protective stop: the
-        # controller's report and the cup's state; a fault the vacuum input found: what
-        # detected it, the phase and the cup tip's position (m, base frame)
-        for key in ("link", "hit", "report", "cup", "detected_by", "phase", "at_xyz"):
+        # controller's report and the cup's state
+        for key in ("link", "hit", "report", "cup"):
             if getattr(fault, key, None):
                 details[key] = getattr(fault, key)
-        self._on_fault(fault_kind(fault), index, f"{type(fault).__name__}: {fault.one_line()}",
-                       injected, **details)
+        if getattr(fault, "cause", None):
+            details["cause"] = fault.cause
+        self._on_fault(kind, index, f"{type(fault).__name__}: {fault.one_line()}",
+                       injected, lesson, **details)
         self._count_recovery_time()
 
     def _count_recovery_time(self) -> None:
@@ -498,7 +521,7 @@ class Episode:
         try:
             injected = self._execute(action)
         except RobotFault as fault:
-            self._robot_fault(fault, len(self.executed))
+            self._robot_fault(fault, len(self.executed), action)
             # plan again from what is seen; the failed action is not executed
             self.rest = []
             self.step += 1

@@ -4,13 +4,11 @@ A fault is classified by :func:`fault_kind`. The kinds in ``RECOVERABLE`` are re
 by :class:`Recovery` within the bounds of a :class:`RecoveryPolicy`, then the loop
 re-observes and plans again from what it sees:
 
-- ``suction_miss`` (the cup did not seal, the object was not lifted: the simulator's
-  seal check, or the UR5e's vacuum input before the lift) and ``drop`` (the object fell,
-  the seal broke: in the simulator, or the UR5e's vacuum input lost during the carry,
-  the program stopped there): stop, cup off, retreat straight up, wait the backoff;
+- ``suction_miss`` (the cup did not seal, the object was not lifted) and ``drop`` (the
+  object fell, the seal broke): stop, cup off, retreat straight up, wait the backoff;
 - ``off_pose`` (the observation after an action shows an object far from where the
-  robot believes it: a slip, a nudge, a seal that gripped nothing or a drop on a UR5e
-  without a vacuum input, ``ur5e.vacuum_input``): nothing to do on the robot;
+  robot believes it: a slip, a nudge, a seal that gripped nothing without a vacuum
+  check): nothing to do on the robot;
 - ``protective_stop``: on an arm whose stops want a person (the UR5e backends,
   ``protective_stops_want_a_person``) the run ends (:class:`PersonNeeded`: a robot
   fault whose message says what the cup holds and what to check), unless
@@ -191,12 +189,15 @@ class Recovery:
         return p.enabled and (kind in RECOVERABLE
                               or (kind == "collision" and p.retry_collisions))
 
-    def handle(self, kind: str, index: int, message: str, report: dict | None = None) -> None:
+    def handle(self, kind: str, index: int, message: str, report: dict | None = None,
+               learned: dict | None = None) -> None:
         """Recover from a fault of ``kind`` met in action ``index`` (0-based), or raise
         :class:`RecoveryFailed`. ``report``: a protective stop's report from the
         controller (``safety_mode``, ``messages``, ``contact``), where the backend has
-        one. Writes the ``recovery`` event(s); the caller has written the ``fault`` event
-        and re-observes afterwards."""
+        one. ``learned``: what the loop changes before it plans again, for a fault with
+        a deterministic cause (:mod:`app.run.lessons`), recorded in the ``recovery``
+        event. Writes the ``recovery`` event(s); the caller has written the ``fault``
+        event and re-observes afterwards."""
         p = self.policy
         if kind == "protective_stop":
             self.stops += 1
@@ -242,7 +243,21 @@ class Recovery:
             raise RecoveryFailed(why) from None
         self.recovered += 1
         self._event(kind, index, attempt, "replanned", steps, self.clock() - t0,
+                    **({"learned": learned} if learned else {}),
                     **(self.after() if self.after is not None else {}))
+
+    def give_up(self, kind: str, index: int, reason: str, **fields) -> None:
+        """End the run after a fault that nothing left would change (a seal refused at
+        every point with margin, :mod:`app.run.lessons`): stop, cup off, retreat where
+        the robot can, a ``gave_up`` event with ``reason``, then :class:`RecoveryFailed`."""
+        t0 = self.clock()
+        try:
+            steps = self._make_safe()
+        except RobotFault as exc:
+            steps = [f"the retreat failed: {type(exc).__name__}: {exc.one_line()}"]
+        self._event(kind, index, self.per_action[index] + 1, "gave_up", steps,
+                    self.clock() - t0, reason=reason, **fields)
+        raise RecoveryFailed(reason)
 
     def _person_check(self, index: int, report: dict | None) -> None:
         """On an arm whose protective stops want a person, raise :class:`PersonNeeded`

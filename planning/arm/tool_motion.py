@@ -42,17 +42,61 @@ def trapezoid_progress(t: np.ndarray, duration: float, t_acc: float) -> np.ndarr
     return np.clip(s, 0.0, 1.0)
 
 
+def pivot_point(w: ToolWaypoint, pivot) -> np.ndarray:
+    """``(3,)`` base-frame position (m) of the point ``pivot`` ``(2,)`` (m, tool frame,
+    at the tool tip's height) of the downward tool pose ``w``."""
+    c, s = np.cos(w.yaw), np.sin(w.yaw)
+    return w.xyz + np.array([c * pivot[0] - s * pivot[1], s * pivot[0] + c * pivot[1], 0.0])
+
+
 def segment_samples(start: ToolWaypoint, end: ToolWaypoint, duration: float, dt: float,
-                    t_acc: float) -> list[ToolWaypoint]:
+                    t_acc: float, pivot=None) -> list[ToolWaypoint]:
     """Tool poses at each physics step of a straight segment; the last one is ``end``.
 
     The number of samples is ``max(1, round(duration / dt))``; position and yaw are
     interpolated with the same progress (synchronised translation and rotation).
+    ``pivot``: ``(2,)`` a point fixed to the tool (m, tool frame) that moves on the
+    straight line instead of the tool tip (a held object's origin: the tip then sweeps
+    the arc the turn gives it); ``None``: the tip moves straight.
     """
     n = max(1, int(round(duration / dt)))
     t = np.arange(1, n + 1) * (duration / n)
     s = trapezoid_progress(t, duration, t_acc)
-    out = [ToolWaypoint(start.xyz + si * (end.xyz - start.xyz), start.yaw + si * (end.yaw - start.yaw))
-           for si in s[:-1]]
+    if pivot is None:
+        out = [ToolWaypoint(start.xyz + si * (end.xyz - start.xyz),
+                            start.yaw + si * (end.yaw - start.yaw)) for si in s[:-1]]
+    else:
+        a, b = pivot_point(start, pivot), pivot_point(end, pivot)
+        out = []
+        for si in s[:-1]:
+            yaw = start.yaw + si * (end.yaw - start.yaw)
+            c, sn = np.cos(yaw), np.sin(yaw)
+            p = a + si * (b - a)
+            out.append(ToolWaypoint(p - np.array([c * pivot[0] - sn * pivot[1],
+                                                  sn * pivot[0] + c * pivot[1], 0.0]), yaw))
+    out.append(end)
+    return out
+
+
+def pivot_pieces(start: ToolWaypoint, end: ToolWaypoint, pivot, max_turn: float
+                 ) -> list[ToolWaypoint]:
+    """The segment of :func:`segment_samples` with ``pivot`` as tool waypoints ``k`` straight
+    tool lines follow within a hair: its poses at equal progress, each piece turning by at
+    most ``max_turn`` rad (a tool tip ``|pivot|`` from the pivot leaves the arc by at most
+    ``|pivot| (1 - cos(max_turn / 2))``); the last one is ``end``. For controllers whose
+    straight lines move the tool tip (URScript's ``movel``)."""
+    turn = abs(float(end.yaw - start.yaw))
+    k = max(1, int(np.ceil(turn / max_turn - 1e-9)))
+    if pivot is None or k == 1:
+        return [end]
+    a, b = pivot_point(start, pivot), pivot_point(end, pivot)
+    out = []
+    for j in range(1, k):
+        u = j / k
+        yaw = start.yaw + u * (end.yaw - start.yaw)
+        c, sn = np.cos(yaw), np.sin(yaw)
+        out.append(ToolWaypoint(a + u * (b - a) - np.array([c * pivot[0] - sn * pivot[1],
+                                                            sn * pivot[0] + c * pivot[1], 0.0]),
+                                yaw))
     out.append(end)
     return out

@@ -514,7 +514,7 @@ class SimRobot:
                     self._joint_move(q1, seg.seconds, target, name, check=True)
                 else:
                     for sample in segment_samples(wp, seg.end, seg.seconds, PHYSICS_DT,
-                                                  seg.t_acc):
+                                                  seg.t_acc, seg.pivot):
                         self._step_to(sample, target, name)
                         self._maybe_drop(phase, action, name, phase_start)
                 wp = seg.end
@@ -531,7 +531,9 @@ class SimRobot:
             problem = self._seal_problem(action.obj)
             if problem is not None:
                 self._hold(phase.seconds)
-                raise SuctionMissError(f"the cup did not seal: {problem}", obj=name)
+                fault = SuctionMissError(f"the cup did not seal: {problem}", obj=name)
+                fault.cause = "geometry"
+                raise fault
             self.suction.attach(self.scene.objects[action.obj].body, name)
             self._hold(phase.seconds)
             self.suction.check(name)
@@ -558,17 +560,21 @@ class SimRobot:
         case's primitives (a push-only object is too heavy) where it does not."""
         spec = self.case.objects[i]
         mass = spec.mass if spec.mass is not None else self.scene.objects[i].mass
-        if spec.mass is None:
-            if not spec.can_pick:
-                raise SuctionMissError(f"too heavy to lift ({mass:.2f} kg, push-only)", obj=name)
-            return
         model = self.suction_model
         accel = self.time_model.tool_accel
-        if not model.can_lift(mass, accel):
-            raise SuctionMissError(
+        if spec.mass is None and spec.can_pick:
+            return
+        if spec.mass is None:
+            fault = SuctionMissError(f"too heavy to lift ({mass:.2f} kg, push-only)", obj=name)
+        elif not model.can_lift(mass, accel):
+            fault = SuctionMissError(
                 f"too heavy to lift: {mass:.2f} kg needs {model.lift_load_n(mass, accel):.1f} N "
                 f"(safety factor {model.safety_factor:g}), the cup holds "
                 f"{model.holding_force_n:.1f} N", obj=name)
+        else:
+            return
+        fault.cause = "too_heavy"
+        raise fault
 
     def _maybe_drop(self, phase: PhasePlan, action: Action, name: str, phase_start: int,
                     at_end: bool = False) -> None:
