@@ -25,6 +25,8 @@ case_building:         # perception.config.CaseBuildingConfig: cases from two fr
 ur5e:                  # robot.ur.settings.UR5eSettings: the real cell's controller
   host: ur5e.example   # your controller's address (no default)
   suction_pin: 0
+  vacuum_input: 0      # the vacuum switch's digital input (default null: no vacuum sensing)
+  vacuum_settle_s: 0.5 # s the input is given to report the seal, before the lift
   calibration: calibration.yaml   # the camera mount from remp-app calibrate
   speed_fraction: 0.5  # (0, 1]: every program's speeds scaled by it (accelerations by its square)
   power_on_timeout_s: 60   # s, --power-on waits this long for each robot mode
@@ -47,9 +49,9 @@ tool:                  # planning.arm.tool.Tool: the suction tool on the flange 
   mass_kg: 0.0         # kg, the tool; 0: no payload is sent (the installation's stays)
   cog_m: [0.0, 0.0, 0.05]       # m, its centre of gravity in the flange frame
 suction:               # robot.suction_model.SuctionModel: the cup's seal and hold
+  seal_tolerance_m: 0.003 # m, the margin a seal point keeps (perception + execution error)
   cup_diameter_m: 0.016   # m (with seal_margin_m: the suction clearances' defaults)
   seal_margin_m: 0.001
-  seal_tolerance_m: 0.003 # m, the margin a seal point keeps (perception + execution error)
   vacuum_kpa: 60.0
   press_depth_m: 0.003    # m below the perceived top the cup is driven to seal (UR5e cells; default 0)
   press_speed_mps: 0.01   # m/s, the speed-limited final approach of that press

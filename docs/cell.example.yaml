@@ -55,8 +55,14 @@ ur5e:                        # robot.ur.settings.UR5eSettings: the controller
   host: ur5e.example         # your controller's address (no default; --host overrides it)
   primary_port: 30001        # primary interface: URScript in, state out
   dashboard_port: 29999      # dashboard server: bring-up checks, power on, unlock
-  suction_pin: 0             # the digital OUTPUT that switches the cup (no input is read)
+  suction_pin: 0             # the digital OUTPUT that switches the cup (tool 0-1, standard 0-7)
   suction_tool_output: true  # true: tool output (set_tool_digital_out); false: standard output
+  suction_on_value: true     # the output's level that builds vacuum (false: the valve opens on low)
+  vacuum_input: 0            # the vacuum switch's digital INPUT (tool 0-1, standard 0-7); default null:
+                             # no vacuum sensing (a missed seal or a drop is found by the next observation)
+  vacuum_input_tool: true    # true: a tool input; false: a standard input
+  vacuum_active_level: true  # the input's level while the cup is sealed (true: high)
+  vacuum_settle_s: 0.5       # s after the seal phase the input is given to report the seal (0 to 5)
   connect_timeout_s: 5.0     # s, to connect and receive the first state
   start_timeout_s: 5.0       # s, for a program to report that it started
   program_timeout_s: 120.0   # s, for one action's program to finish
@@ -120,13 +126,13 @@ sim_camera:                  # robot.sim.depth_camera_noise.DepthCameraNoise: si
   extrinsic_translation_m: 0.001   # m per axis
 
 suction:                     # robot.suction_model.SuctionModel: the cup's seal and hold
+  seal_tolerance_m: 0.003    # m, margin a seal point keeps for perception + execution error (docs/simulator.md, "Seal points"); less anywhere on an object's top: refused
   cups: 1                    # cups sealing together
   cup_diameter_m: 0.016      # m, one cup's seal diameter
   vacuum_kpa: 60.0           # kPa below atmosphere the generator reaches
   safety_factor: 2.0         # holding force over the lift's load
   tilt_tolerance_deg: 10.0   # degrees between the top and the cup axis that still seals
   seal_margin_m: 0.001       # m, the lip must lie this far inside the top's edge
-  seal_tolerance_m: 0.003    # m, margin a seal point keeps for perception + execution error (docs/simulator.md, "Seal points"); less anywhere on an object's top: refused
   press_depth_m: 0.003       # m (0 to 0.02) below the perceived top the cup is driven to seal (UR5e cells; default 0)
   press_speed_mps: 0.01      # m/s (0 to 0.05), the speed-limited final approach of that press
 

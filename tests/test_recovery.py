@@ -207,7 +207,6 @@ def test_bad_inject_values_are_refused(text):
 
 @pytest.mark.parametrize("robot, text, says", [
     ("sim", "protective_stop@1", "cannot inject 'protective_stop'"),
-    ("ur5e-loopback", "drop@1", "cannot inject 'drop'"),
     ("ur5e", "random:0.1", "cannot inject faults"),
 ])
 def test_inject_is_checked_against_the_backend_before_anything_runs(tmp_path, capsys, robot,

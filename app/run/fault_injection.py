@@ -7,9 +7,11 @@ Two forms:
 - ``random:P``: every attempt faults with probability ``P`` (0..1), the kind drawn
   uniformly from what the backend can inject.
 
-Kinds: ``suction_miss``, ``drop``, ``nudge`` (``sim``), ``suction_miss``, ``nudge``,
-``protective_stop``, ``disconnect`` (``ur5e-loopback``); what each does is the backend's
-``inject`` (:mod:`robot.sim.backend`, :mod:`robot.ur.loopback_world`). The decisions are
+Kinds: ``suction_miss``, ``drop``, ``nudge`` (``sim``), ``suction_miss``, ``drop``,
+``nudge``, ``protective_stop``, ``disconnect`` (``ur5e-loopback``; its ``suction_miss``
+and ``drop`` are found by the vacuum input when ``ur5e.vacuum_input`` is configured, by
+the next observation otherwise); what each does is the backend's ``inject``
+(:mod:`robot.sim.backend`, :mod:`robot.ur.loopback_world`). The decisions are
 drawn from the run's seed and the case's name (so that every case of a benchmark meets
 its own faults), and each fault's own choices (which object a nudge moves, where a drop
 happens) from a generator seeded by those and the attempt, so a run is reproduced by its

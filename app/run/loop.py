@@ -399,8 +399,9 @@ class Episode:
             fault.action_index = index
         details = {"object": fault.obj} if fault.obj else {}
         # a collision: the arm's link and what it touched; a UR protective stop: the
-        # controller's report and the cup's state
-        for key in ("link", "hit", "report", "cup"):
+        # controller's report and the cup's state; a fault the vacuum input found: what
+        # detected it, the phase and the cup tip's position (m, base frame)
+        for key in ("link", "hit", "report", "cup", "detected_by", "phase", "at_xyz"):
             if getattr(fault, key, None):
                 details[key] = getattr(fault, key)
         if getattr(fault, "cause", None):

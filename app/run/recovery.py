@@ -4,11 +4,13 @@ A fault is classified by :func:`fault_kind`. The kinds in ``RECOVERABLE`` are re
 by :class:`Recovery` within the bounds of a :class:`RecoveryPolicy`, then the loop
 re-observes and plans again from what it sees:
 
-- ``suction_miss`` (the cup did not seal, the object was not lifted) and ``drop`` (the
-  object fell, the seal broke): stop, cup off, retreat straight up, wait the backoff;
+- ``suction_miss`` (the cup did not seal, the object was not lifted: the simulator's
+  seal check, or the UR5e's vacuum input before the lift) and ``drop`` (the object fell,
+  the seal broke: in the simulator, or the UR5e's vacuum input lost during the carry,
+  the program stopped there): stop, cup off, retreat straight up, wait the backoff;
 - ``off_pose`` (the observation after an action shows an object far from where the
-  robot believes it: a slip, a nudge, a seal that gripped nothing without a vacuum
-  check): nothing to do on the robot;
+  robot believes it: a slip, a nudge, a seal that gripped nothing or a drop on a UR5e
+  without a vacuum input, ``ur5e.vacuum_input``): nothing to do on the robot;
 - ``protective_stop``: on an arm whose stops want a person (the UR5e backends,
   ``protective_stops_want_a_person``) the run ends (:class:`PersonNeeded`: a robot
   fault whose message says what the cup holds and what to check), unless
@@ -241,11 +243,9 @@ class Recovery:
             why = f"the recovery failed: {type(exc).__name__}: {exc.one_line()}"
             self._event(kind, index, attempt, "gave_up", steps, self.clock() - t0, reason=why)
             raise RecoveryFailed(why) from None
+                    **({"learned": learned} if learned else {}),
         self.recovered += 1
         self._event(kind, index, attempt, "replanned", steps, self.clock() - t0,
-                    **({"learned": learned} if learned else {}),
-                    **(self.after() if self.after is not None else {}))
-
     def give_up(self, kind: str, index: int, reason: str, **fields) -> None:
         """End the run after a fault that nothing left would change (a seal refused at
         every point with margin, :mod:`app.run.lessons`): stop, cup off, retreat where
@@ -258,6 +258,8 @@ class Recovery:
         self._event(kind, index, self.per_action[index] + 1, "gave_up", steps,
                     self.clock() - t0, reason=reason, **fields)
         raise RecoveryFailed(reason)
+
+                    **(self.after() if self.after is not None else {}))
 
     def _person_check(self, index: int, report: dict | None) -> None:
         """On an arm whose protective stops want a person, raise :class:`PersonNeeded`

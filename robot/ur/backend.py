@@ -27,6 +27,25 @@ the tool plus the held object while an object of known mass is held). The envelo
 is given the same TCP and exactly these payloads (:meth:`UR5eRobot.allowed_payloads`):
 a program that sets another TCP or payload is refused before it is sent.
 
+Vacuum sensing (``ur5e.vacuum_input``, :class:`~robot.ur.settings.VacuumInput`): without
+an input an action is one program, and a missed seal or a dropped object is found only
+by the next observation. With one, the action's program is split at the seal and at the
+release (:func:`robot.ur.script.action_programs`) and the input is read from the
+primary interface's robot state (the masterboard data's digital-input word, tool inputs
+at bits 16-17, :func:`robot.ur.primary.input_bit`) between the programs: before the
+first, with the cup off, it must not report a seal (else a
+:class:`~planning.errors.BadInputError` naming ``ur5e.vacuum_input``: wrong pin or
+level); after the seal program (the cup switched on, the seal phase's wait) it must
+report one within ``vacuum_settle_s`` wall seconds, else a
+:class:`~robot.errors.SuctionMissError` (``detected_by: vacuum_input``, phase
+``suction_on``) with the cup at the seal, before anything is lifted; during the carry
+(lift, transfer, place, or the drag) every robot state is watched, and a state without
+the seal stops the program (``stop program``) and raises
+:class:`~robot.errors.ObjectDroppedError` naming the phase (the carry's segment nearest
+to the cup) and the cup tip's position in that state (``at_xyz``, m); the last state of
+the carry is checked too. The release program follows. The faults carry
+``detected_by``, ``phase`` and ``at_xyz``, which the run's fault event records.
+
 Faults: the client's typed faults (protective stop, dropped connection, script error,
 timeout) propagate with the action's index and object name filled in; :meth:`stop`
 sends ``stop program`` and switches the cup off, on any state. What the run loop's
@@ -69,14 +88,16 @@ from planning.cost import RobotTimeModel, trapezoid_time
 from planning.errors import BadInputError
 from planning.geometry import wrap_angle
 from robot.cell_poses import home_pose, observe_height_of, observe_pose
-from robot.errors import ConnectionLostError, ProtectiveStopError, RobotFault
+from robot.errors import (ConnectionLostError, ObjectDroppedError, ProtectiveStopError,
+                          RobotFault, SuctionMissError)
 from robot.interface import CameraSource, ExecutionResult
 from robot.ur.dashboard import DashboardClient
 from robot.ur.envelope import SafetyEnvelope, check_program
 from robot.ur.primary import ROBOT_MODE_NAMES, TOOL_OUTPUT_BIT
 from robot.ur.primary_client import PrimaryClient
-from robot.ur.script import (SuctionIO, action_program, movej_joints, payload_function,
-                             payload_statement, scale_motions, urscript_pose)
+from robot.ur.script import (ProgramPart, SuctionIO, action_program, action_programs,
+                             movej_joints, payload_function, payload_statement, scale_motions,
+                             urscript_pose)
 from robot.ur.settings import UR5eSettings
 
 #: Joint speed (rad/s) and acceleration (rad/s^2) of :meth:`UR5eRobot.reach`.
@@ -176,7 +197,10 @@ class UR5eRobot:
         self._held_mass: float | None = None
         self._running_mass: float | None = None
         self.T_flange_cam = T_flange_camera() if T_flange_cam is None else np.asarray(T_flange_cam)
-        self.suction = SuctionIO(settings.suction_pin, settings.suction_tool_output)
+        self.suction = SuctionIO(settings.suction_pin, settings.suction_tool_output,
+                                 settings.suction_on_value)
+        #: the vacuum sensor's input (``ur5e.vacuum_input``), or ``None``: not sensed
+        self.vacuum = settings.vacuum()
         self.envelope = envelope if envelope is not None else SafetyEnvelope()
         self.power_on = bool(power_on)
         self.confirm = confirm
@@ -489,11 +513,12 @@ class UR5eRobot:
         return check_program(text, self.envelope, self.joints(), self.time_model.table_z,
                              tcp=self.T_flange_tcp, payloads=self.allowed_payloads())
 
-    def _run(self, text_for, label: str) -> float:
+    def _run(self, text_for, label: str, watch=None) -> float:
         """Run one program (``text_for(name)`` gives its text) once it passed the
         envelope check (a violation raises :class:`~robot.errors.EnvelopeViolation` and
         sends nothing); wall seconds. The finish deadline follows the program's nominal
-        duration and the speed slider."""
+        duration and the speed slider. ``watch``: as
+        :meth:`~robot.ur.primary_client.PrimaryClient.run_program` takes it."""
         self.connect()
         name = f"remp_{label}_{self._programs}"
         self._programs += 1
@@ -502,7 +527,7 @@ class UR5eRobot:
         try:
             report = self.primary.run_program(name, text, self.settings.start_timeout_s,
                                               self.settings.program_timeout_s,
-                                              expected_s=expected_s)
+                                              expected_s=expected_s, watch=watch)
         except ProtectiveStopError as fault:
             # an object on the cup stays there: no switching off where the arm stopped
             fault.cup = self.cup_state()
@@ -601,7 +626,8 @@ class UR5eRobot:
         return self.capture_here()
 
     def execute(self, action: Action) -> ExecutionResult:
-        """Carry out one pick-n-place or push as one URScript program."""
+        """Carry out one pick-n-place or push as one URScript program, or, with a vacuum
+        input (``ur5e.vacuum_input``), as three (:meth:`_run_sensed`)."""
         if not 0 <= action.obj < self.case.n:
             raise BadInputError(f"action names object {action.obj}; the case has {self.case.n}",
                                 source=self.case.name, field="obj")
@@ -619,9 +645,14 @@ class UR5eRobot:
             home_yaw = self.time_model.home_yaw_for(self.case.workspace)
             self._running_mass = mass
             try:
-                seconds = self._run(lambda name: action_program(
-                    name, phases, self.T_flange_tcp, self.suction, q_home, home_yaw,
-                    payloads, self.press), "action")
+                if self.vacuum is not None:
+                    seconds = self._run_sensed(action_programs(
+                        phases, self.T_flange_tcp, self.suction, q_home, home_yaw, payloads,
+                        self.press))
+                else:
+                    seconds = self._run(lambda name: action_program(
+                        name, phases, self.T_flange_tcp, self.suction, q_home, home_yaw,
+                        payloads, self.press), "action")
             finally:
                 self._running_mass = None
         except RobotFault as fault:
@@ -633,6 +664,89 @@ class UR5eRobot:
         return ExecutionResult(action=action, robot_time_s=seconds, poses_after=None,
                                phases=tuple((p.name, p.seconds) for p in phases))
 
+
+    # ----------------------------------------------------------------- vacuum sensing
+    def _run_sensed(self, parts: list[ProgramPart]) -> float:
+        """An action as its three programs (:func:`robot.ur.script.action_programs`)
+        with the vacuum input read between them (module docstring); seconds.
+
+        Raises:
+            BadInputError: the input reports a seal before the cup is switched on.
+            SuctionMissError: no seal within ``vacuum_settle_s`` of the seal program's
+                end; the object was not lifted.
+            ObjectDroppedError: the seal lost during the carry (the program stopped).
+        """
+        seal, carry, rest = parts
+        self._check_vacuum_idle()
+        seconds = self._run(seal.text, seal.label)
+        self._await_seal(seal)
+        seconds += self._run(carry.text, carry.label, watch=self._seal_watch(carry))
+        lost = self._seal_watch(carry)(self.primary.state)
+        if lost is not None:  # the last state of the carry
+            raise lost
+        return seconds + self._run(rest.text, rest.label)
+
+    def _inputs(self, state) -> int | None:
+        """The digital-input word of ``state``'s masterboard data (``None``: none)."""
+        board = state.masterboard if state is not None else None
+        return None if board is None else int(board.digital_inputs)
+
+    def _check_vacuum_idle(self) -> None:
+        """Before an action with the cup off, the vacuum input must not report a seal
+        (a wrong input number or active level would pass every check)."""
+        self.connect()
+        words = self._inputs(self.primary.state)
+        if words is None:
+            raise RobotFault("the controller reports no masterboard data: the vacuum input "
+                             "(ur5e.vacuum_input) cannot be read")
+        if self.cup_state() == "off" and self.vacuum.sealed(words):
+            raise BadInputError(
+                f"the vacuum input ({self.vacuum.describe()}) reports a seal with the cup "
+                f"off: check the sensor's wiring, ur5e.vacuum_input, ur5e.vacuum_input_tool "
+                f"and ur5e.vacuum_active_level", source=self._where(),
+                field="ur5e.vacuum_input")
+
+    def _tool_xyz(self, state) -> list[float] | None:
+        """The cup tip's position (m, base frame) in ``state``'s joints."""
+        if state is None or state.joints is None:
+            return None
+        return [round(float(v), 4) for v in (fk(state.joints.q_actual) @ self.T_flange_tcp)[:3, 3]]
+
+    def _await_seal(self, seal: ProgramPart) -> None:
+        """Wait up to ``vacuum_settle_s`` for a robot state whose vacuum input reports the
+        seal; else :class:`SuctionMissError` (the arm is still at the seal)."""
+        settle = self.settings.vacuum_settle_s
+        if self.primary.wait_for_state(
+                lambda st: (w := self._inputs(st)) is not None and self.vacuum.sealed(w),
+                settle):
+            return
+        if not self.primary.connected:
+            raise ConnectionLostError("the connection closed while the vacuum input was read")
+        fault = SuctionMissError(
+            f"the vacuum input ({self.vacuum.describe()}) reported no seal within "
+            f"{settle:g} s (ur5e.vacuum_settle_s) of the {seal.phases[-1]} phase: the cup "
+            f"did not seal, the object was not lifted")
+        fault.detected_by, fault.phase = "vacuum_input", seal.phases[-1]
+        fault.at_xyz = self._tool_xyz(self.primary.state)
+        raise fault
+
+    def _seal_watch(self, carry: ProgramPart):
+        """The watch of the carry's program: a robot state whose vacuum input reports no
+        seal is an :class:`ObjectDroppedError` naming the phase and where the cup was."""
+        def watch(state):
+            words = self._inputs(state)
+            if words is None or self.vacuum.sealed(words):
+                return None
+            xyz = self._tool_xyz(state)
+            phase = carry.phase_at(xyz) if xyz is not None else carry.phases[0]
+            where = "" if xyz is None else f", the cup at ({xyz[0]:.3f}, {xyz[1]:.3f}, " \
+                                           f"{xyz[2]:.3f}) m"
+            fault = ObjectDroppedError(
+                f"the vacuum input ({self.vacuum.describe()}) lost the seal during the "
+                f"{phase}{where}: the object fell from the cup (the program was stopped)")
+            fault.detected_by, fault.phase, fault.at_xyz = "vacuum_input", phase, xyz
+            return fault
+        return watch
 
     def _clock(self) -> float:
         """The clock robot time is read from (s): wall time on a real cell."""

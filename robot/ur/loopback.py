@@ -44,7 +44,11 @@ text says its cause (:data:`STOP_CAUSES`: an injected stop names no contact, the
 ``collision`` cause does). The masterboard data's digital outputs carry the standard
 outputs in bits 0-7 and the tool outputs in bits 16-17 (the layout of RTDE's
 ``actual_digital_output_bits``; assumed for the primary interface, not checked on
-hardware). Everything is per instance; several controllers can run side by side.
+hardware); its digital inputs, in the same layout, are the world's
+(``world.digital_inputs()``: the vacuum sensor of :class:`robot.ur.loopback_world.LoopbackWorld`),
+and a robot state is sent at once when a motion or an output changes them (a real
+controller's next periodic state, without the wait). Everything is per instance; several
+controllers can run side by side.
 
 Simplifications against a real controller: ``#`` starts a comment even inside a string; moves
 check reachability and joint limits, not self-collision or singularities on the way.
@@ -454,7 +458,8 @@ class LoopbackController:
             cart = primary.CartesianInfo(s.tcp_pose(), np.concatenate(
                 [s.T_flange_tcp[:3, 3], Rotation.from_matrix(s.T_flange_tcp[:3, :3]).as_rotvec()]))
             board = primary.MasterboardData(
-                0, s.standard_outputs | (s.tool_outputs << primary.TOOL_OUTPUT_BIT), s.safety_mode)
+                self._inputs(), s.standard_outputs | (s.tool_outputs << primary.TOOL_OUTPUT_BIT),
+                s.safety_mode)
         return primary.encode_robot_state(primary.RobotState(
             robot_mode=mode, joints=joints, cartesian=cart, masterboard=board))
 
@@ -672,7 +677,9 @@ class LoopbackController:
             with self._lock:
                 self.state.q = np.asarray(q_target, dtype=float).copy()
             if self.world is not None:
+                before = self._inputs()
                 self.world.on_motion(self._tcp_matrix())
+                self._inputs_changed(before)
 
     # URScript functions -------------------------------------------------------
     def _movel(self, pose, a=MOVEL_DEFAULTS[0], v=MOVEL_DEFAULTS[1], t=0.0, r=0.0):
@@ -708,14 +715,32 @@ class LoopbackController:
             bit = 1 << int(n)
             self.state.tool_outputs = (self.state.tool_outputs | bit) if value else \
                 (self.state.tool_outputs & ~bit)
-        if self.world is not None:
-            self.world.on_suction(int(n), bool(value), self._tcp_matrix())
+        self._tell_world(int(n), bool(value), tool=True)
 
     def _set_standard_out(self, n, value):
         with self._lock:
             bit = 1 << int(n)
             self.state.standard_outputs = (self.state.standard_outputs | bit) if value else \
                 (self.state.standard_outputs & ~bit)
+        self._tell_world(int(n), bool(value), tool=False)
+
+    def _tell_world(self, n: int, value: bool, tool: bool) -> None:
+        """Tell the world an output switched (it may seal or release the cup)."""
+        if self.world is None:
+            return
+        before = self._inputs()
+        self.world.on_suction(n, value, self._tcp_matrix(), tool=tool)
+        self._inputs_changed(before)
+
+    def _inputs(self) -> int:
+        """The digital-input word (masterboard layout): the world's, else 0."""
+        inputs = getattr(self.world, "digital_inputs", None)
+        return int(inputs()) if inputs is not None else 0
+
+    def _inputs_changed(self, before: int) -> None:
+        """Send a robot state now when the inputs differ from ``before``."""
+        if self._inputs() != before:
+            self._send_primary(self._state_message())
 
     def _sleep(self, seconds):
         self._wait(float(seconds))

@@ -8,7 +8,12 @@ with the cup on an object's grasp surface (its footprint contains the tip, withi
 ``SEAL_HEIGHT_TOL`` of :attr:`~planning.case.ObjectSpec.grasp_height`: the top face, or a
 bowl's inside bottom) attaches that object; while attached it follows the tip
 rigidly in SE(2) (pick-n-place and push alike: no physics, no contacts, no slipping);
-suction off leaves it where it is. :class:`WorldCamera` renders those poses with the
+suction off leaves it where it is. The cup is switched by the configured output
+(``ur5e.suction_pin``, ``suction_tool_output``, ``suction_on_value``); with a vacuum
+sensor (``ur5e.vacuum_input``, :class:`~robot.ur.settings.VacuumInput`) the world drives
+that digital input (:meth:`LoopbackWorld.digital_inputs`) at its active level while an
+object is sealed on the cup, and at the other level otherwise, as a vacuum switch does.
+:class:`WorldCamera` renders those poses with the
 simulator's wrist camera (PyBullet, its own DIRECT client), so perception sees what the
 programs did.
 
@@ -17,9 +22,16 @@ next action: ``protective_stop`` and ``disconnect`` are the controller's own (a
 protective stop whose report names no contact, or every client connection closed), triggered after a seeded 1 to 3
 statements of the action's program, before the cup switches on (so no object is left
 hanging: this world has no gravity); ``suction_miss`` makes the world ignore the next
-suction-on (the program has no vacuum sensor and finishes; the observation after it
-shows the object where it was); ``nudge`` displaces an object after the action
-(:func:`robot.fault_models.nudged_pose`).
+suction-on (with a vacuum input the driver finds it before the lift, a
+:class:`~robot.errors.SuctionMissError`; without one the program finishes and the
+observation after it shows the object where it was); ``drop`` breaks the seal during the
+next motion that carries the object sideways (the transfer, or a drag segment): the
+object lands at a seeded share (``DROP_SHARE``) of that motion, the first share from there
+where it lies on free table (:func:`robot.fault_models.free_to_drop`; at the latest the
+motion's end), and the vacuum input goes off (with an input the driver stops the program
+there, a :class:`~robot.errors.ObjectDroppedError`; without one the action finishes
+and the next observation finds the object off its pose); ``nudge`` displaces an object
+after the action (:func:`robot.fault_models.nudged_pose`).
 
 :func:`create` is the registry's factory: a started controller with a world, and a
 :class:`~robot.ur.backend.UR5eRobot` connected to it through its ports.
@@ -40,12 +52,12 @@ from planning.cost import RobotTimeModel
 from planning.errors import BadInputError
 from planning.geometry import wrap_angle
 from robot.cell_poses import observe_height_of
-from robot.fault_models import nudged_pose
+from robot.fault_models import free_to_drop, nudged_pose
 from robot.interface import ExecutionResult
 from robot.ur.backend import UR5eRobot, press_of
 from robot.ur.envelope import SafetyEnvelope
 from robot.ur.loopback import LoopbackController, LoopbackSettings
-from robot.ur.settings import UR5eSettings
+from robot.ur.settings import UR5eSettings, VacuumInput
 
 #: How far (m) the cup tip may be from an object's grasp surface and still seal on it.
 SEAL_HEIGHT_TOL = 0.01
@@ -58,33 +70,61 @@ class LoopbackWorld:
         case: the objects (footprints, heights).
         start: initial poses ``(n, 3)``; the case's start when ``None``.
         table_z: the table's height (m) in the base frame.
-        suction_pin: the tool output that switches the cup.
+        suction_pin: the digital output that switches the cup.
         press_depth: how far (m) below the grasp surface a pressed cup's tip may be and
             still seal (``suction.press_depth_m``), beyond ``SEAL_HEIGHT_TOL``.
+        suction_tool: the output is a tool output (else a standard one).
+        suction_on_value: the output's level that builds vacuum.
+        vacuum: the vacuum sensor's input the world drives, or ``None`` (no sensor).
     """
 
     def __init__(self, case: Case, start=None, table_z: float = 0.0, suction_pin: int = 0,
-                 press_depth: float = 0.0):
+                 press_depth: float = 0.0, suction_tool: bool = True,
+                 suction_on_value: bool = True, vacuum: VacuumInput | None = None):
         self.case = case
         self.press_depth = float(press_depth)
         self.poses = np.array(case.start if start is None else start, dtype=float)
         self.table_z = float(table_z)
         self.suction_pin = int(suction_pin)
+        self.suction_tool = bool(suction_tool)
+        self.suction_on_value = bool(suction_on_value)
+        self.vacuum = vacuum
         self.held: int | None = None
         self._grasp: tuple[np.ndarray, np.ndarray] | None = None
+        #: the cup tip's last known ``(x, y, yaw)`` (m, rad), where a motion starts
+        self._tip: np.ndarray | None = None
         self._lock = threading.Lock()
         #: an injected ``suction_miss``: the next suction-on seals on nothing
         self.refuse_next_seal = False
+        #: an injected ``drop``: the share of the next sideways carrying motion at which
+        #: the seal breaks (``None``: none armed), and what happened (``None``: nothing)
+        self.drop_share: float | None = None
+        self.dropped: dict | None = None
 
     def true_poses(self) -> np.ndarray:
         with self._lock:
             return self.poses.copy()
 
-    def on_suction(self, pin: int, on: bool, T_base_tcp: np.ndarray) -> None:
-        """The tool output ``pin`` switched; attach or release at the cup tip."""
-        if pin != self.suction_pin:
-            return
+    def digital_inputs(self) -> int:
+        """The digital-input word the controller reports (masterboard layout,
+        :attr:`~robot.ur.settings.VacuumInput.bit`): the vacuum input at its active level
+        while an object is sealed on the cup; 0 without a sensor."""
+        if self.vacuum is None:
+            return 0
         with self._lock:
+            level = self.vacuum.active_level if self.held is not None \
+                else not self.vacuum.active_level
+        return (1 << self.vacuum.bit) if level else 0
+
+    def on_suction(self, pin: int, value: bool, T_base_tcp: np.ndarray,
+                   tool: bool = True) -> None:
+        """The digital output ``pin`` (a tool output when ``tool``) switched to ``value``;
+        attach or release at the cup tip when it is the suction output."""
+        if pin != self.suction_pin or tool != self.suction_tool:
+            return
+        on = value == self.suction_on_value
+        with self._lock:
+            self._tip = np.array([*T_base_tcp[:2, 3], tool_yaw(T_base_tcp)])
             if not on:
                 self.held, self._grasp = None, None
                 return
@@ -103,17 +143,44 @@ class LoopbackWorld:
                     return
 
     def on_motion(self, T_base_tcp: np.ndarray) -> None:
-        """A motion ended with the cup tip at ``T_base_tcp``; a held object follows."""
+        """A motion ended with the cup tip at ``T_base_tcp``; a held object follows (or,
+        with a ``drop`` armed and the motion carrying it sideways, falls on the way)."""
+        tip = np.array([*T_base_tcp[:2, 3], tool_yaw(T_base_tcp)])
         with self._lock:
+            start, self._tip = self._tip, tip
             if self.held is None:
                 return
-            tcp0, pose0 = self._grasp
-            yaw = tool_yaw(T_base_tcp)
-            d = yaw - tcp0[2]
-            c, s = np.cos(d), np.sin(d)
-            rel = pose0[:2] - tcp0[:2]
-            xy = T_base_tcp[:2, 3] + np.array([c * rel[0] - s * rel[1], s * rel[0] + c * rel[1]])
-            self.poses[self.held] = (xy[0], xy[1], wrap_angle(pose0[2] + d))
+            if self.drop_share is not None and start is not None and \
+                    float(np.hypot(*(tip[:2] - start[:2]))) > DROP_MIN_TRAVEL:
+                self._drop_on_the_way(start, tip)
+                return
+            self.poses[self.held] = self._held_pose(tip)
+
+    def _held_pose(self, tip: np.ndarray) -> np.ndarray:
+        """The held object's pose ``(3,)`` with the cup tip at ``tip`` ``(x, y, yaw)``."""
+        tcp0, pose0 = self._grasp
+        d = tip[2] - tcp0[2]
+        c, s = np.cos(d), np.sin(d)
+        rel = pose0[:2] - tcp0[:2]
+        xy = tip[:2] + np.array([c * rel[0] - s * rel[1], s * rel[0] + c * rel[1]])
+        return np.array([xy[0], xy[1], wrap_angle(pose0[2] + d)])
+
+    def _drop_on_the_way(self, start: np.ndarray, end: np.ndarray) -> None:
+        """The armed drop (lock held): the object falls at the first share from
+        :attr:`drop_share` on (in steps of ``DROP_STEP``, then the motion's end) of the
+        motion ``start`` -> ``end`` (cup tip ``(x, y, yaw)``) where it lies on free
+        table; the seal is gone."""
+        i, share = self.held, float(self.drop_share)
+        delta = end - start
+        delta[2] = wrap_angle(delta[2])
+        for f in [*np.arange(share, 1.0, DROP_STEP), 1.0]:
+            pose = self._held_pose(start + f * delta)
+            if free_to_drop(self.case, self.poses, i, pose):
+                break
+        self.poses[i] = pose
+        self.held, self._grasp, self.drop_share = None, None, None
+        self.dropped = {"kind": "drop", "object": self.case.objects[i].name,
+                        "share": round(float(f), 3), "at": [float(v) for v in pose]}
 
 
     def nudge(self, rng: np.random.Generator) -> dict:
@@ -130,7 +197,13 @@ class LoopbackWorld:
 
 
 #: Fault kinds :meth:`LoopbackUR5e.inject` accepts.
-INJECTABLE = ("suction_miss", "nudge", "protective_stop", "disconnect")
+INJECTABLE = ("suction_miss", "drop", "nudge", "protective_stop", "disconnect")
+#: Range of the share of a carrying motion at which an injected drop happens (drawn per
+#: drop), the step of the shares tried after it for free table, and the least sideways
+#: travel (m) of a motion that counts as carrying (the lift and the place are vertical).
+DROP_SHARE = (0.3, 0.7)
+DROP_STEP = 0.05
+DROP_MIN_TRAVEL = 0.001
 #: The controller's name of each controller fault (:meth:`LoopbackController.inject`).
 CONTROLLER_FAULTS = {"protective_stop": "protective_stop", "disconnect": "drop"}
 #: Statements of an action's program (``set_tcp``, the approach, the descent) after
@@ -196,9 +269,17 @@ class LoopbackUR5e(UR5eRobot):
         ``power_on``, ``confirm``, ``tool`` (the configured
         :class:`~planning.arm.tool.Tool`) and ``press`` as :class:`UR5eRobot` takes them."""
         base = ur5e if ur5e is not None else UR5eSettings()
+        vacuum = world.vacuum
         settings = UR5eSettings(host="127.0.0.1", primary_port=controller.ports["primary"],
                                 dashboard_port=controller.ports["dashboard"],
                                 suction_pin=world.suction_pin,
+                                suction_tool_output=world.suction_tool,
+                                suction_on_value=world.suction_on_value,
+                                vacuum_input=None if vacuum is None else vacuum.pin,
+                                vacuum_input_tool=True if vacuum is None else vacuum.tool,
+                                vacuum_active_level=True if vacuum is None
+                                else vacuum.active_level,
+                                vacuum_settle_s=base.vacuum_settle_s,
                                 speed_fraction=base.speed_fraction,
                                 power_on_timeout_s=base.power_on_timeout_s)
         super().__init__(case, settings=settings,
@@ -225,17 +306,27 @@ class LoopbackUR5e(UR5eRobot):
                                    int(armed[1].integers(*FAULT_AFTER_STATEMENTS)))
         elif kind == "suction_miss":
             self.world.refuse_next_seal = True
+        elif kind == "drop":
+            self.world.drop_share = float(armed[1].uniform(*DROP_SHARE))
+            self.world.dropped = None
         try:
             result = super().execute(action)
         finally:
             self._program_fault = None
             self.world.refuse_next_seal = False
+            self.world.drop_share = None
         if kind == "nudge":
             return dataclasses.replace(result, injected=self.world.nudge(armed[1]))
         if kind == "suction_miss":
             return dataclasses.replace(result, injected={
                 "kind": "suction_miss", "object": self.case.objects[action.obj].name,
-                "note": "the cup sealed on nothing; the program has no vacuum check"})
+                "note": "the cup sealed on nothing; no vacuum input is configured "
+                        "(ur5e.vacuum_input)"})
+        if kind == "drop":
+            dropped = self.world.dropped or {
+                "kind": "drop", "skipped": "the action carried nothing sideways"}
+            return dataclasses.replace(result, injected={
+                **dropped, "note": "no vacuum input is configured (ur5e.vacuum_input)"})
         return result
 
     def _clock(self) -> float:
@@ -244,7 +335,7 @@ class LoopbackUR5e(UR5eRobot):
     def true_poses(self) -> np.ndarray:
         return self.world.true_poses()
 
-    def _run(self, text_for, label: str) -> float:
+    def _run(self, text_for, label: str, watch=None) -> float:
         """As :meth:`UR5eRobot._run` (the envelope check included), but the seconds are
         the controller's clock (the loopback moves instantly in wall time)."""
         if label == "action" and self._program_fault is not None:
@@ -252,7 +343,7 @@ class LoopbackUR5e(UR5eRobot):
             self._program_fault = None
             self.controller.inject(kind, after_statements=after)
         before = self.controller.clock_s
-        super()._run(text_for, label)
+        super()._run(text_for, label, watch)
         return self.controller.clock_s - before
 
     def close(self) -> None:
@@ -280,8 +371,12 @@ def create(case: Case, *, gui: bool = False, seed: int = 0,
         raise BadInputError("the loopback cell has no window", source="--gui")
     model = time_model if time_model is not None else RobotTimeModel()
     press = press_of(config)
+    wiring = getattr(config, "ur5e", None) or UR5eSettings()
     world = LoopbackWorld(world if world is not None else case, start=start,
-                          table_z=model.table_z, press_depth=press[0] if press else 0.0)
+                          table_z=model.table_z, press_depth=press[0] if press else 0.0,
+                          suction_pin=wiring.suction_pin,
+                          suction_tool=wiring.suction_tool_output,
+                          suction_on_value=wiring.suction_on_value, vacuum=wiring.vacuum())
     # the arm starts at home for the case's workspace (a real cell is homed by hand)
     controller = LoopbackController(
         q_start=model.home_joints_for(case.workspace), world=world,

@@ -68,6 +68,18 @@ SAFETY_PROTECTIVE_STOP = 3
 #: Bit of tool output 0 in the masterboard data's digital outputs (RTDE's
 #: ``actual_digital_output_bits`` layout: standard 0-7, configurable 8-15, tool 16-17).
 TOOL_OUTPUT_BIT = 16
+#: Bit of tool input 0 in the masterboard data's digital inputs: the same layout
+#: (standard 0-7, configurable 8-15, tool 16-17), as RTDE's ``actual_digital_input_bits``
+#: and as public drivers read the secondary interface's masterboard data (18 pins from
+#: software 3.0 on). The tool data sub-package (type 2) carries no digital inputs (its
+#: 32 bytes are analog ranges and inputs, voltage, current, temperature and tool mode).
+TOOL_INPUT_BIT = 16
+
+
+def input_bit(pin: int, tool: bool) -> int:
+    """The bit of digital input ``pin`` (a tool input when ``tool``, else a standard one)
+    in :attr:`MasterboardData.digital_inputs`."""
+    return int(pin) + (TOOL_INPUT_BIT if tool else 0)
 #: Every safety mode's name (the Client Library's ``SafetyMode``).
 SAFETY_MODE_NAMES = {1: "NORMAL", 2: "REDUCED", 3: "PROTECTIVE_STOP", 4: "RECOVERY",
                      5: "SAFEGUARD_STOP", 6: "SYSTEM_EMERGENCY_STOP",
@@ -181,9 +193,12 @@ class MasterboardData:
     """Masterboard sub-package (type 3), the fields the driver uses.
 
     Attributes:
-        digital_inputs, digital_outputs: bit masks of the digital I/O: the standard
-            ones in bits 0-7, the tool outputs from :data:`TOOL_OUTPUT_BIT` (RTDE's
-            layout, assumed here; not yet checked on hardware).
+        digital_inputs, digital_outputs: bit masks of the digital I/O (``uint32`` each,
+            the sub-package's first 8 bytes): the standard ones in bits 0-7, the
+            configurable ones in 8-15, the tool inputs from :data:`TOOL_INPUT_BIT` and
+            outputs from :data:`TOOL_OUTPUT_BIT` (RTDE's layout; the recorded states of
+            ``../shared/fixtures/ur/`` confirm the two words' place and width, every
+            bit of them 0 there, not yet which bit a tool pin sets on hardware).
         safety_mode: 1 NORMAL, 2 REDUCED, 3 PROTECTIVE_STOP, ...
     """
 

@@ -28,6 +28,12 @@ the error-code messages sent with it, and ``contact``, whether they point at a
 collision or a force limit, :data:`CONTACT_WORDS`), read from the messages received up
 to the next robot state.
 
+A program may be **watched** (``watch`` of :meth:`PrimaryClient.run_program`, the vacuum
+input during a carry): from its STARTED message on, every robot state the reader
+receives is passed to the watch (in the reader thread, so that states arriving together
+are each seen); the first fault it returns ends the wait: the client sends ``stop
+program``, waits up to ``WATCH_STOP_S`` for the STOPPED message and raises that fault.
+
 A client never reconnects by itself: after a fault the caller decides (the run loop
 appends the fault to the run directory first).
 """
@@ -54,6 +60,9 @@ DEADLINE_SLACK_S = 2.0
 #: Words of a protective stop's error messages that point at contact with something
 #: (a collision, a force, momentum or power limit): such a stop wants a person.
 CONTACT_WORDS = ("collision", "force", "momentum", "power limit", "clamp")
+#: Wall seconds a watched program that tripped its watch is given to report STOPPED after
+#: the client's ``stop program``.
+WATCH_STOP_S = 2.0
 #: Wall seconds a protective stop's report is awaited (the next robot state; real
 #: controllers send one every 0.1 s).
 STOP_REPORT_S = 1.0
@@ -130,6 +139,10 @@ class PrimaryClient:
         self._closed_reason: str | None = None
         #: robot states received so far
         self._states = 0
+        #: the watched program: ``[name, watch, started]``, and the fault its watch
+        #: returned (:meth:`run_program`)
+        self._watch: list | None = None
+        self._watch_fault: RobotFault | None = None
 
     # ----------------------------------------------------------------- life cycle
     def connect(self) -> "PrimaryClient":
@@ -222,10 +235,18 @@ class PrimaryClient:
                     kinematics=message.kinematics or s.kinematics,
                     masterboard=message.masterboard or s.masterboard,
                     unparsed={**s.unparsed, **message.unparsed}, sizes=message.sizes)
+                watched = self._watch
+                if watched is not None and watched[2] and self._watch_fault is None:
+                    self._watch_fault = watched[1](self.state)
             elif isinstance(message, primary.VersionMessage):
                 self.version = message
             elif not isinstance(message, primary.RawMessage):
                 self.events.append(message)
+                watched = self._watch
+                if watched is not None and isinstance(message, primary.KeyMessage) and \
+                        message.title == primary.PROGRAM_STARTED and \
+                        message.text.strip() == watched[0]:
+                    watched[2] = True
             self._cond.notify_all()
 
     def wait_for_state(self, predicate, timeout_s: float) -> bool:
@@ -253,18 +274,34 @@ class PrimaryClient:
 
     def run_program(self, name: str, text: str, start_timeout_s: float = 5.0,
                     finish_timeout_s: float = 120.0,
-                    expected_s: float | None = None) -> ProgramReport:
+                    expected_s: float | None = None, watch=None) -> ProgramReport:
         """Send the program ``text`` (a ``def name():`` block) and wait until it stops:
         ``start_timeout_s`` for its STARTED message, then the finish deadline
         (:func:`finish_deadline_s` of ``finish_timeout_s``, ``expected_s``, the nominal
         seconds at full speed, and the speed slider when it started).
 
+        ``watch``: ``watch(state) -> RobotFault | None``, called with every robot state
+        received while the program runs (module docstring); the first fault it returns
+        is raised once the program is stopped.
+
         Raises:
             RobotFault (or its subclasses, see the module docstring): the program did
-            not run to completion.
+            not run to completion, or its watch returned a fault.
         """
         with self._cond:
             first = len(self.events)
+            self._watch = None if watch is None else [name, watch, False]
+            self._watch_fault = None
+        try:
+            return self._wait_for_program(name, text, first, start_timeout_s,
+                                          finish_timeout_s, expected_s)
+        finally:
+            with self._cond:
+                self._watch = None
+
+    def _wait_for_program(self, name: str, text: str, first: int, start_timeout_s: float,
+                          finish_timeout_s: float, expected_s: float | None) -> ProgramReport:
+        """:meth:`run_program` from sending ``text`` on (events from index ``first``)."""
         t0 = time.monotonic()
         self.send_script(text)
         started = False
@@ -275,10 +312,12 @@ class PrimaryClient:
         while True:
             with self._cond:
                 self._cond.wait_for(lambda: len(self.events) > seen or
-                                    self._closed_reason is not None,
+                                    self._closed_reason is not None or
+                                    self._watch_fault is not None,
                                     timeout=max(0.0, deadline - time.monotonic()))
                 new, seen = self.events[seen:], len(self.events)
                 closed = self._closed_reason
+                tripped = self._watch_fault
             for k, event in enumerate(new):
                 if isinstance(event, primary.SafetyModeMessage) and \
                         event.mode == primary.SAFETY_PROTECTIVE_STOP:
@@ -293,17 +332,41 @@ class PrimaryClient:
                         deadline = time.monotonic() + finish_s
                     elif event.title == primary.PROGRAM_STOPPED:
                         if started:
-                            return self._finished(name, t0, texts)
+                            report = self._finished(name, t0, texts)
+                            with self._cond:
+                                tripped = self._watch_fault
+                            if tripped is not None:
+                                raise tripped
+                            return report
                 elif isinstance(event, primary.TextMessage):
                     texts.append(event.text)
                 else:
                     self._raise_for(event, name)
             if closed is not None:
                 raise ConnectionLostError(f"program {name}: connection lost ({closed})")
+            if tripped is not None:
+                self._stop_watched(name, seen)
+                raise tripped
             if time.monotonic() >= deadline:
                 what = "stop" if started else "start"
                 limit = round(finish_s, 1) if started else start_timeout_s
                 raise RobotFault(f"program {name} did not {what} within {limit} s")
+
+    def _stop_watched(self, name: str, seen: int) -> None:
+        """Stop the program ``name`` whose watch tripped (``stop program``) and wait up to
+        ``WATCH_STOP_S`` for its STOPPED message (events from index ``seen``)."""
+        try:
+            self.send_script("stop program")
+        except ConnectionLostError:
+            return
+
+        def stopped() -> bool:
+            return self._closed_reason is not None or any(
+                isinstance(e, primary.KeyMessage) and e.title == primary.PROGRAM_STOPPED
+                and e.text.strip() == name for e in self.events[seen:])
+
+        with self._cond:
+            self._cond.wait_for(stopped, timeout=WATCH_STOP_S)
 
     def _finished(self, name: str, t0: float, texts: list[str]) -> ProgramReport:
         mode = self.state.robot_mode

@@ -175,11 +175,133 @@ def action_program(name: str, phases: list[PhasePlan], T_flange_tcp: np.ndarray,
             ``q_start``.
         robot.errors.OutOfReachError, NoIKSolutionError: a waypoint the arm cannot reach.
     """
+    _check_name(name)
+    body = _action_body(phases, T_flange_tcp, suction, q_start, start_yaw, payloads, press)
+    head = [f"  set_tcp({urscript_pose(T_flange_tcp)})"]
+    if payloads is not None:
+        head.append(f"  {payloads[0]}")
+    lines = [f"def {name}():", *head, *(line for _, part in body for line in part), "end"]
+    return "\n".join(lines) + "\n"
+
+
+#: The programs an action is split into when the vacuum input is read
+#: (:func:`action_programs`): their labels (in the program names) and the phase kinds or
+#: names that open each one.
+SEAL_PART, CARRY_PART, RELEASE_PART = "action", "carry", "release"
+
+
+@dataclass(frozen=True)
+class ProgramPart:
+    """One of the programs of a split action (:func:`action_programs`).
+
+    Attributes:
+        label: ``SEAL_PART`` (approach, descent, press, seal), ``CARRY_PART`` (lift,
+            transfer and place, or the drag: the object held) or ``RELEASE_PART``
+            (release, retreat, return).
+        phases: the names of its phases, in order.
+        body: its statements (indented lines) after its ``set_tcp`` and payload.
+        head: the ``set_tcp`` and payload lines it starts with.
+        waypoints: ``(k, 3)`` the cup tip's positions (m, base frame) at its start and
+            at the end of each of its straight or joint segments, and ``segment_phases``
+            the phase each segment (from waypoint k to k + 1) belongs to: where a fault
+            seen at some tool position happened (:meth:`phase_at`).
+    """
+
+    label: str
+    phases: tuple[str, ...]
+    head: tuple[str, ...]
+    body: tuple[str, ...]
+    waypoints: np.ndarray
+    segment_phases: tuple[str, ...]
+
+    def text(self, name: str) -> str:
+        """The program, named ``name``."""
+        _check_name(name)
+        return "\n".join([f"def {name}():", *self.head, *self.body, "end"]) + "\n"
+
+    def phase_at(self, xyz) -> str:
+        """The phase of the segment nearest to the tool position ``xyz`` (m), or the
+        part's last phase when it has no segment."""
+        if not self.segment_phases:
+            return self.phases[-1]
+        p = np.asarray(xyz, dtype=float)
+        a, b = self.waypoints[:-1], self.waypoints[1:]
+        d = b - a
+        length2 = np.maximum(np.einsum("ij,ij->i", d, d), 1e-18)
+        s = np.clip(np.einsum("ij,ij->i", p - a, d) / length2, 0.0, 1.0)
+        gap = np.linalg.norm(a + s[:, None] * d - p, axis=1)
+        return self.segment_phases[int(np.argmin(gap))]
+
+
+def action_programs(phases: list[PhasePlan], T_flange_tcp: np.ndarray,
+                    suction: SuctionIO = SuctionIO(), q_start: np.ndarray | None = None,
+                    start_yaw: float | None = None,
+                    payloads: tuple[str, str] | None = None,
+                    press: tuple[float, float] | None = None) -> list[ProgramPart]:
+    """The statements of :func:`action_program` split at the seal and at the release
+    into three programs (``ur5e.vacuum_input``: the driver reads the vacuum input from
+    the robot state between them and watches it during the middle one): up to the end
+    of the seal phase (the cup switched on and its wait), the carry (lift, transfer and
+    place, or the drag) and the rest (release, retreat, return). Each starts with
+    ``set_tcp`` and, with ``payloads``, the payload of what the cup holds at its start
+    (the tool alone, then the tool and the object). The statements are those of the
+    single program, in the same order; arguments as :func:`action_program`'s."""
+    body = _action_body(phases, T_flange_tcp, suction, q_start, start_yaw, payloads, press)
+    tips = _segment_tips(phases, T_flange_tcp, q_start, press)
+    kinds = {p.name: p.kind for p in phases}
+    labels, label = [], SEAL_PART
+    for phase in phases:
+        if label == SEAL_PART and labels and kinds[labels[-1][0]] == ATTACH:
+            label = CARRY_PART
+        if phase.kind == RELEASE:
+            label = RELEASE_PART
+        labels.append((phase.name, label))
+    parts = []
+    for k, part in enumerate((SEAL_PART, CARRY_PART, RELEASE_PART)):
+        names = tuple(n for n, lab in labels if lab == part)
+        lines = tuple(line for n, chunk in body if n in names for line in chunk)
+        head = [f"  set_tcp({urscript_pose(T_flange_tcp)})"]
+        if payloads is not None:
+            head.append(f"  {payloads[0] if k == 0 else payloads[1]}")
+        idx = [i for i, (n, _) in enumerate(tips) if n in names]
+        if idx and idx[0] > 0:  # the part starts where the segment before it ended
+            points, segment_phases = [tips[idx[0] - 1][1]] + [tips[i][1] for i in idx], \
+                [tips[i][0] for i in idx]
+        else:
+            points, segment_phases = [tips[i][1] for i in idx], [tips[i][0] for i in idx[1:]]
+        parts.append(ProgramPart(part, names, tuple(head), lines,
+                                 np.array(points, dtype=float).reshape(-1, 3),
+                                 tuple(segment_phases)))
+    return parts
+
+
+def _check_name(name: str) -> None:
     if not PROGRAM_NAME.fullmatch(name):
         raise ValueError(f"program name {name!r} must match {PROGRAM_NAME.pattern}")
-    lines = [f"def {name}():", f"  set_tcp({urscript_pose(T_flange_tcp)})"]
-    if payloads is not None:
-        lines.append(f"  {payloads[0]}")
+
+
+def _segment_tips(phases: list[PhasePlan], T_flange_tcp: np.ndarray,
+                  q_start: np.ndarray | None, press: tuple[float, float] | None):
+    """``[(phase name or None for the start, (3,) cup-tip position m)]``: the program's
+    start (home, from ``q_start``) and the end of every segment, in order."""
+    tips = []
+    if q_start is not None:
+        q = np.asarray(q_start, dtype=float).reshape(6)
+        tips.append((None, (fk(q) @ T_flange_tcp)[:3, 3].copy()))
+    for phase in phases:
+        if phase.kind == MOVE and phase.name == "descend" and press is not None:
+            phase = _with_press(phase, *press)
+        for seg in phase.segments if phase.kind == MOVE else ():
+            tips.append((phase.name, np.asarray(seg.end.xyz, dtype=float).copy()))
+    return tips
+
+
+def _action_body(phases: list[PhasePlan], T_flange_tcp: np.ndarray, suction: SuctionIO,
+                 q_start: np.ndarray | None, start_yaw: float | None,
+                 payloads: tuple[str, str] | None,
+                 press: tuple[float, float] | None) -> list[tuple[str, list[str]]]:
+    """``[(phase name, its indented lines)]`` of an action's program, after the
+    ``set_tcp`` and payload it starts with (:func:`action_program`)."""
     q = None if q_start is None else np.asarray(q_start, dtype=float).reshape(6)
     previous: ToolWaypoint | None = None
     if q is not None:
@@ -188,8 +310,10 @@ def action_program(name: str, phases: list[PhasePlan], T_flange_tcp: np.ndarray,
             moves = [p for p in phases if p.kind == MOVE and p.segments]
             start_yaw = moves[-1].segments[-1].end.yaw if moves else tool_yaw(fk(q) @ T_flange_tcp)
         previous = ToolWaypoint((fk(q) @ T_flange_tcp)[:3, 3].copy(), float(start_yaw))
+    out = []
     for phase in phases:
-        lines.append(f"  # {phase.name}")
+        lines = [f"  # {phase.name}"]
+        out.append((phase.name, lines))
         if phase.kind == MOVE and phase.name == "descend" and press is not None:
             phase = _with_press(phase, *press)
         if phase.kind == MOVE:
@@ -214,8 +338,7 @@ def action_program(name: str, phases: list[PhasePlan], T_flange_tcp: np.ndarray,
                 lines.append(f"  {payloads[1] if phase.kind == ATTACH else payloads[0]}")
         else:
             raise ValueError(f"unknown phase kind {phase.kind!r} in phase {phase.name!r}")
-    lines.append("end")
-    return "\n".join(lines) + "\n"
+    return out
 
 
 @dataclass(frozen=True)

@@ -40,7 +40,7 @@ def cell():
     with LoopbackController(state_hz=50.0, realtime_hz=0.0, settings=LoopbackSettings(
             power_on_delay_s=0.0, brake_release_delay_s=0.0, unlock_lockout_s=0.0)) as controller:
         settings = UR5eSettings(host="127.0.0.1", primary_port=controller.ports["primary"],
-                                dashboard_port=controller.ports["dashboard"], suction_pin=2,
+                                dashboard_port=controller.ports["dashboard"], suction_pin=1,
                                 start_timeout_s=2.0, program_timeout_s=10.0)
         robot = UR5eRobot(case, settings=settings, camera=RecordingCamera(), power_on=True)
         yield case, controller, robot
@@ -71,7 +71,7 @@ def test_executes_a_pick_and_a_push_with_the_time_model_timing(cell):
     expected = sum(model.action_time(a, case) for a in actions)
     assert controller.clock_s - clock == pytest.approx(expected, abs=1e-3)
     outputs = [args for _, fn, args in controller.executed if fn == "set_tool_digital_out"]
-    assert outputs == [(2, True), (2, False)] * 2
+    assert outputs == [(1, True), (1, False)] * 2
     np.testing.assert_allclose((fk(controller.state.q) @ robot.T_flange_tcp)[:3, 3],
                                model.home_for(case.workspace), atol=POSE_TOL)
 

@@ -380,7 +380,7 @@ class RecordingPrimary:
         self.scripts: list[str] = []
 
     def run_program(self, name, text, start_timeout_s=5.0, finish_timeout_s=120.0,
-                    expected_s=None) -> ProgramReport:
+                    expected_s=None, watch=None) -> ProgramReport:
         self.programs.append((name, text, expected_s))
         return ProgramReport(name, 0.0)
 
