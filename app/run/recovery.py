@@ -243,9 +243,11 @@ class Recovery:
             why = f"the recovery failed: {type(exc).__name__}: {exc.one_line()}"
             self._event(kind, index, attempt, "gave_up", steps, self.clock() - t0, reason=why)
             raise RecoveryFailed(why) from None
-                    **({"learned": learned} if learned else {}),
         self.recovered += 1
         self._event(kind, index, attempt, "replanned", steps, self.clock() - t0,
+                    **({"learned": learned} if learned else {}),
+                    **(self.after() if self.after is not None else {}))
+
     def give_up(self, kind: str, index: int, reason: str, **fields) -> None:
         """End the run after a fault that nothing left would change (a seal refused at
         every point with margin, :mod:`app.run.lessons`): stop, cup off, retreat where
@@ -258,8 +260,6 @@ class Recovery:
         self._event(kind, index, self.per_action[index] + 1, "gave_up", steps,
                     self.clock() - t0, reason=reason, **fields)
         raise RecoveryFailed(reason)
-
-                    **(self.after() if self.after is not None else {}))
 
     def _person_check(self, index: int, report: dict | None) -> None:
         """On an arm whose protective stops want a person, raise :class:`PersonNeeded`
