@@ -49,9 +49,9 @@ tool:                  # planning.arm.tool.Tool: the suction tool on the flange 
   mass_kg: 0.0         # kg, the tool; 0: no payload is sent (the installation's stays)
   cog_m: [0.0, 0.0, 0.05]       # m, its centre of gravity in the flange frame
 suction:               # robot.suction_model.SuctionModel: the cup's seal and hold
-  seal_tolerance_m: 0.003 # m, the margin a seal point keeps (perception + execution error)
   cup_diameter_m: 0.016   # m (with seal_margin_m: the suction clearances' defaults)
   seal_margin_m: 0.001
+  seal_tolerance_m: 0.003 # m, the margin a seal point keeps (perception + execution error)
   vacuum_kpa: 60.0
   press_depth_m: 0.003    # m below the perceived top the cup is driven to seal (UR5e cells; default 0)
   press_speed_mps: 0.01   # m/s, the speed-limited final approach of that press

@@ -126,13 +126,13 @@ sim_camera:                  # robot.sim.depth_camera_noise.DepthCameraNoise: si
   extrinsic_translation_m: 0.001   # m per axis
 
 suction:                     # robot.suction_model.SuctionModel: the cup's seal and hold
-  seal_tolerance_m: 0.003    # m, margin a seal point keeps for perception + execution error (docs/simulator.md, "Seal points"); less anywhere on an object's top: refused
   cups: 1                    # cups sealing together
   cup_diameter_m: 0.016      # m, one cup's seal diameter
   vacuum_kpa: 60.0           # kPa below atmosphere the generator reaches
   safety_factor: 2.0         # holding force over the lift's load
   tilt_tolerance_deg: 10.0   # degrees between the top and the cup axis that still seals
   seal_margin_m: 0.001       # m, the lip must lie this far inside the top's edge
+  seal_tolerance_m: 0.003    # m, margin a seal point keeps for perception + execution error (docs/simulator.md, "Seal points"); less anywhere on an object's top: refused
   press_depth_m: 0.003       # m (0 to 0.02) below the perceived top the cup is driven to seal (UR5e cells; default 0)
   press_speed_mps: 0.01      # m/s (0 to 0.05), the speed-limited final approach of that press
 
