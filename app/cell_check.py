@@ -1,7 +1,7 @@
 """Refuse, before any motion, a case the arm cannot serve (``--robot`` decides the cell).
 
 :func:`checked_case` runs :func:`robot.reach.check_case_reach` with the cup mount and the
-observe pose of the chosen cell (the simulator's nominal camera mount, or the real cell's
+observe pose of the chosen cell (the simulator's nominal camera mount, or the UR5e cells'
 hand-eye calibration when the configuration names one) and returns the case with its
 reach annulus set, so the planners sample buffers only where the arm reaches, and with
 every object's seal point chosen for the configured cup (:func:`with_seal_points`: an
@@ -52,9 +52,12 @@ def check_real_cell(robot: str, config, given: frozenset[str]) -> None:
 
 
 def camera_mount(robot: str, config) -> np.ndarray:
-    """``(4, 4)`` camera-in-flange transform of the cell ``robot`` names (m)."""
+    """``(4, 4)`` camera-in-flange transform of the cell ``robot`` names (m): on the UR5e
+    cells (:data:`UR_CELLS`, the real arm and its loopback stand-in) the hand-eye
+    calibration of ``ur5e.calibration`` when set, else (and in the simulator) the nominal
+    mount."""
     calibration = getattr(getattr(config, "ur5e", None), "calibration", None)
-    if robot in REAL_CELLS and calibration:
+    if robot in UR_CELLS and calibration:
         return load_mount(calibration)
     return T_flange_camera()
 

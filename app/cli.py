@@ -9,7 +9,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from app.commands import bench, calibrate, cases, perceive, plan, record, reproduce, run, validate
+from app.commands import (bench, board, calibrate, cases, perceive, plan, record, reproduce, run,
+                          validate)
 from app.exit_codes import EXIT_BAD_INPUT, EXIT_NOT_SOLVED, EXIT_ROBOT_FAULT
 from app.options import apply_variant
 from planning.errors import BadInputError, RempError
@@ -25,6 +26,7 @@ COMMANDS = {
     "perceive": (perceive.add_parser, perceive.cmd_perceive),
     "record": (record.add_parser, record.cmd_record),
     "calibrate": (calibrate.add_parser, calibrate.cmd_calibrate),
+    "board": (board.add_parser, board.cmd_board),
     "reproduce": (reproduce.add_parser, reproduce.cmd_reproduce),
     "cases": (cases.add_parser, cases.cmd_cases),
 }

@@ -36,6 +36,8 @@ loopback:              # robot.ur.loopback.LoopbackSettings: the loopback contro
   power_on_delay_s: 1.0
   brake_release_delay_s: 1.0
   unlock_lockout_s: 5.0   # s after a protective stop the unlock is refused
+  camera_mount_offset: {xyz_m: [0.004, -0.003, 0.005], rpy_deg: [0.8, -0.6, 1.0]}
+                       # the world camera's true mount against the nominal (m, deg; default none)
 camera:                # robot.realsense.CameraSettings: the real cell's RealSense
   serial: "123456789012"   # default: the first device found
   width: 848           # px (and height: 480, fps: 30)
@@ -43,6 +45,9 @@ camera:                # robot.realsense.CameraSettings: the real cell's RealSen
   warmup_frames: 30    # framesets dropped after start (auto exposure settles)
   settle_frames: 3     # framesets dropped before each capture
   distortion: refuse   # refuse or ignore a non-zero distortion model (frames are pinhole)
+calibration:           # calibration.board.BoardSettings: the printed board (remp-app board), as measured
+  square_m: 0.035      # m, a chessboard square on the print (drawn at 35 mm)
+  marker_m: 0.026      # m, an ArUco marker on the print (drawn at 26 mm)
 tool:                  # planning.arm.tool.Tool: the suction tool on the flange (DH frame 6)
   tcp_xyz_m: [0.0, 0.0, 0.10]   # m, the cup tip (TCP) in the flange frame (z > 0)
   tcp_rpy_deg: [0, 0, 0]        # degrees, the TCP frame's roll, pitch, yaw in the flange frame
@@ -83,6 +88,7 @@ from typing import Any
 import yaml
 
 from app.run.recovery import RecoveryPolicy
+from calibration.board import BoardSettings
 from perception.config import CaseBuildingConfig, PerceptionConfig
 from planning.arm.tool import Tool
 from planning.case import PAPER_WORKSPACE
@@ -154,6 +160,7 @@ class AppConfig:
     tool: Tool = field(default_factory=Tool)
     loopback: LoopbackSettings = field(default_factory=LoopbackSettings)
     camera: CameraSettings = field(default_factory=CameraSettings)
+    calibration: BoardSettings = field(default_factory=BoardSettings)
 
 
 #: The sections of the file.
@@ -237,6 +244,13 @@ def _coerce(value: Any, default: Any, source: str, name: str, type_hint: str = "
         if problem is not None:
             raise BadInputError(problem, source=source, field=name)
         return float(value)
+    if default is None and "dict" in type_hint:
+        # an optional mapping (loopback.camera_mount_offset): its section's own check
+        # (__post_init__) reads its keys and names the one that is wrong
+        if not isinstance(value, dict):
+            raise BadInputError(f"expected a mapping, got {_short(value)}", source=source,
+                                field=name)
+        return value
     if default is None:
         # optional strings without a default (paths, the controller's address)
         if value is not None and not isinstance(value, str):
@@ -356,6 +370,8 @@ def _read_config(path: str | Path | None) -> tuple[AppConfig, frozenset[str]]:
                       for key in raw[name])
     return AppConfig(loopback=_section(config.loopback, raw.get("loopback"), source,
                                        "loopback"),
+                     calibration=_section(config.calibration, raw.get("calibration"), source,
+                                          "calibration"),
                      camera=_section(config.camera, raw.get("camera"), source, "camera"),
                      planning=_section(config.planning, raw.get("planning"), source, "planning"),
                      robot_time=_section(config.robot_time, raw.get("robot_time"), source,

@@ -24,9 +24,9 @@ def backend_options(args: argparse.Namespace, config: AppConfig) -> dict:
     configuration.
     ``{"camera_noise": model}`` for a simulated cell's backend (``sim``,
     ``ur5e-loopback``): the configuration's ``sim_camera``, its model replaced by
-    ``--camera``; ``{"camera_mount": T}`` for the real cell, whose camera is real
-    (``--camera`` there is a BadInputError) and mounted as ``ur5e.calibration`` says
-    (:func:`app.cell_check.camera_mount`); on every cell ``{"tool": config.tool}`` (the
+    ``--camera``; ``{"camera_mount": T}`` for the UR5e cells (the real one, whose camera
+    is real: ``--camera`` there is a BadInputError, and the loopback), mounted as
+    ``ur5e.calibration`` says (:func:`app.cell_check.camera_mount`); on every cell ``{"tool": config.tool}`` (the
     configured TCP and payload, :class:`planning.arm.tool.Tool`: the backends read no
     configuration of their own); on the UR5e cells also the bring-up options
     (:func:`motion_options`)."""
@@ -41,7 +41,8 @@ def backend_options(args: argparse.Namespace, config: AppConfig) -> dict:
     noise = config.sim_camera
     if chosen is not None and chosen != noise.model:
         noise = dataclasses.replace(noise, model=chosen)
-    return {"camera_noise": noise, "tool": config.tool, **motion}
+    mount = {"camera_mount": camera_mount(robot, config)} if robot in UR_CELLS else {}
+    return {"camera_noise": noise, "tool": config.tool, **mount, **motion}
 
 
 class FirstMotionPrompt:

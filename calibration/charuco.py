@@ -91,11 +91,20 @@ class TargetView:
         T_camera_target: ``(4, 4)`` board pose in the camera (OpenCV) frame (m).
         corners: ChArUco corners used.
         rms_px: reprojection RMS of those corners (pixels).
+        object_points: ``(corners, 3)`` the corners in the board frame (m), or ``None``
+            (a view given by its pose alone).
+        image_points: ``(corners, 2)`` where they were found (pixels), or ``None``.
+        camera_matrix: ``(3, 3)`` the intrinsics they were found with, or ``None``.
+        distortion: ``(5,)`` the distortion coefficients used, or ``None``.
     """
 
     T_camera_target: np.ndarray
     corners: int
     rms_px: float
+    object_points: np.ndarray | None = None
+    image_points: np.ndarray | None = None
+    camera_matrix: np.ndarray | None = None
+    distortion: np.ndarray | None = None
 
 
 def detect_target(image: np.ndarray, intrinsics: Intrinsics,
@@ -120,7 +129,9 @@ def detect_target(image: np.ndarray, intrinsics: Intrinsics,
     T = np.eye(4)
     T[:3, :3] = cv2.Rodrigues(rvec)[0]
     T[:3, 3] = tvec.ravel()
-    return TargetView(T, int(len(corners)), rms)
+    return TargetView(T, int(len(corners)), rms, object_points=obj.reshape(-1, 3).astype(float),
+                      image_points=img.reshape(-1, 2).astype(float),
+                      camera_matrix=np.asarray(K, dtype=float), distortion=dist.astype(float))
 
 
 def render_view(target: CharucoTarget, T_camera_target: np.ndarray, intrinsics: Intrinsics,

@@ -13,8 +13,12 @@ it (5.0.0.93 does not), else our Park-Martin least squares (:func:`park_martin`)
 
 Views are filtered before solving: missing detections, too few corners and a high
 reprojection RMS are rejected with their reason (one flipped PnP view ruins every
-method). The result carries a check that needs no ground truth: the spread of the
-target's pose in the base frame across the views used (``spread_mm``, ``spread_deg``).
+method). When the views carry their corners (:func:`calibration.charuco.detect_target`'s
+do), the linear solution is refined by :func:`refine_by_reprojection`: the mount and the
+board's one pose in the base frame that reproject every corner of every view best (the
+board does not move between views, which no single view's PnP pose knows). The result
+carries a check that needs no ground truth: the spread of the target's pose in the base
+frame across the views used (``spread_mm``, ``spread_deg``).
 """
 from __future__ import annotations
 
@@ -33,6 +37,9 @@ MIN_VIEW_CORNERS = 8
 MAX_VIEW_RMS_PX = 1.0
 #: Views needed after filtering (rotation axes must not all be parallel).
 MIN_VIEWS = 3
+#: Pixel residual beyond which :func:`refine_by_reprojection`'s robust (Huber) loss
+#: grows linearly, not quadratically.
+REFINE_HUBER_PX = 1.0
 
 _CV_METHODS = {"tsai": "CALIB_HAND_EYE_TSAI", "park": "CALIB_HAND_EYE_PARK",
                "horaud": "CALIB_HAND_EYE_HORAUD", "andreff": "CALIB_HAND_EYE_ANDREFF",
@@ -64,6 +71,9 @@ class HandEyeResult:
     T_base_target: np.ndarray = field(default_factory=lambda: np.eye(4))
     spread_mm: float = 0.0
     spread_deg: float = 0.0
+    #: RMS (pixels) of every used corner reprojected through the refined mount and board
+    #: pose; ``None`` when not refined
+    reprojection_rms_px: float | None = None
 
 
 def filter_views(views: list[TargetView | None]) -> tuple[list[int], list[tuple[int, str]]]:
@@ -82,7 +92,8 @@ def filter_views(views: list[TargetView | None]) -> tuple[list[int], list[tuple[
 
 
 def solve_hand_eye(T_base_flange: list[np.ndarray], views: list[TargetView | None],
-                   method: str = "park", use_opencv: bool = True) -> HandEyeResult:
+                   method: str = "park", use_opencv: bool = True,
+                   refine: bool = True) -> HandEyeResult:
     """Calibrate from per-view flange poses ``(4, 4)`` and target views (module docstring).
 
     Args:
@@ -91,6 +102,8 @@ def solve_hand_eye(T_base_flange: list[np.ndarray], views: list[TargetView | Non
         method: one of ``tsai, park, horaud, andreff, daniilidis`` (OpenCV); the numpy
             fallback is Park-Martin whatever the method.
         use_opencv: False forces the numpy solver.
+        refine: refine by reprojection (:func:`refine_by_reprojection`) when every used
+            view carries its corners.
 
     Raises:
         CalibrationError: fewer than ``MIN_VIEWS`` usable views.
@@ -116,7 +129,53 @@ def solve_hand_eye(T_base_flange: list[np.ndarray], views: list[TargetView | Non
         X = park_martin(G, C)
         solver = "park-martin"
     T_bt, mm, deg = target_spread(G, C, X)
-    return HandEyeResult(X, solver, used, rejected, T_bt, mm, deg)
+    rms = None
+    if refine and all(views[i].image_points is not None for i in used):
+        X, T_bt, rms = refine_by_reprojection(G, [views[i] for i in used], X, T_bt)
+        solver += "+reprojection"
+        _, mm, deg = target_spread(G, C, X)
+    return HandEyeResult(X, solver, used, rejected, T_bt, mm, deg, rms)
+
+
+def _pose(params: np.ndarray) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_rotvec(params[:3]).as_matrix()
+    T[:3, 3] = params[3:6]
+    return T
+
+
+def _params(T: np.ndarray) -> np.ndarray:
+    return np.concatenate([Rotation.from_matrix(T[:3, :3]).as_rotvec(), T[:3, 3]])
+
+
+def refine_by_reprojection(T_base_flange: list[np.ndarray], views: list[TargetView],
+                           X0: np.ndarray, T_base_target0: np.ndarray
+                           ) -> tuple[np.ndarray, np.ndarray, float]:
+    """Refine ``X = T_flange_camera`` and the board pose ``T_base_target`` (both
+    ``(4, 4)``, m) from a starting guess: least squares (Huber loss, ``REFINE_HUBER_PX``)
+    of the pixel residuals of every view's corners projected through
+    ``inv(X) @ inv(G_i) @ T_base_target`` with that view's intrinsics. Returns the
+    refined ``X``, ``T_base_target`` and the RMS residual (pixels)."""
+    from scipy.optimize import least_squares
+
+    G_inv = [np.linalg.inv(g) for g in T_base_flange]
+
+    def residuals(p: np.ndarray) -> np.ndarray:
+        X_inv = np.linalg.inv(_pose(p[:6]))
+        B = _pose(p[6:])
+        out = []
+        for g_inv, v in zip(G_inv, views):
+            T = X_inv @ g_inv @ B
+            rvec = cv2.Rodrigues(T[:3, :3])[0]
+            projected, _ = cv2.projectPoints(v.object_points, rvec, T[:3, 3], v.camera_matrix,
+                                             v.distortion)
+            out.append((projected.reshape(-1, 2) - v.image_points).ravel())
+        return np.concatenate(out)
+
+    fit = least_squares(residuals, np.concatenate([_params(X0), _params(T_base_target0)]),
+                        loss="huber", f_scale=REFINE_HUBER_PX, x_scale="jac")
+    r = residuals(fit.x)
+    return _pose(fit.x[:6]), _pose(fit.x[6:]), float(np.sqrt(np.mean(r.reshape(-1, 2) ** 2) * 2))
 
 
 def park_martin(T_base_flange: list[np.ndarray], T_camera_target: list[np.ndarray]) -> np.ndarray:

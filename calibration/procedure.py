@@ -4,8 +4,12 @@ capture, detect, solve (:func:`run_calibration`).
 The views are planned around where the board is believed to lie (its centre is enough:
 the solve itself needs no board pose) with the nominal mount, so the arm poses are
 ``T_base_camera @ inv(T_flange_camera_nominal) @ T_flange_tool``. A view the arm cannot
-reach is skipped with its reason; the others go to :func:`calibration.hand_eye.solve_hand_eye`
-with the flange pose the robot reports after the move (not the commanded one).
+reach, or whose motion the safety envelope refuses (nothing is sent then), is skipped
+with its reason; the others go to :func:`calibration.hand_eye.solve_hand_eye` with the
+flange pose the robot reports for the frame (not the commanded one): each frame is taken
+by the backend's ``capture_still`` once the arm is at rest (on a UR5e: the reported
+joint speeds below a threshold), with the flange pose from the joints reported then,
+through the forward kinematics that stamps every run's frames.
 """
 from __future__ import annotations
 
@@ -19,7 +23,7 @@ from calibration.charuco import CharucoTarget, detect_target
 from calibration.hand_eye import MIN_VIEWS, CalibrationError, HandEyeResult, solve_hand_eye
 from calibration.poses import camera_poses
 from planning.errors import BadInputError
-from robot.errors import NoIKSolutionError
+from robot.errors import EnvelopeViolation, NoIKSolutionError
 
 #: The format tag of the files ``remp-app calibrate`` writes.
 CALIBRATION_FORMAT = "remp-calibration/1"
@@ -52,7 +56,8 @@ def run_calibration(robot, target: CharucoTarget, board_centre: np.ndarray, view
     planned camera poses around ``board_centre`` ``(3,)`` (base frame, m) and solve.
 
     ``progress(k, views)`` is called after each view when given.
-    Raises :class:`~calibration.hand_eye.CalibrationError` with too few usable views.
+    Raises :class:`~calibration.hand_eye.CalibrationError` with too few usable views;
+    a robot fault (other than a refused view) propagates.
     """
     planned = camera_poses(np.asarray(board_centre, dtype=float), rng, views)
     to_tool = np.linalg.inv(T_flange_camera_nominal) @ T_flange_tool
@@ -63,8 +68,11 @@ def run_calibration(robot, target: CharucoTarget, board_centre: np.ndarray, view
         except NoIKSolutionError as exc:
             unreachable.append((k, f"unreachable: {exc.reason}"))
             continue
-        frame = robot.capture_here()
-        flanges.append(robot.flange_pose())
+        except EnvelopeViolation as exc:
+            unreachable.append((k, f"outside the safety envelope: {exc.what}"))
+            continue
+        frame, T_base_flange = robot.capture_still()
+        flanges.append(T_base_flange)
         seen.append(detect_target(frame.color, frame.intrinsics, target))
         reached.append(k)
         if progress is not None:

@@ -136,6 +136,10 @@ suction:                     # robot.suction_model.SuctionModel: the cup's seal 
   press_depth_m: 0.003       # m (0 to 0.02) below the perceived top the cup is driven to seal (UR5e cells; default 0)
   press_speed_mps: 0.01      # m/s (0 to 0.05), the speed-limited final approach of that press
 
+calibration:                 # calibration.board.BoardSettings: the printed board (remp-app board), as measured
+  square_m: 0.035            # m, a chessboard square on your print (drawn at 35 mm; measure it)
+  marker_m: 0.026            # m, an ArUco marker on your print (drawn at 26 mm; measure it)
+
 tool:                        # planning.arm.tool.Tool: the suction tool on the flange (DH frame 6)
   tcp_xyz_m: [0.0, 0.0, 0.125]   # m, the cup tip (TCP) in the flange frame (z > 0; default 0.10)
   tcp_rpy_deg: [0.0, 0.0, 0.0]   # degrees, roll pitch yaw of the TCP frame in the flange frame
@@ -148,6 +152,8 @@ loopback:                    # robot.ur.loopback.LoopbackSettings: the loopback 
   power_on_delay_s: 1.0      # s from 'power on' to IDLE
   brake_release_delay_s: 1.0 # s from 'brake release' to RUNNING
   unlock_lockout_s: 5.0      # s after a protective stop the unlock is refused
+  camera_mount_offset: null  # the world camera's true mount against the nominal, in the nominal camera frame:
+                             # {xyz_m: [dx, dy, dz], rpy_deg: [r, p, y]} (m, degrees, R = Rz(y) Ry(p) Rx(r)); null: none
 
 camera:                      # robot.realsense.CameraSettings: the real cell's RealSense
   serial: null               # the device's serial number as a quoted string; null: the first device found

@@ -127,7 +127,8 @@ class CameraSource(Protocol):
 class CalibrationMotions(Protocol):
     """What a calibration run needs of a backend besides :class:`Robot`: moving the cup
     tip to a pose, the flange pose the controller reports, and a frame from where the arm
-    is. ``sim`` and ``ur5e`` provide it."""
+    is (with the flange pose it was taken at, once the arm is still). ``sim``, ``ur5e``
+    and ``ur5e-loopback`` provide it."""
 
     def reach(self, T_base_tool: np.ndarray) -> float:
         """Move the cup tip to ``T_base_tool`` ``(4, 4)`` by a joint-space motion; seconds."""
@@ -137,3 +138,7 @@ class CalibrationMotions(Protocol):
 
     def capture_here(self) -> Frame:
         """A frame from the current arm pose."""
+
+    def capture_still(self) -> tuple[Frame, np.ndarray]:
+        """A frame from the current arm pose once the arm is at rest, and the flange pose
+        ``(4, 4)`` (base frame, from the joints reported when it was taken)."""

@@ -340,6 +340,16 @@ class SimRobot:
         self.connect()
         return self._capture_frame()
 
+    def capture_still(self) -> tuple[Frame, np.ndarray]:
+        """:meth:`capture_here` and :meth:`flange_pose` (a simulated arm stops dead at the
+        end of each motion)."""
+        return self.capture_here(), self.flange_pose()
+
+    def true_camera_mount(self) -> np.ndarray:
+        """``(4, 4)`` where the camera really is in the flange frame: the nominal mount and
+        the camera model's fixed mount error (identity for the ideal camera)."""
+        return T_flange_camera() @ self.camera_mount_error
+
     def _capture_frame(self) -> Frame:
         """The camera's frame from where it is: rendered from the mount's true pose, noisy
         as ``camera_noise`` says, reporting the nominal ``camera_pose()``."""

@@ -129,6 +129,12 @@ SAFETY_ADVICE = {
     "SYSTEM_THREE_POSITION_ENABLING_STOP": "the three-position enabling device stopped the "
                                            "arm: reset it on the pendant",
 }
+#: A joint speed (rad/s) below which the arm counts as still for a calibration capture
+#: (:meth:`UR5eRobot.wait_until_still`), in ``STILL_STATES`` robot states in a row,
+#: awaited for at most ``STILL_TIMEOUT_S`` wall seconds.
+STILL_JOINT_SPEED = 0.002
+STILL_STATES = 3
+STILL_TIMEOUT_S = 5.0
 #: Largest distance (m) of the perceived table plane from ``robot_time.table_z`` at the
 #: workspace centre in the first frame.
 TABLE_HEIGHT_TOL = 0.01
@@ -171,6 +177,8 @@ class UR5eRobot:
     #: Height (m) of the camera above the table at the observe pose (the configuration's
     #: ``cell.observe_height``; :func:`create` sets it).
     observe_height = OBSERVE_CAMERA_HEIGHT
+    #: wall seconds :meth:`wait_until_still` waits for the arm to come to rest
+    still_timeout_s = STILL_TIMEOUT_S
 
     def __init__(self, case: Case, *, settings: UR5eSettings = UR5eSettings(),
                  camera: CameraSource | None = None, time_model: RobotTimeModel | None = None,
@@ -207,6 +215,7 @@ class UR5eRobot:
         self.primary: PrimaryClient | None = None
         self._actions = 0
         self._programs = 0
+        self._programs_sent = 0
         self._frames = 0
         #: the bring-up checks passed (:meth:`check_controller`), and the first motion
         #: (with its confirmation) is done
@@ -217,6 +226,11 @@ class UR5eRobot:
         #: True after a protective stop that left the cup on (or in an unknown state):
         #: :meth:`stop` and :meth:`retreat` then leave the suction output alone
         self.keep_vacuum = False
+
+    @property
+    def programs_sent(self) -> int:
+        """Programs that passed the envelope check and were sent to the controller."""
+        return self._programs_sent
 
     # ----------------------------------------------------------------- life cycle
     def connect(self) -> None:
@@ -524,6 +538,7 @@ class UR5eRobot:
         self._programs += 1
         text = scale_motions(text_for(name), self.settings.speed_fraction)
         expected_s = self._checked(text)
+        self._programs_sent += 1
         try:
             report = self.primary.run_program(name, text, self.settings.start_timeout_s,
                                               self.settings.program_timeout_s,
@@ -602,17 +617,77 @@ class UR5eRobot:
                                   f"  {movej_joints(q_goal, seconds)}\nend\n", "move")
 
     def reach(self, T_goal: np.ndarray) -> float:
-        """A joint-space motion (``movej`` to the pose, the controller's IK) of the cup tip
-        to ``T_goal`` ``(4, 4)``, any orientation; wall seconds (the first motion of the
-        backend after its confirmation and lift, :meth:`_first_motion`)."""
+        """A joint-space motion (``movej`` to joints, ``MOVEJ_SPEED``) of the cup tip to
+        ``T_goal`` ``(4, 4)``, any orientation (the calibration views): the joints are
+        solved here (:func:`planning.arm.kinematics.ik`, the solution closest to the
+        reported joints), so the envelope checks the motion the controller makes; wall
+        seconds (the first motion of the backend after its confirmation and lift,
+        :meth:`_first_motion`). Raises :class:`~robot.errors.NoIKSolutionError` (nothing
+        sent) when the pose is out of reach."""
+        ik(T_goal, self.joints(), T_flange_tool=self.T_flange_tcp)  # out of reach: raises
         lifted = 0.0
         if not self._moved:
             T_now = fk(self.joints()) @ self.T_flange_tcp
             lifted = self._first_motion(T_now, T_goal, None)
+        q_goal = ik(T_goal, self.joints(), T_flange_tool=self.T_flange_tcp)
         head = self._preamble(self._held_mass)
+        joints = ", ".join(f"{v:.6f}" for v in q_goal)
         return lifted + self._run(lambda name: f"def {name}():\n{head}"
-                                  f"  movej({urscript_pose(T_goal)}, a={MOVEJ_ACCEL}, "
+                                  f"  movej([{joints}], a={MOVEJ_ACCEL}, "
                                   f"v={MOVEJ_SPEED})\nend\n", "reach")
+
+    def wait_until_still(self) -> float:
+        """Wait until the arm is at rest: ``STILL_STATES`` robot states in a row whose
+        reported joint speeds (``qd_actual``, primary interface) all lie below
+        ``STILL_JOINT_SPEED``, for at most :attr:`still_timeout_s` wall seconds; returns
+        the largest joint speed (rad/s) of the last of them.
+
+        Raises:
+            RobotFault: the arm did not come to rest in time (the fastest joint speed
+                last reported in the message), or the connection closed.
+        """
+        self.connect()
+        # only states received from now on count
+        run = {"still": 0, "states": self.primary.states_received, "speed": float("inf")}
+
+        def still(state) -> bool:
+            count = self.primary.states_received
+            if state.joints is None or count == run["states"]:
+                return False
+            run["states"] = count
+            run["speed"] = float(np.max(np.abs(state.joints.qd_actual)))
+            run["still"] = run["still"] + 1 if run["speed"] < STILL_JOINT_SPEED else 0
+            return run["still"] >= STILL_STATES
+
+        if not self.primary.wait_for_state(still, self.still_timeout_s):
+            if not self.primary.connected:
+                raise ConnectionLostError(f"{self._where()}: the connection closed while "
+                                          f"waiting for the arm to come to rest")
+            raise RobotFault(f"the arm did not come to rest within {self.still_timeout_s:g} s: "
+                             f"a joint still moved at {run['speed']:.4f} rad/s (at rest: below "
+                             f"{STILL_JOINT_SPEED} rad/s in {STILL_STATES} robot states in a row)")
+        return run["speed"]
+
+    def capture_still(self) -> tuple[Frame, np.ndarray]:
+        """A frame from the camera source once the arm is at rest (:meth:`wait_until_still`),
+        and the flange pose ``(4, 4)`` (base frame) it was taken at: the forward
+        kinematics (:func:`planning.arm.kinematics.fk`, the model that stamps every
+        run's frames) of the joints reported just before the capture; the frame is stamped
+        with that flange pose and the mount :attr:`T_flange_cam`, base frame (not the
+        table frame; no table check). The TCP pose the controller reports (the "tool
+        vector") is not used. Raises :class:`RobotFault` when the joints moved during the
+        capture (by more than ``AT_JOINTS_TOL``)."""
+        camera = self._camera_source()
+        self.wait_until_still()
+        q = self.joints()
+        T_flange = fk(q)
+        self._frames += 1
+        frame = camera.capture(T_flange @ self.T_flange_cam, timestamp=time.time(),
+                               name=f"frame_{self._frames:04d}")
+        moved = float(np.max(np.abs(self.joints() - q)))
+        if moved > AT_JOINTS_TOL:
+            raise RobotFault(f"the arm moved {moved:.2e} rad during a still capture")
+        return frame, T_flange
 
     def home(self) -> float:
         """Move to the time model's home pose for the workspace; wall seconds."""

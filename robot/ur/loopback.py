@@ -68,6 +68,7 @@ from scipy.spatial.transform import Rotation
 from planning.arm.kinematics import fk, ik
 from planning.cost import trapezoid_time
 from planning.errors import SettingError
+from planning.input_numbers import is_finite_number
 from robot.errors import NoIKSolutionError
 from robot.ur import primary, realtime
 
@@ -122,6 +123,13 @@ class LoopbackSettings:
         brake_release_delay_s: wall seconds from ``brake release`` to RUNNING.
         unlock_lockout_s: wall seconds after a protective stop during which the
             dashboard refuses to unlock it (a real controller: 5 s).
+        camera_mount_offset: where the loopback world's camera really is against the
+            nominal mount, ``{"xyz_m": [dx, dy, dz], "rpy_deg": [r, p, y]}`` (m, degrees;
+            either key may be left out: zeros), expressed in the nominal camera frame:
+            ``T_flange_camera_true = T_flange_camera_nominal @ T_offset`` with
+            ``R = Rz(y) Ry(p) Rx(r)`` (:meth:`T_camera_offset`). Read by the loopback
+            world's camera only (the frames report the backend's mount), so a calibration
+            on ``ur5e-loopback`` has something to find. ``None``: no offset.
     """
 
     remote_control: bool = True
@@ -129,11 +137,51 @@ class LoopbackSettings:
     power_on_delay_s: float = 1.0
     brake_release_delay_s: float = 1.0
     unlock_lockout_s: float = 5.0
+    camera_mount_offset: dict | None = None
 
     def __post_init__(self):
         if self.robot_mode not in START_MODES:
             raise SettingError("robot_mode", f"expected one of {', '.join(START_MODES)}, got "
                                              f"{self.robot_mode!r}")
+        if self.camera_mount_offset is not None:
+            object.__setattr__(self, "camera_mount_offset",
+                               _checked_offset(self.camera_mount_offset))
+
+    def T_camera_offset(self) -> np.ndarray:
+        """``(4, 4)`` ``T_offset`` of :attr:`camera_mount_offset` (identity without one)."""
+        T = np.eye(4)
+        if self.camera_mount_offset is None:
+            return T
+        T[:3, :3] = Rotation.from_euler("xyz", self.camera_mount_offset["rpy_deg"],
+                                        degrees=True).as_matrix()  # extrinsic: Rz Ry Rx
+        T[:3, 3] = self.camera_mount_offset["xyz_m"]
+        return T
+
+
+#: The keys of ``loopback.camera_mount_offset``.
+MOUNT_OFFSET_KEYS = ("xyz_m", "rpy_deg")
+
+
+def _checked_offset(raw) -> dict:
+    """``{"xyz_m": (3,), "rpy_deg": (3,)}`` floats from the configured mapping; a
+    :class:`SettingError` naming the key otherwise."""
+    name = "camera_mount_offset"
+    if not isinstance(raw, dict):
+        raise SettingError(name, f"expected a mapping with {' and '.join(MOUNT_OFFSET_KEYS)}, "
+                                 f"got {raw!r}")
+    unknown = sorted(str(k) for k in raw if k not in MOUNT_OFFSET_KEYS)
+    if unknown:
+        raise SettingError(f"{name}.{unknown[0]}",
+                           f"unknown key (known: {', '.join(MOUNT_OFFSET_KEYS)})")
+    out = {}
+    for key in MOUNT_OFFSET_KEYS:
+        value = raw.get(key, (0.0, 0.0, 0.0))
+        if not (isinstance(value, (list, tuple)) and len(value) == 3
+                and all(is_finite_number(v) for v in value)):
+            raise SettingError(f"{name}.{key}", f"expected a list of 3 finite numbers, got "
+                                                f"{value!r}")
+        out[key] = tuple(float(v) for v in value)
+    return out
 
 
 @dataclass
@@ -150,6 +198,10 @@ class ControllerState:
     brakes_released: bool = True
     protective_stopped: bool = False
     program_running: bool = False
+    #: ``(6,)`` the joint speeds reported as ``qd_actual`` (rad/s): zero at rest, the
+    #: motion's mean joint speeds while one runs (a test may set them, to keep the arm
+    #: "moving")
+    qd: np.ndarray = field(default_factory=lambda: np.zeros(6))
     #: the speed slider reported as ``target_speed_fraction`` (0..1; motions here are not
     #: slowed by it)
     speed_fraction: float = 1.0
@@ -451,7 +503,7 @@ class LoopbackController:
             mode = primary.RobotModeData(
                 self._stamp(), True, True, s.power_on, False, s.protective_stopped,
                 s.program_running, False, s.robot_mode, 0, s.speed_fraction, 1.0, 1.0)
-            joints = primary.JointData(q_actual=q, q_target=q, qd_actual=np.zeros(6),
+            joints = primary.JointData(q_actual=q, q_target=q, qd_actual=s.qd.copy(),
                                        current=np.zeros(6), voltage=np.full(6, 48.0),
                                        motor_temperature=np.full(6, 30.0),
                                        joint_mode=np.full(6, 253))
@@ -673,9 +725,20 @@ class LoopbackController:
             return self.state.tcp_matrix()
 
     def _move_joints(self, q_target: np.ndarray, seconds: float) -> None:
-        if self._wait(seconds):
+        q_target = np.asarray(q_target, dtype=float)
+        with self._lock:
+            moving = seconds > 0 and not np.any(self.state.qd)
+            if moving:  # the mean joint speeds while it moves
+                self.state.qd = (q_target - self.state.q) / seconds
+        try:
+            done = self._wait(seconds)
+        finally:
+            if moving:
+                with self._lock:
+                    self.state.qd = np.zeros(6)
+        if done:
             with self._lock:
-                self.state.q = np.asarray(q_target, dtype=float).copy()
+                self.state.q = q_target.copy()
             if self.world is not None:
                 before = self._inputs()
                 self.world.on_motion(self._tcp_matrix())

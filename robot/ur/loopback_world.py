@@ -40,12 +40,14 @@ from __future__ import annotations
 
 import dataclasses
 import threading
+from typing import Callable
 
 import numpy as np
 import shapely
 
 from perception.frame import Frame
-from planning.arm.kinematics import tool_yaw
+from planning.arm.kinematics import fk, tool_yaw
+from planning.arm.mounts import T_flange_camera
 from planning.arm.phases import SEAL_GAP
 from planning.case import Case
 from planning.cost import RobotTimeModel
@@ -213,9 +215,19 @@ FAULT_AFTER_STATEMENTS = (1, 4)
 
 class WorldCamera:
     """A :class:`~robot.interface.CameraSource` that renders a :class:`LoopbackWorld` with
-    the simulator's wrist camera (a PyBullet DIRECT client of its own)."""
+    the simulator's wrist camera (a PyBullet DIRECT client of its own).
 
-    def __init__(self, world: LoopbackWorld, noise=None, seed: int = 0):
+    With ``flange_pose`` (a callable returning the controller's true flange pose
+    ``(4, 4)``, base frame) it renders from ``flange_pose() @ T_flange_camera_true``
+    (default: the nominal mount; ``loopback.camera_mount_offset`` makes it differ), so
+    the picture shows where the camera really is whatever mount the backend stamps its
+    frames with (a calibration or the nominal one); without, from the pose it is given.
+    The noise model's fixed mount error is applied on top in both cases. Flat pictures
+    (the calibration board) are laid on the table with :meth:`add_textured_quad`."""
+
+    def __init__(self, world: LoopbackWorld, noise=None, seed: int = 0,
+                 flange_pose: Callable[[], np.ndarray] | None = None,
+                 T_flange_camera_true: np.ndarray | None = None):
         import pybullet
         from pybullet_utils import bullet_client
 
@@ -234,16 +246,38 @@ class WorldCamera:
         self._stream = [int(seed), CAMERA_NOISE_STREAM]
         self.mount_error = self.noise.mount_error(
             np.random.default_rng(np.random.SeedSequence(self._stream)))
+        self.flange_pose = flange_pose
+        self.T_flange_camera_true = T_flange_camera() if T_flange_camera_true is None \
+            else np.asarray(T_flange_camera_true, dtype=float)
+        self._quads = []
         self._frames = 0
+
+    def true_mount(self) -> np.ndarray:
+        """``(4, 4)`` the camera's true pose in the flange frame (m): the configured
+        mount, then the noise model's fixed error."""
+        return self.T_flange_camera_true @ self.mount_error
+
+    def add_textured_quad(self, image: np.ndarray, px_per_m: float,
+                          origin_px: tuple[float, float], T_base_quad: np.ndarray) -> None:
+        """Lay a flat picture in the world, render only (the arguments of
+        :func:`robot.sim.textured_quad.add_textured_quad`)."""
+        from robot.sim.textured_quad import add_textured_quad
+
+        self._quads.append(add_textured_quad(self.client, image, px_per_m, origin_px,
+                                             T_base_quad))
 
     def capture(self, T_base_camera: np.ndarray, timestamp: float = 0.0,
                 name: str = "frame") -> Frame:
-        """A frame of the world from ``T_base_camera`` (the nominal pose, which the frame
-        reports; it is rendered from the mount's true pose), noisy as ``noise`` says."""
+        """A frame of the world reporting ``T_base_camera`` (the backend's pose), rendered
+        from the camera's true pose (class docstring), noisy as ``noise`` says."""
         self.scene.set_poses(self.world.true_poses())
         self._frames += 1
-        return self.noise.capture(self.camera, T_base_camera, self.mount_error, self._stream,
-                                  self._frames, timestamp=timestamp, name=name)
+        reported = np.array(T_base_camera, dtype=float)
+        T_render = reported if self.flange_pose is None \
+            else self.flange_pose() @ self.T_flange_camera_true
+        frame = self.noise.capture(self.camera, T_render, self.mount_error, self._stream,
+                                   self._frames, timestamp=timestamp, name=name)
+        return dataclasses.replace(frame, T_base_camera=reported)
 
     def close(self) -> None:
         if self.client is not None:
@@ -263,11 +297,14 @@ class LoopbackUR5e(UR5eRobot):
     def __init__(self, case: Case, controller: LoopbackController, world: LoopbackWorld,
                  time_model: RobotTimeModel | None = None, envelope: SafetyEnvelope | None = None,
                  camera: WorldCamera | None = None, ur5e: UR5eSettings | None = None,
-                 power_on: bool = False, confirm=None, tool=None, press=None):
+                 power_on: bool = False, confirm=None, tool=None, press=None,
+                 T_flange_cam: np.ndarray | None = None):
         """``ur5e``: the configuration's settings whose ``speed_fraction`` and
         ``power_on_timeout_s`` apply (address, ports and outputs are the loopback's);
         ``power_on``, ``confirm``, ``tool`` (the configured
-        :class:`~planning.arm.tool.Tool`) and ``press`` as :class:`UR5eRobot` takes them."""
+        :class:`~planning.arm.tool.Tool`), ``press`` and ``T_flange_cam`` (the mount the
+        frames are stamped with: a calibration, or ``None`` for the nominal one) as
+        :class:`UR5eRobot` takes them."""
         base = ur5e if ur5e is not None else UR5eSettings()
         vacuum = world.vacuum
         settings = UR5eSettings(host="127.0.0.1", primary_port=controller.ports["primary"],
@@ -285,7 +322,8 @@ class LoopbackUR5e(UR5eRobot):
         super().__init__(case, settings=settings,
                          camera=camera if camera is not None else WorldCamera(world),
                          time_model=time_model, envelope=envelope, power_on=power_on,
-                         confirm=confirm, tool=tool, press=press)
+                         confirm=confirm, tool=tool, press=press,
+                         T_flange_cam=T_flange_cam)
         self.controller, self.world = controller, world
         self._armed: tuple[str, np.random.Generator] | None = None
         self._program_fault: tuple[str, int] | None = None
@@ -332,6 +370,17 @@ class LoopbackUR5e(UR5eRobot):
     def _clock(self) -> float:
         return self.controller.clock_s
 
+    def add_textured_quad(self, image: np.ndarray, px_per_m: float,
+                          origin_px: tuple[float, float], T_base_quad: np.ndarray) -> None:
+        """Lay a flat picture (the printed calibration board) on the world's table, seen
+        by its camera (:meth:`WorldCamera.add_textured_quad`)."""
+        self.camera.add_textured_quad(image, px_per_m, origin_px, T_base_quad)
+
+    def true_camera_mount(self) -> np.ndarray:
+        """``(4, 4)`` where the world's camera really is in the flange frame
+        (:meth:`WorldCamera.true_mount`): what a calibration should find."""
+        return self.camera.true_mount()
+
     def true_poses(self) -> np.ndarray:
         return self.world.true_poses()
 
@@ -354,7 +403,7 @@ class LoopbackUR5e(UR5eRobot):
 def create(case: Case, *, gui: bool = False, seed: int = 0,
            time_model: RobotTimeModel | None = None, config=None, start=None,
            world: Case | None = None, camera_noise=None, power_on: bool = False,
-           confirm=None, tool=None) -> LoopbackUR5e:
+           confirm=None, tool=None, camera_mount: np.ndarray | None = None) -> LoopbackUR5e:
     """The ``--robot ur5e-loopback`` backend: everything of ``--robot ur5e`` but the cell,
     which is the loopback controller and a kinematic world on this machine.
 
@@ -365,6 +414,10 @@ def create(case: Case, *, gui: bool = False, seed: int = 0,
     ``None``: ideal), seeded by ``seed``. The controller behaves as the configuration's
     ``loopback`` section says (:class:`~robot.ur.loopback.LoopbackSettings`: Remote or
     Local mode, the robot mode it starts in, power-on, brake-release and unlock delays);
+    its ``camera_mount_offset`` places the world's camera (:class:`WorldCamera`, rendering
+    from the controller's joints and the nominal mount times the offset).
+    ``camera_mount`` ``(4, 4)``: the mount the backend stamps frames with (the
+    calibration of ``ur5e.calibration``, passed by the application; ``None``: nominal);
     ``power_on``, ``confirm`` and ``tool`` (the configuration's ``tool`` section, passed
     by the application) as :class:`~robot.ur.backend.UR5eRobot` takes them."""
     if gui:
@@ -378,13 +431,16 @@ def create(case: Case, *, gui: bool = False, seed: int = 0,
                           suction_tool=wiring.suction_tool_output,
                           suction_on_value=wiring.suction_on_value, vacuum=wiring.vacuum())
     # the arm starts at home for the case's workspace (a real cell is homed by hand)
+    loopback = getattr(config, "loopback", None) or LoopbackSettings()
     controller = LoopbackController(
         q_start=model.home_joints_for(case.workspace), world=world,
-        settings=getattr(config, "loopback", None) or LoopbackSettings()).start()
+        settings=loopback).start()
+    camera = WorldCamera(world, noise=camera_noise, seed=seed,
+                         flange_pose=lambda: fk(np.array(controller.state.q)),
+                         T_flange_camera_true=T_flange_camera() @ loopback.T_camera_offset())
     robot = LoopbackUR5e(case, controller, world, time_model=model,
-                         envelope=getattr(config, "safety", None),
-                         camera=WorldCamera(world, noise=camera_noise, seed=seed),
+                         envelope=getattr(config, "safety", None), camera=camera,
                          ur5e=getattr(config, "ur5e", None), power_on=power_on,
-                         confirm=confirm, tool=tool, press=press)
+                         confirm=confirm, tool=tool, press=press, T_flange_cam=camera_mount)
     robot.observe_height = observe_height_of(config)
     return robot

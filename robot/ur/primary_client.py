@@ -193,6 +193,11 @@ class PrimaryClient:
     def connected(self) -> bool:
         return self._sock is not None and self._closed_reason is None
 
+    @property
+    def states_received(self) -> int:
+        """How many robot states arrived since connecting (a new one increments it)."""
+        return self._states
+
     def speed_fraction(self) -> float | None:
         """The speed slider (``target_speed_fraction``, 0..1) of the latest robot mode
         data, or ``None`` before any."""
