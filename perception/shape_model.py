@@ -12,10 +12,15 @@
   can fall outside it, and on a small object it leaves the cup the most room); x
   axis along the mask's major axis (second moments). The pose of that frame where the
   object was seen is ``[x, y, yaw]``.
+- **Regular shape**: the traced outline is replaced by a circle, a rectangle or a
+  polygon with fewer vertices where one explains it within the measured outline noise
+  (:func:`perception.outline_fit.regularize`).
 - **Symmetry**: the largest order k in ``SYMMETRY_ORDERS`` whose rotation by 360/k
-  about the centroid maps the polygon onto itself with an IoU of at least
-  ``symmetry_iou`` (``case-format.md``: the goal test reduces yaw modulo 360/k; a round
-  object gets 36, i.e. every yaw passes a 10-degree tolerance).
+  about the centroid maps the traced outline onto itself with an IoU of at least
+  ``symmetry_iou``, decided with a margin: in the band around the threshold the regular
+  shape and the top's colour pattern decide (:func:`perception.outline_fit.decide_symmetry`;
+  ``case-format.md``: the goal test reduces yaw modulo 360/k; a round object gets 36,
+  i.e. every yaw passes a 10-degree tolerance).
 - **Height**: the ``top_percentile`` of the heights seen in the mask; **colour**: the
   median RGB of the pixels near that top.
 """
@@ -30,6 +35,7 @@ from shapely.geometry import Polygon
 from shapely.ops import polylabel
 
 from perception.heightmap import Heightmap
+from perception.outline_fit import decide_symmetry, regularize
 from perception.pose_fit import principal_yaw
 from planning.arm.tool import PERCEPTION_SPARE_M, suction_clearance
 
@@ -56,6 +62,10 @@ class ShapeEstimate:
         color: ``(3,)`` RGB in 0..1 of the top, or ``None`` when no pixel was seen.
         symmetry: rotational symmetry order (1 = none).
         area: polygon area (m^2).
+        kind: what the outline is (:class:`perception.outline_fit.RegularOutline`:
+            ``circle``, ``rectangle``, ``polygon`` or ``traced``).
+        symmetry_reason: what decided ``symmetry`` (``overlap``, ``shape``, ``pattern``,
+            ``undecided``; :func:`perception.outline_fit.decide_symmetry`).
     """
 
     polygon: np.ndarray
@@ -64,6 +74,8 @@ class ShapeEstimate:
     color: np.ndarray | None
     symmetry: int
     area: float
+    kind: str = "traced"
+    symmetry_reason: str = "overlap"
 
     def placed(self, pose: np.ndarray | None = None) -> np.ndarray:
         """``(m, 2)`` outline at ``pose`` (default: where it was seen), in that frame (m)."""
@@ -125,8 +137,8 @@ def symmetry_order(polygon: np.ndarray, min_iou: float) -> int:
 
 
 def estimate_shape(mask: np.ndarray, heightmap: Heightmap, tolerance: float = 0.002,
-                   symmetry_iou: float = 0.95, top_percentile: float = 95.0
-                   ) -> ShapeEstimate | None:
+                   symmetry_iou: float = 0.95, top_percentile: float = 95.0,
+                   regular_shapes: bool = True) -> ShapeEstimate | None:
     """The :class:`ShapeEstimate` of one footprint ``mask`` ``(rows, cols)`` bool on
     ``heightmap``'s grid; ``None`` when it yields no polygon.
 
@@ -135,10 +147,22 @@ def estimate_shape(mask: np.ndarray, heightmap: Heightmap, tolerance: float = 0.
             outline from the contour.
         symmetry_iou: self-overlap that counts as symmetric (see :func:`symmetry_order`).
         top_percentile: the height is this percentile of the mask's heights.
+        regular_shapes: regularize the outline and decide the symmetry with a margin
+            (module docstring); ``False``: the traced outline and the plain threshold.
     """
-    poly = outline(mask, heightmap, tolerance)
-    if poly is None:
+    traced = outline(mask, heightmap, tolerance)
+    if traced is None:
         return None
+    regular = regularize(traced) if regular_shapes else None
+    if regular is None:
+        symmetry, reason, poly, kind = symmetry_order(
+            np.asarray(traced.exterior.coords)[:-1], symmetry_iou), "overlap", traced, "traced"
+    else:
+        symmetry, reason = decide_symmetry(traced, regular, symmetry_iou, SYMMETRY_ORDERS,
+                                           mask, heightmap.color)
+        # a regular shape whose symmetry the traced outline denies is not used
+        usable = regular.symmetry is None or (symmetry > 1 and regular.symmetry % symmetry == 0)
+        poly, kind = (regular.polygon, regular.kind) if usable else (traced, "traced")
     verts = np.asarray(poly.exterior.coords, dtype=float)[:-1]
     if not poly.exterior.is_ccw:
         verts = verts[::-1]
@@ -152,5 +176,5 @@ def estimate_shape(mask: np.ndarray, heightmap: Heightmap, tolerance: float = 0.
     top_px = mask & (np.nan_to_num(heightmap.height, nan=0.0) > 0.8 * top)
     color = np.median(heightmap.color[top_px], axis=0) / 255.0 if top_px.any() else None
     return ShapeEstimate(polygon=local, pose=np.array([centre[0], centre[1], yaw]),
-                         height=top, color=color,
-                         symmetry=symmetry_order(local, symmetry_iou), area=float(poly.area))
+                         height=top, color=color, symmetry=symmetry, area=float(poly.area),
+                         kind=kind, symmetry_reason=reason)
