@@ -20,7 +20,8 @@ from perception.frame import Frame
 from perception.heightmap import Grid, Heightmap
 from perception.matching import Observation, match_objects
 from perception.polygons import mask_polygon, polygon_area, polygon_extents
-from perception.pose_fit import fit_pose, nearest_equivalent, principal_yaw, yaw_ambiguities
+from perception.pose_fit import (NEAR_SYMMETRY_IOU, choose_branch, fit_pose, nearest_equivalent,
+                                 principal_yaw, yaw_ambiguities)
 from perception.scene_view import SceneView, observe
 from perception.segmenters import FootprintSegmenter, Segmenter
 from perception.table_frame import ROBOT_BASE
@@ -173,6 +174,24 @@ def _yaw_ambiguities(spec) -> np.ndarray:
     if key not in _AMBIGUITIES:
         _AMBIGUITIES[key] = yaw_ambiguities(spec.polygon)
     return _AMBIGUITIES[key]
+
+
+_BRANCHES: dict[bytes, np.ndarray] = {}
+
+
+def _yaw_branches(spec) -> np.ndarray:
+    """The rotations (rad) under which a case object's polygon overlaps itself by at
+    least ``NEAR_SYMMETRY_IOU`` (:func:`~perception.pose_fit.choose_branch`), cached."""
+    key = np.ascontiguousarray(spec.polygon, dtype=float).tobytes() + bytes([spec.symmetry])
+    if key not in _BRANCHES:
+        branches = np.zeros(1)
+        if spec.symmetry < 12:          # rounder: every yaw passes the goal test anyway
+            period = 2.0 * np.pi / spec.symmetry
+            a = yaw_ambiguities(spec.polygon, NEAR_SYMMETRY_IOU)
+            r = np.mod(a + 0.5 * period, period) - 0.5 * period     # modulo the symmetry
+            branches = np.concatenate([[0.0], a[np.abs(r) > np.radians(1.0)]])
+        _BRANCHES[key] = branches
+    return _BRANCHES[key]
 
 
 def workspace_bounds(workspace, cfg: PerceptionConfig) -> tuple[float, float, float, float]:
@@ -337,13 +356,21 @@ def _fit_case_object(view: SceneView, mask: np.ndarray, top: float, spec, ref_ya
     """The pose ``[x, y, yaw]`` (m, rad) of case object ``spec`` registered to its
     ``(rows, cols)`` ``mask`` (:func:`~perception.pose_fit.fit_pose` on the flat top's
     pixels, :func:`_top_evidence`; ``top`` is the object's top height, m), the yaw taken
-    among those the camera cannot tell apart closest to ``ref_yaw`` (rad); and the fit's
-    IoU."""
+    among those the camera cannot tell apart closest to ``ref_yaw`` (rad: the yaw
+    branches of a near-symmetric outline, :func:`~perception.pose_fit.choose_branch`,
+    then its look-alike rotations); and the fit's IoU."""
     hm = view.heightmap
     fit_mask, off_top = _top_evidence(mask, hm, top, cfg)
     fit = fit_pose(fit_mask, view.grid, spec.polygon, spec.symmetry,
                    cfg.coarse_step_deg, cfg.fine_step_deg, known=hm.valid & ~off_top,
                    viewpoint=view.T_frame_camera[:2, 3])
+    branches = _yaw_branches(spec)
+    if len(branches) > 1:
+        # near-symmetric: of the branches the mask cannot tell apart, the one nearest the
+        # reference (an object that did not move keeps its yaw)
+        fit = choose_branch(fit_mask, view.grid, spec.polygon, fit.pose, spec.symmetry,
+                            branches, ref_yaw, known=hm.valid & ~off_top,
+                            viewpoint=view.T_frame_camera[:2, 3])
     pose = nearest_equivalent(fit.pose, spec.polygon, spec.symmetry,
                               _yaw_ambiguities(spec), ref_yaw)
     return pose, fit.score

@@ -14,6 +14,15 @@ polygon's boundary to the mask's boundary pixels (signed distances, :func:`refin
 Yaw is reported modulo the object's symmetry, in ``(-pi/k, pi/k]``, with ``[x, y]``
 consistent with it; :func:`yaw_ambiguities` / :func:`nearest_equivalent` resolve yaws a
 camera cannot tell apart towards a reference.
+
+**Yaw branches** (:func:`choose_branch`): an outline that nearly overlaps itself turned
+(a rectangle traced with noise, declared without symmetry: its half turn overlaps it by
+0.95) fits its mask about as well at both yaws, and which one wins changes from frame to
+frame. Every rotation under which the outline overlaps itself by at least
+``NEAR_SYMMETRY_IOU`` is fitted and scored; the branches whose fits are within
+``BRANCH_MARGIN`` of the best are the ones the camera cannot tell apart, and of those the
+one nearest the reference (the object's previous or expected pose) is kept, so that an
+object that did not move keeps its yaw hypothesis.
 """
 from __future__ import annotations
 
@@ -30,6 +39,14 @@ from perception.polygons import polygon_centroid
 
 #: Sub-pixel precision of the rasterised polygon (cv2.fillPoly ``shift`` bits).
 _SHIFT = 4
+#: A rotation under which an outline overlaps itself (IoU) by at least this much is a yaw
+#: branch worth fitting (module docstring): the outlines of the paper's quadrilaterals
+#: overlap themselves by 0.85-0.99 turned half round; an L by 0.25-0.55.
+NEAR_SYMMETRY_IOU = 0.85
+#: Fits of two yaw branches within this IoU of each other are a tie the reference breaks:
+#: the fits of a near-rectangle's two branches were measured 0.003-0.016 apart when the
+#: camera could not tell them (docs/benchmarks.md, "--shapes-from-image").
+BRANCH_MARGIN = 0.02
 
 
 @dataclass(frozen=True)
@@ -340,6 +357,43 @@ def nearest_equivalent(pose: np.ndarray, polygon: np.ndarray, symmetry: int,
         if abs(d) < best_err - 1e-9:
             best, best_err = cand, abs(d)
     return equivalent_pose(best, polygon, symmetry, float(reduce_yaw(best[2], symmetry)))
+
+
+def choose_branch(mask: np.ndarray, grid: Grid, polygon: np.ndarray, pose: np.ndarray,
+                  symmetry: int, offsets: np.ndarray, reference_yaw: float,
+                  known: np.ndarray | None = None, viewpoint: np.ndarray | None = None,
+                  margin: float = BRANCH_MARGIN) -> PoseFit:
+    """The yaw branch of a fitted ``pose`` that the mask supports and that is nearest the
+    reference (module docstring, "Yaw branches").
+
+    Args:
+        mask, grid, polygon, known, viewpoint: as for :func:`fit_pose`.
+        pose: ``(3,)`` the fit's pose ``[x, y, yaw]`` (m, rad).
+        symmetry: the declared symmetry order k.
+        offsets: rotations (rad, about the centroid) to try besides 0, e.g.
+            :func:`yaw_ambiguities` at ``NEAR_SYMMETRY_IOU``.
+        reference_yaw: where the object is believed to point (rad).
+        margin: IoU within which two branches' fits are a tie.
+
+    Returns:
+        The chosen branch's refined pose (yaw reduced into ``(-pi/k, pi/k]``) and its IoU.
+    """
+    sc = _Scorer(mask, polygon, grid, known, viewpoint)
+    period = 2.0 * np.pi / max(int(symmetry), 1)
+    cands = []
+    for a in np.unique(np.concatenate([[0.0], np.atleast_1d(offsets)])):
+        cand = _rotate_about_centroid(np.asarray(pose, dtype=float), polygon, float(a))
+        if a != 0.0:
+            cand = refine_pose(mask, grid, polygon, cand, weight=sc.weight, origin=sc.origin)
+        cands.append((cand, sc.iou_at(cand)))
+    best = max(score for _, score in cands)
+
+    def turn(c):
+        return abs(np.mod(c[2] - reference_yaw + period / 2.0, period) - period / 2.0)
+
+    chosen, score = min((c for c in cands if c[1] >= best - margin), key=lambda c: turn(c[0]))
+    yaw = float(reduce_yaw(chosen[2], symmetry))
+    return PoseFit(pose=equivalent_pose(chosen, polygon, symmetry, yaw), score=float(score))
 
 
 def _rotate_about_centroid(pose: np.ndarray, polygon: np.ndarray, angle: float) -> np.ndarray:

@@ -161,3 +161,68 @@ def test_a_raised_table_is_rejected(frame):
     T[2, 3] += 0.05                      # the camera thinks it is 5 cm higher than it is
     with pytest.raises(NoTablePlaneError, match="nominal table top"):
         perceive(dataclasses.replace(frame, T_base_camera=T), _case())
+
+
+def _noisy_outline(seed: int = 9) -> np.ndarray:
+    """A 100 x 60 mm rectangle as a case builder traces it: 11 vertices, each up to about
+    1.5 mm off the true outline (seed 9: its half turn overlaps it by 0.949, the issue's
+    rectangle)."""
+    rng = np.random.default_rng(seed)
+    w, h = 0.05, 0.03
+    pts = [(-w, -h), (-0.02, -h), (0.02, -h), (w, -h), (w, 0.0), (w, h), (0.025, h),
+           (-0.01, h), (-0.03, h), (-w, h), (-w, 0.002)]
+    out = []
+    for x, y in pts:
+        nx = 0.0 if abs(abs(x) - w) > 1e-9 else np.sign(x)
+        ny = 0.0 if abs(abs(y) - h) > 1e-9 else np.sign(y)
+        d = rng.uniform(-0.0015, 0.0015)
+        out.append((x + nx * d, y + ny * d))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("hypothesis", [0.0, np.pi])
+def test_a_near_symmetric_object_keeps_its_yaw_hypothesis_across_observations(hypothesis):
+    """A true rectangle whose built outline (symmetry 1) overlaps itself turned half round
+    by about 0.95: the mask cannot tell the two yaws apart, so each observation keeps the
+    branch of the one before (the issue's 7 ``off_pose`` faults "obj3 1 mm 180 deg" on
+    objects that had not moved)."""
+    from shapely.geometry import Polygon
+
+    from perception.outline_fit import self_overlap
+    from perception.pose_fit import yaw_ambiguities
+
+    outline = _noisy_outline()
+    assert 0.94 < self_overlap(Polygon(outline), 180.0) < 0.95
+    # not a look-alike rotation by the known-shape rule (0.96): only the branch rule holds it
+    assert np.allclose(yaw_ambiguities(outline), [0.0])
+    true = ObjectSpec("box", ("pick_place",), _rect(0.10, 0.06), 0.05, 2, (0.85, 0.25, 0.2))
+    truth = np.array([[0.05, -0.5, 0.7]])
+    built = ObjectSpec("obj0", ("pick_place",), outline, 0.05, 1, (0.85, 0.25, 0.2))
+    start = truth.copy()
+    start[0, 2] += hypothesis
+    case = Case(name="near", workspace=Workspace(-0.36, 0.42, -0.76, -0.24),
+                objects=(built,), start=start, goal=start.copy())
+    reference = case.start
+    for seed in (1, 2):
+        frame = add_depth_noise(render_prisms((true,), truth, name=f"n{seed}"), seed=seed,
+                                sigma=0.0015, drop=0.02)
+        state = poses_for_case(perceive(frame, case, reference=reference), case)
+        turn = np.degrees(yaw_error(state[0, 2], start[0, 2], 1))
+        assert turn < NOISY_YAW_TOL_DEG, (seed, turn)
+        reference = state
+
+
+def test_a_fit_that_tells_the_yaws_apart_wins_over_the_reference():
+    """A notched rectangle (its half turn overlaps it by 0.90): a reference half a turn
+    off does not turn the fit."""
+    notched = np.array([[-0.05, -0.03], [0.05, -0.03], [0.05, 0.015], [0.03, 0.015],
+                        [0.03, 0.03], [-0.05, 0.03]])
+    spec = ObjectSpec("notch", ("pick_place",), notched, 0.05, 1, (0.2, 0.4, 0.85))
+    truth = np.array([[0.05, -0.5, -0.4]])
+    case = Case(name="notch", workspace=Workspace(-0.36, 0.42, -0.76, -0.24),
+                objects=(spec,), start=truth, goal=truth.copy())
+    frame = add_depth_noise(render_prisms((spec,), truth), seed=3, sigma=0.0015, drop=0.02)
+    wrong = truth.copy()
+    wrong[0, 2] += np.pi
+    state = poses_for_case(perceive(frame, case, reference=wrong), case)
+    assert np.degrees(yaw_error(state[0, 2], truth[0, 2], 1)) < NOISY_YAW_TOL_DEG
