@@ -50,6 +50,10 @@ and a robot state is sent at once when a motion or an output changes them (a rea
 controller's next periodic state, without the wait). Everything is per instance; several
 controllers can run side by side.
 
+Joint speeds (``qd_actual`` in the robot state): zero at rest, a motion's mean joint speeds
+while it takes wall time (``time_scale`` > 0); a test may set ``state.qd`` to keep the arm
+"moving" (what a still capture for calibration waits out).
+
 Simplifications against a real controller: ``#`` starts a comment even inside a string; moves
 check reachability and joint limits, not self-collision or singularities on the way.
 """

@@ -33,6 +33,12 @@ there, a :class:`~robot.errors.ObjectDroppedError`; without one the action finis
 and the next observation finds the object off its pose); ``nudge`` displaces an object
 after the action (:func:`robot.fault_models.nudged_pose`).
 
+The camera renders from the true mount, ``fk(controller joints) @ T_flange_camera_nominal
+@ T_offset`` (``loopback.camera_mount_offset``; identity by default) whatever mount the
+backend stamps its frames with (the nominal one, or the calibration of
+``ur5e.calibration``), so ``remp-app calibrate --robot ur5e-loopback`` has a mount to
+find; it lays the calibration board on the table (:meth:`LoopbackUR5e.add_textured_quad`).
+
 :func:`create` is the registry's factory: a started controller with a world, and a
 :class:`~robot.ur.backend.UR5eRobot` connected to it through its ports.
 """
