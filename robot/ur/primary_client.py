@@ -242,7 +242,12 @@ class PrimaryClient:
                     unparsed={**s.unparsed, **message.unparsed}, sizes=message.sizes)
                 watched = self._watch
                 if watched is not None and watched[2] and self._watch_fault is None:
-                    self._watch_fault = watched[1](self.state)
+                    try:
+                        self._watch_fault = watched[1](self.state)
+                    except (ArithmeticError, LookupError, TypeError, ValueError) as exc:
+                        # a broken watch must not stop the reader (the run would hang)
+                        self._watch_fault = RobotFault(f"program {watched[0]}: its watch "
+                                                       f"failed ({type(exc).__name__}: {exc})")
             elif isinstance(message, primary.VersionMessage):
                 self.version = message
             elif not isinstance(message, primary.RawMessage):

@@ -304,3 +304,30 @@ def test_without_a_vacuum_input_a_drop_is_found_by_the_next_observation(tmp_path
     fault = next(e for e in events if e["event"] == "fault")
     assert fault["kind"] == "off_pose" and fault["injected"] == "drop"
     assert finished[1]["injected"]["object"] in fault["objects"]
+
+
+def test_a_watch_sees_the_states_of_its_program_and_a_broken_one_is_a_fault():
+    """``PrimaryClient.run_program(watch=...)``: the watch is called with the robot states
+    that arrive while its program runs (not before its STARTED message); a fault it
+    returns, or an error it raises, is the program's fault."""
+    from robot.errors import RobotFault
+    from robot.ur.primary_client import PrimaryClient
+
+    with LoopbackController(state_hz=0.0, realtime_hz=0.0) as controller:
+        client = PrimaryClient("127.0.0.1", controller.ports["primary"]).connect()
+        try:
+            seen = []
+            text = "def w1():\n  sleep(0.1)\nend\n"
+            client.run_program("w1", text, 2.0, 5.0, watch=lambda st: seen.append(st))
+            assert len(seen) >= 1  # the state sent just before STOPPED
+            with pytest.raises(RobotFault, match="seal gone"):
+                client.run_program("w2", text.replace("w1", "w2"), 2.0, 5.0,
+                                   watch=lambda st: RobotFault("seal gone"))
+            with pytest.raises(RobotFault, match="its watch failed"):
+                client.run_program("w3", text.replace("w1", "w3"), 2.0, 5.0,
+                                   watch=lambda st: 1 / 0)
+            n = len(seen)
+            client.run_program("w4", text.replace("w1", "w4"), 2.0, 5.0)
+            assert len(seen) == n  # no watch: nothing called
+        finally:
+            client.close()
