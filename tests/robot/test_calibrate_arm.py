@@ -38,6 +38,9 @@ OFFSET = {"xyz_m": [0.004, -0.003, 0.005], "rpy_deg": [0.8, -0.6, 1.0]}
 RECOVERY_TOL = (1.0, 0.3)
 #: Views of each calibration (the command's default).
 VIEWS = 15
+#: How far (m) a perceived object may lie from the truth with a good mount (the pixel
+#: size and the footprint fit's error; the offset's error at the observe height is ~1 cm).
+PERCEIVED_TOL_M = 0.003
 #: PDF points per millimetre.
 PT_PER_MM = 72.0 / 25.4
 
@@ -331,3 +334,31 @@ def test_the_loopback_cell_stamps_its_frames_with_the_calibration(tmp_path):
                                        camera_mount_offset=OFFSET).T_camera_offset())
     finally:
         robot.close()
+
+
+def test_a_loopback_record_is_corrected_by_the_calibration_calibrate_wrote(tmp_path):
+    """The chain of item 4 on ``ur5e-loopback``: with the world camera off its nominal
+    mount, the frames ``record`` takes put the objects where they are not (the nominal
+    mount's error, projected); with ``ur5e.calibration`` set to what ``calibrate`` wrote,
+    perception finds them where they are (the frames ``cases from-frames`` reads carry
+    the calibrated pose)."""
+    from perception.pipeline import perceive, poses_for_case
+    from perception.frame_io import load_frame
+
+    offset = {"camera_mount_offset": OFFSET}
+    base = {"loopback": offset, "sim_camera": {"model": "ideal"}}
+    calibration = tmp_path / "calibration.yaml"
+    assert main(["calibrate", "--robot", "ur5e-loopback", "--yes", "--views", str(VIEWS),
+                 "--config", _write(tmp_path, "cell.yaml", base),
+                 "--out", str(calibration)]) == 0
+    case = resolve_case("demo")
+    errors = {}
+    for name, extra in (("nominal", {}), ("calibrated", {"ur5e": {"calibration": str(calibration)}})):
+        out = tmp_path / f"frame-{name}"
+        assert main(["record", "--robot", "ur5e-loopback", "--yes", "--config",
+                     _write(tmp_path, f"{name}.yaml", {**base, **extra}),
+                     "--out", str(out)]) == 0
+        found = poses_for_case(perceive(load_frame(out), case), case)
+        errors[name] = float(np.max(np.linalg.norm(found[:, :2] - case.start[:, :2], axis=1)))
+    assert errors["nominal"] > 3 * PERCEIVED_TOL_M, errors
+    assert errors["calibrated"] < PERCEIVED_TOL_M, errors
