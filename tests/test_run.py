@@ -5,6 +5,7 @@ use a kinematic stand-in robot, to test the loop layer alone.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -288,3 +289,56 @@ def test_a_finished_run_directory_is_not_overwritten(tmp_path, capsys):
     assert code == 2
     assert str(out) in capsys.readouterr().err
     assert (out / "summary.json").read_text() == "{}"
+
+
+class BiasedObserver:
+    """A perception stand-in: the true poses with one object's yaw seen ``bias`` rad off
+    (a perception error within ``PERCEPTION_POSE_ERROR``)."""
+
+    name = "rgbd"
+
+    def __init__(self, obj: int, bias: float):
+        self.obj, self.bias = obj, bias
+
+    def observe(self, robot, case, expected):
+        state = robot.true_poses()
+        state[self.obj, 2] += self.bias
+        return state, {}
+
+
+def test_a_true_error_at_the_tolerance_edge_is_corrected_not_declared_done(tmp_path):
+    """An object 10.8 degrees off its goal in truth, seen at 9.3 degrees (inside the
+    10-degree tolerance, perception 1.5 degrees off): the loop must not stop "solved"; it
+    stops once the perceived error is inside the tolerance less the perception's measured
+    error, with the true object at its goal."""
+    from planning.pose_uncertainty import PERCEPTION_POSE_ERROR, inner_tolerance
+
+    base = resolve_case("gen_4_a")
+    k = int(np.argmax([o.symmetry == 1 for o in base.objects]))
+    start = base.goal.copy()
+    start[k, 2] += np.radians(10.8)
+    case = dataclasses.replace(base, start=start)
+    seen = start.copy()
+    seen[k, 2] -= np.radians(1.5)
+    assert case.is_solved(seen)           # what the camera sees passes the case's own test
+    assert not case.is_solved(start)
+    inner = inner_tolerance(case.tolerance)
+    assert inner.angle_deg == pytest.approx(case.tolerance.angle_deg - PERCEPTION_POSE_ERROR.angle_deg)
+    robot = KinematicRobot(case)
+    settings = RunSettings(planner="astar", options=PlannerOptions(seed=0), max_actions=20)
+    rec = RunRecorder(tmp_path / "run")
+    try:
+        summary = Episode(robot, case, settings, BiasedObserver(k, np.radians(-1.5)), rec,
+                          RobotTimeModel(), draw_steps=False).run()
+    finally:
+        rec.close()
+    assert summary["solved"] and summary["actions"] >= 1
+    assert case.is_solved(robot.true_poses())
+    # poses read from the simulator need no margin: the goal test is the case's own
+    rec2 = RunRecorder(tmp_path / "run2")
+    try:
+        truth_like = Episode(KinematicRobot(case), case, settings, TruthObserver(), rec2,
+                             RobotTimeModel(), draw_steps=False)
+    finally:
+        rec2.close()
+    assert truth_like.goal_case is case

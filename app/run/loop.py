@@ -5,7 +5,9 @@ One episode on one :class:`robot.interface.Robot`:
 1. ``connect()`` and ``home()``;
 2. observe the state (``truth``: the simulator's poses; ``rgbd``: a captured frame
    through the perception pipeline);
-3. stop if it satisfies the goal test or the action budget is spent;
+3. stop if it satisfies the goal test or the action budget is spent (with perceived
+   poses: the case's tolerance less the perception's measured error,
+   :mod:`planning.pose_uncertainty`; the planner plans to the same test);
 4. plan from the observed state (``replan="every"``: before every action, executing
    the plan's first action; ``"never"``: once, executing the whole plan, then verifying).
    With ``every``, a planner that returns whole plans (HBFS, A*) is called again only
@@ -49,6 +51,7 @@ from planning.cost import RobotTimeModel
 from planning.errors import RempError
 from planning.plan_io import Plan, write_plan
 from planning.planners import PlannerOptions, run_planner, split_planner
+from planning.pose_uncertainty import inner_tolerance
 from planning.validator import validate_actions
 from robot.errors import RobotFault
 
@@ -182,6 +185,12 @@ class Episode:
         self.rest: list[Action] = []
         #: the state the robot believes in: the last observation + commanded poses since
         self.expected = case.start.copy()
+        #: the goal test the loop stops on and plans towards: where poses are perceived,
+        #: the case's tolerance less the perception's measured error
+        #: (:data:`planning.pose_uncertainty.PERCEPTION_POSE_ERROR`), so that a true error
+        #: at the tolerance's edge is corrected rather than declared done
+        self.goal_case = case if observer.name == "truth" else replace(
+            case, tolerance=inner_tolerance(case.tolerance))
         #: how faults are recovered (:mod:`app.run.recovery`), and the ``--inject`` faults
         #: (:class:`app.run.fault_injection.Injector`) or ``None``
         self.recovery = Recovery(recovery if recovery is not None else RecoveryPolicy(),
@@ -276,7 +285,7 @@ class Episode:
                 path[0] = state[a.obj]
                 a = Action(a.kind, a.obj, path, a.seal_point)
             rebased.append(a)
-        report = validate_actions(self.case, rebased, start=state)
+        report = validate_actions(self.goal_case, rebased, start=state)
         return rebased if report.valid and report.solved else None
 
     def _plan(self, state: np.ndarray, online: bool) -> Plan:
@@ -299,7 +308,7 @@ class Episode:
             # warm start: the rest of the previous plan, if it still solves from here
             moves = tuple((int(a.obj), tuple(float(v) for v in a.path[-1])) for a in self.rest)
             options = replace(options, extra={**options.extra, "incumbent": moves})
-        sub = replace(self.case, start=state.copy())
+        sub = replace(self.goal_case, start=state.copy())
         plan = run_planner(self.settings.planner, sub, options)
         self.plan_time_s += plan.plan_time_s
         path = self.rec.plan_path(self.step)
@@ -377,8 +386,9 @@ class Episode:
                              learned=learned)
         self.faults[-1]["recovered"] = True
         if learned is not None:
-            # the objects as learned (a seal point, the primitives)
+            # the objects as learned (a seal point, the primitives); the goal test kept
             self.case = lesson.case
+            self.goal_case = replace(self.goal_case, objects=lesson.case.objects)
             self.on_step(f"learned: {lesson.reason}")
 
     def _truth_fields(self) -> dict:
@@ -498,7 +508,7 @@ class Episode:
         plan_queue: list[Action] = []
         planned_once = False
         while True:
-            if self.case.is_solved(state):
+            if self.goal_case.is_solved(state):
                 return "solved"
             if len(self.executed) >= s.max_actions:
                 return "max_actions"
