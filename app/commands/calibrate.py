@@ -87,7 +87,9 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     config = config_from(args)
     # the real cell's address and workspace, and a way to confirm the first motion:
     # exit 2 before any socket is opened (as run)
-    options = backend_options(args, config) if args.robot != "sim" else {}
+    # the simulator keeps its ideal camera (the figures in docs/benchmarks.md); every cell
+    # moves the configured tool
+    options = backend_options(args, config) if args.robot != "sim" else {"tool": config.tool}
     check_real_cell(args.robot, config, given_keys(args.config))
     check_confirmation(args)
     target = config.calibration.target()
