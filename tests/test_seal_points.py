@@ -232,3 +232,20 @@ def test_the_43_mm_l_is_solved_with_the_cup_off_its_origin(tmp_path):
     assert started and all(np.hypot(*e["seal_point"]) > 0.003 for e in started)
     # the object followed its planned path while held 3+ mm off its origin and turned
     assert summary["execution_error"]["max_mm"] < 0.5
+
+
+def test_the_seal_tolerance_is_configured_and_checked(tmp_path, capsys):
+    from app.config import load_config
+    from planning.errors import BadInputError
+
+    cfg = tmp_path / "cell.yaml"
+    cfg.write_text("suction:\n  seal_tolerance_m: -0.001\n")
+    with pytest.raises(BadInputError, match="suction.seal_tolerance_m"):
+        load_config(cfg)
+    # 25 mm arms leave 5.6 mm at best: a 6 mm tolerance refuses the L
+    cfg.write_text("suction:\n  seal_tolerance_m: 0.006\n")
+    assert load_config(cfg).suction.seal_check().tolerance_m == 0.006
+    case = write_case(tmp_path / "l25.yaml", 0.025, 0.08)
+    assert main(["plan", str(case), "--config", str(cfg)]) == 2
+    err = capsys.readouterr().err
+    assert "5.6 mm of margin" in err and "6.0 mm" in err and "object 'ell'" in err

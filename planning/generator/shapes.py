@@ -27,7 +27,9 @@ from shapely.geometry import Polygon
 from shapely.ops import polylabel
 
 from planning.arm.tool import GENERATOR_SPARE_M, suction_clearance
+from planning.case import PUSH, ObjectSpec
 from planning.geometry import is_simple_polygon, signed_area
+from planning.seal import choose_seal_point
 
 FAMILIES = ("rect", "ellipse", "convex", "L", "T", "star")
 #: Families whose footprint is convex.
@@ -162,13 +164,16 @@ def sample_footprint(rng: np.random.Generator, family: str, target_diameter: flo
 
     Draws are repeated until the minimum-area bounding rectangle is at least
     ``min_side`` metres wide, the suction point lies at least ``SUCTION_CLEARANCE`` m
-    inside the outline (so the suction cup seals on it) and the polygon is simple.
+    inside the outline, some seal point leaves the default cup the seal tolerance of
+    margin (:func:`planning.seal.choose_seal_point`: what ``plan`` and ``run`` require of
+    every object, else they refuse it) and the polygon is simple.
     """
     sampler = SAMPLERS[family]
     for _ in range(MAX_REDRAWS):
         v = centre_on_suction_point(sampler(rng, target_diameter))
         if min_width(v) >= min_side and is_simple_polygon(v) \
-                and Polygon(v).exterior.distance(shapely.Point(0.0, 0.0)) >= SUCTION_CLEARANCE:
+                and Polygon(v).exterior.distance(shapely.Point(0.0, 0.0)) >= SUCTION_CLEARANCE \
+                and choose_seal_point(ObjectSpec(family, (PUSH,), v)).ok:
             return v
     raise RuntimeError(f"sample_footprint: no {family} wider than {min_side} m")
 
