@@ -198,3 +198,35 @@ def test_the_simulator_says_a_refused_seal_is_the_geometry(tmp_path):
         result = robot.execute(Action.push(0, [robot.true_poses()[0], case.goal[0]],
                                            seal_point=chosen))
         assert np.hypot(*(result.poses_after[0, :2] - case.goal[0, :2])) < 0.002
+
+
+def test_a_simulated_run_learns_a_seal_point_when_the_first_has_no_margin(tmp_path):
+    """``suction.seal_tolerance_m: 0`` puts the first seal at the edge of enough: the RGB-D
+    pose error lands the cup over the L's edge, the simulator refuses the seal by the
+    geometry, and the run seals at the most-margin point instead and solves the case."""
+    import yaml
+
+    from app.cli import main
+
+    case = l_case()
+    doc = {"format": "remp-case/1", "name": "ell_case",
+           "workspace": {"x": [-0.36, 0.42], "y": [-0.76, -0.24]},
+           "objects": [{"name": "ell", "primitives": ["push"],
+                        "polygon": case.objects[0].polygon.round(6).tolist(), "height": 0.05,
+                        "start": case.start[0].tolist(), "goal": case.goal[0].tolist()}]}
+    (tmp_path / "ell.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
+    (tmp_path / "cell.yaml").write_text("suction:\n  seal_tolerance_m: 0.0\n")
+    out = tmp_path / "run"
+    assert main(["run", "--robot", "sim", "--case", str(tmp_path / "ell.yaml"), "--config",
+                 str(tmp_path / "cell.yaml"), "--seed", "0", "--no-images",
+                 "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    events = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]
+    assert summary["solved"] and summary["faults"]["by_kind"].get("suction_miss", 0) >= 1
+    faults = [e for e in events if e["event"] == "fault"]
+    assert all(e["kind"] == "suction_miss" and e["cause"] == "geometry" for e in faults)
+    learned = [e["learned"] for e in events if e["event"] == "recovery"]
+    assert len(learned) == len(faults) and all(x["change"] == "seal_point" for x in learned)
+    last = [e for e in events if e["event"] == "action_started"][-1]["seal_point"]
+    best = choose_seal_point(case.objects[0]).best_point
+    np.testing.assert_allclose(last, best, atol=1e-4)

@@ -249,3 +249,43 @@ def test_the_seal_tolerance_is_configured_and_checked(tmp_path, capsys):
     assert main(["plan", str(case), "--config", str(cfg)]) == 2
     err = capsys.readouterr().err
     assert "5.6 mm of margin" in err and "6.0 mm" in err and "object 'ell'" in err
+
+
+def test_the_ur5e_programs_hold_a_drag_off_its_origin_on_the_planned_path(tmp_path):
+    """Over the loopback sockets: the push's program sends the cup to the seal point and
+    splits the turning drag into lines whose ends keep the object on its straight path."""
+    from scipy.spatial.transform import Rotation
+
+    from planning.arm.kinematics import tool_yaw
+    from robot.ur.loopback_world import create
+
+    case = load_case(write_case(tmp_path / "l43.yaml", 0.043, 0.0902))
+    seal = tuple(choose_seal_point(case.objects[0]).point)
+    action = Action.push(0, [case.start[0], case.goal[0]], seal_point=seal)   # 0.7 rad
+    robot = create(case, power_on=True, confirm=lambda text: True)
+    try:
+        robot.connect()
+        robot.home()
+        robot.execute(action)
+        moves = [args for _, fn, args in robot.controller.executed if fn == "movel"]
+        final = robot.true_poses()[0]
+    finally:
+        robot.close()
+    np.testing.assert_allclose(final[:2], case.goal[0, :2], atol=1e-6)
+    # the drag's lines: every end of them holds the object's origin on the path
+    phases = plan_action(action, case, RobotTimeModel())
+    pivot = next(p for p in phases if p.name == "drag").segments[0].pivot
+    path = case.goal[0, :2] - case.start[0, :2]
+    on_path = 0
+    for args in moves:
+        pose = np.asarray(args[0], dtype=float)
+        T = np.eye(4)
+        T[:3, :3] = Rotation.from_rotvec(pose[3:6]).as_matrix()
+        T[:3, 3] = pose[:3]
+        origin = pivot_point(ToolWaypoint(pose[:3], tool_yaw(T)), pivot)[:2] - case.start[0, :2]
+        off = abs(path[0] * origin[1] - path[1] * origin[0]) / np.linalg.norm(path)
+        if off < 1e-5 \
+                and -1e-6 <= np.dot(origin, path) / np.dot(path, path) <= 1 + 1e-6:
+            on_path += 1
+    # the descend, the lines of the drag (14 for 0.7 rad) and the retreat start or end on it
+    assert on_path >= int(np.ceil(0.7 / np.radians(5)))

@@ -80,11 +80,13 @@ def segment_samples(start: ToolWaypoint, end: ToolWaypoint, duration: float, dt:
 
 def pivot_pieces(start: ToolWaypoint, end: ToolWaypoint, pivot, max_turn: float
                  ) -> list[ToolWaypoint]:
-    """The segment of :func:`segment_samples` with ``pivot`` as tool waypoints ``k`` straight
-    tool lines follow within a hair: its poses at equal progress, each piece turning by at
-    most ``max_turn`` rad (a tool tip ``|pivot|`` from the pivot leaves the arc by at most
-    ``|pivot| (1 - cos(max_turn / 2))``); the last one is ``end``. For controllers whose
-    straight lines move the tool tip (URScript's ``movel``)."""
+    """The ends of straight tool-tip lines that follow the pivoted segment of
+    :func:`segment_samples` (from ``start`` to ``end`` with ``pivot``, ``(2,)`` m, tool
+    frame): its poses at ``k`` equal steps of progress, ``k`` the fewest that turn by at
+    most ``max_turn`` rad each; the last one is ``end`` (``[end]`` alone without a pivot
+    or a turn). Along such a line the pivot leaves its straight path by at most
+    ``|pivot| (1 - cos(max_turn / 2))`` m. For controllers whose straight lines move the
+    tool tip (URScript's ``movel``)."""
     turn = abs(float(end.yaw - start.yaw))
     k = max(1, int(np.ceil(turn / max_turn - 1e-9)))
     if pivot is None or k == 1:
