@@ -285,7 +285,7 @@ class Episode:
                 path[0] = state[a.obj]
                 a = Action(a.kind, a.obj, path, a.seal_point)
             rebased.append(a)
-        report = validate_actions(self.goal_case, rebased, start=state)
+        report = validate_actions(self.goal_case, rebased, start=state, seal=self.lessons.check)
         return rebased if report.valid and report.solved else None
 
     def _plan(self, state: np.ndarray, online: bool) -> Plan:
