@@ -93,7 +93,7 @@ from perception.config import CaseBuildingConfig, PerceptionConfig
 from planning.arm.tool import Tool
 from planning.case import PAPER_WORKSPACE
 from planning.cell_layout import OBSERVE_CAMERA_HEIGHT
-from planning.cost import RobotTimeModel
+from planning.cost import FROM_SECTION, RobotTimeModel
 from planning.errors import BadInputError
 from planning.input_numbers import NON_NEGATIVE, integer_problem, is_finite_number, number_problem
 from robot.realsense import CameraSettings
@@ -263,12 +263,19 @@ def _coerce(value: Any, default: Any, source: str, name: str, type_hint: str = "
     return value
 
 
+def section_keys(section: Any) -> tuple[str, ...]:
+    """The keys a section's dataclass takes from the file: its fields, less those copied
+    from another section (metadata ``FROM_SECTION``: ``robot_time.tool`` is the ``tool``
+    section)."""
+    return tuple(f.name for f in fields(section) if FROM_SECTION not in f.metadata)
+
+
 def _section(cls_default: Any, raw: Any, source: str, prefix: str) -> Any:
     if raw is None:
         return cls_default
     if not isinstance(raw, dict):
         raise BadInputError("expected a mapping", source=source, field=prefix)
-    known = {f.name for f in fields(cls_default)}
+    known = set(section_keys(cls_default))
     unknown = sorted(set(raw) - known)
     if unknown:
         raise BadInputError(f"unknown field (known: {', '.join(sorted(known))})", source=source,
@@ -285,13 +292,15 @@ def _section(cls_default: Any, raw: Any, source: str, prefix: str) -> Any:
 
 
 def load_config(path: str | Path | None) -> AppConfig:
-    """Load the YAML configuration at ``path`` (``None``: the defaults); the cell's home
-    and home yaw are copied into the robot-time model, its ``max_joint_rate`` is lowered
-    to ``safety.max_joint_speed`` and its ``max_transit_tool_speed`` to
-    ``TRANSIT_SPEED_SHARE`` of ``safety.max_tool_speed`` when those are lower; without
-    ``safety.box`` the box's floor is ``BOX_FLOOR_BELOW_TABLE`` below
-    ``robot_time.table_z``."""
+    """Load the YAML configuration at ``path`` (``None``: the defaults); the ``tool``
+    section, the cell's home and home yaw are copied into the robot-time model, its
+    ``max_joint_rate`` is lowered to ``safety.max_joint_speed`` and its
+    ``max_transit_tool_speed`` to ``TRANSIT_SPEED_SHARE`` of ``safety.max_tool_speed``
+    when those are lower; without ``safety.box`` the box's floor is
+    ``BOX_FLOOR_BELOW_TABLE`` below ``robot_time.table_z``."""
     config, given = _read_config(path)
+    # one tool for all: the time model's transits solve for the configured cup tip
+    config = replace(config, robot_time=replace(config.robot_time, tool=config.tool))
     config = _cell_into_time_model(config, str(path))
     config = _box_floor_from_table(config, given, str(path))
     # the time model slows straight lines so that no joint outruns the envelope's limit

@@ -18,11 +18,12 @@ model, so planner, benchmark and simulation agree.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from planning.actions import Action, translation_length
+from planning.arm.tool import DEFAULT_TOOL, Tool
 from planning.arm.transit import home_joints, joint_spread, tool_down_joints, tool_rate
 from planning.case import PICK_PLACE, Case, Workspace
 from planning.cell_layout import default_home, default_home_yaw
@@ -34,6 +35,9 @@ PICK_DISTANCE_COST = 0.06      # per metre
 PICK_ROTATION_WEIGHT = 0.6     # metres-equivalent per radian in the pick cost
 PUSH_BASE_COST = 0.2
 PUSH_LENGTH_COST = 0.1         # per metre of path
+#: Metadata key of a dataclass field that is not a key of its own configuration section
+#: but copied from the section it names (``RobotTimeModel.tool``: the ``tool`` section).
+FROM_SECTION = "from_section"
 #: UR5e shoulder offset ``d4`` (m): the wrist point's distance from the pan axis' plane.
 SHOULDER_OFFSET = 0.1333
 
@@ -129,6 +133,11 @@ class RobotTimeModel:
         suction_on_s: time (s) to build vacuum after contact.
         suction_off_s: time (s) to release.
         table_z: height (m) of the table surface in the base frame.
+        tool: the suction tool whose cup tip (TCP, its full pose in the flange frame) the
+            transits' joints are solved for and whose speed they bound
+            (:mod:`planning.arm.transit`); not a ``robot_time`` key: the application
+            copies the configuration's ``tool`` section here (``FROM_SECTION``), so
+            planner, simulator, loopback and arm time the same tool.
     """
 
     home: tuple[float, float, float] | None = None
@@ -148,6 +157,12 @@ class RobotTimeModel:
     suction_on_s: float = 0.3
     suction_off_s: float = 0.2
     table_z: float = 0.0
+    tool: Tool = field(default=DEFAULT_TOOL, metadata={FROM_SECTION: "tool"})
+
+    def for_tool(self, tool: Tool | None) -> RobotTimeModel:
+        """This model timing ``tool`` (``None``: its own ``tool``): a backend given the
+        configured tool times the cup tip it moves."""
+        return self if tool is None or tool == self.tool else replace(self, tool=tool)
 
     def _free(self, distance: float) -> float:
         return trapezoid_time(distance, self.tool_speed, self.tool_accel)
@@ -187,8 +202,9 @@ class RobotTimeModel:
         return float(self.home_yaw if self.home_yaw is not None else default_home_yaw(workspace))
 
     def home_joints_for(self, workspace: Workspace) -> np.ndarray:
-        """``(6,)`` joints (rad) at home for ``workspace`` (nominal cup mount)."""
-        return home_joints(workspace, self.home_for(workspace), self.home_yaw_for(workspace))
+        """``(6,)`` joints (rad) at home for ``workspace`` (the model's ``tool``)."""
+        return home_joints(workspace, self.home_for(workspace), self.home_yaw_for(workspace),
+                           self.tool)
 
     def joint_time(self, spread: float) -> float:
         """Seconds of a joint-space move whose largest joint change is ``spread`` rad."""
@@ -199,9 +215,9 @@ class RobotTimeModel:
         (``xyz`` m, ``yaw`` rad, unwrapped from the home yaw as the phase plans are); the
         same either way."""
         q_home = self.home_joints_for(workspace)
-        q = tool_down_joints(xyz, yaw, q_home, seed_yaw=self.home_yaw_for(workspace))
+        q = tool_down_joints(xyz, yaw, q_home, self.tool, seed_yaw=self.home_yaw_for(workspace))
         # the floor keeps the tool under max_transit_tool_speed on any rest-to-rest profile
-        floor = 2.0 * tool_rate(q_home, q) / self.max_transit_tool_speed
+        floor = 2.0 * tool_rate(q_home, q, self.tool) / self.max_transit_tool_speed
         return max(self.joint_time(joint_spread(q_home, q)), floor)
 
     def phases(self, action: Action, case: Case) -> list[tuple[str, float]]:

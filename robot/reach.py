@@ -1,9 +1,14 @@
 """Can the arm serve this case? Tool-down reach of the UR5e with the cup, checked before motion.
 
-With the cup pointing straight down, the wrist centre sits a fixed distance above the cup
-tip, so whether a tool-down pose has an inverse-kinematics solution depends only on the
-tip's distance ``r`` from the base's z axis and its height ``z``, not on the azimuth or the
-yaw (the last wrist joint turns +-2 pi). Per height the reachable set is an annulus. For a
+With the cup pointing straight down on a straight tool (the TCP on the flange's z axis,
+not tilted), the wrist centre sits a fixed distance above the cup tip, so whether a
+tool-down pose has an inverse-kinematics solution depends only on the tip's distance ``r``
+from the base's z axis and its height ``z``, not on the azimuth or the yaw (the last wrist
+joint turns +-2 pi). Per height the reachable set is an annulus. A configured TCP off the
+flange axis or tilted (``tool.tcp_xyz_m`` x/y, ``tool.tcp_rpy_deg`` roll/pitch) puts the
+flange beside the tip, on a side that turns with the yaw: a radius then counts as reachable
+only if it is at each of ``REACH_YAW_SAMPLES`` yaws around the turn, so the annulus holds
+for any yaw the planners choose (to within the samples' spacing). For a
 case the heights that matter run from the lowest grasp up to the highest tool height of an
 action (a carried object's transfer height above the tallest object), so the case's
 **reach annulus** ``(r_min, r_max)`` is
@@ -51,25 +56,61 @@ PATH_RADIUS_TOL = 1e-3
 HEIGHT_SAMPLES = 5
 
 
-def _tool_down_reachable(r: float, z: float, tool_length: float) -> bool:
-    T = tool_down_pose(0.0, -r, z, np.pi)
-    T[:3, 3] += T[:3, :3] @ np.array([0.0, 0.0, -tool_length])   # tip -> flange
-    try:
-        return bool(ik_all(T))
-    except OutOfReachError:
-        return False
+#: Yaws (count, evenly around the turn) at which a radius must be reachable for a TCP off
+#: the flange axis or tilted (a straight tool's reach does not depend on the yaw).
+REACH_YAW_SAMPLES = 8
+#: A TCP whose offset from the flange axis (m) and tilt (rad) are both below this is a
+#: straight tool (one yaw checked).
+STRAIGHT_TOOL_TOL = 1e-9
+
+
+def _mount_key(mount) -> tuple:
+    """A hashable ``T_flange_tool`` (16 rounded floats) from ``mount``: a tool length (m,
+    straight along flange z) or a ``(4, 4)`` cup-tip pose in the flange frame."""
+    if np.ndim(mount) == 0:
+        T = np.eye(4)
+        T[2, 3] = float(mount)
+    else:
+        T = np.asarray(mount, dtype=float).reshape(4, 4)
+    return tuple(round(float(v), 12) for v in T.ravel())
+
+
+def _is_straight(T_flange_tool: np.ndarray) -> bool:
+    offset = float(np.hypot(T_flange_tool[0, 3], T_flange_tool[1, 3]))
+    tilt = float(np.arccos(np.clip(T_flange_tool[2, 2], -1.0, 1.0)))
+    return offset < STRAIGHT_TOOL_TOL and tilt < STRAIGHT_TOOL_TOL
+
+
+def _tool_down_reachable(r: float, z: float, key: tuple) -> bool:
+    T_flange_tool = np.array(key).reshape(4, 4)
+    yaws = [np.pi] if _is_straight(T_flange_tool) else \
+        np.pi + np.linspace(0.0, 2.0 * np.pi, REACH_YAW_SAMPLES, endpoint=False)
+    to_flange = np.linalg.inv(T_flange_tool)
+    for yaw in yaws:
+        try:
+            if not ik_all(tool_down_pose(0.0, -r, z, float(yaw)) @ to_flange):
+                return False
+        except OutOfReachError:
+            return False
+    return True
+
+
+def ik_radius_limit(z: float, mount) -> float:
+    """Largest distance (m) from the base axis at which the cup tip at height ``z`` (m,
+    base frame), pointing down, has an IK solution for ``mount``: a tool length (m,
+    straight along flange z) or the ``(4, 4)`` cup-tip pose in the flange frame (the
+    configured TCP; reachable at every sampled yaw when it is off axis or tilted); 0 when
+    none."""
+    return _radius_limit(float(z), _mount_key(mount))
 
 
 @lru_cache(maxsize=256)
-def ik_radius_limit(z: float, tool_length: float) -> float:
-    """Largest distance (m) from the base axis at which the cup tip at height ``z`` (m,
-    base frame), pointing down, has an IK solution (mount of length ``tool_length`` m);
-    0 when none."""
+def _radius_limit(z: float, key: tuple) -> float:
     lo, hi = 0.0, 1.5
-    if not _tool_down_reachable(0.3, z, tool_length):
+    if not _tool_down_reachable(0.3, z, key):
         # the outer boundary is below 0.3 m (very high or very low tool): search from the axis
         probe = np.linspace(0.14, 0.3, 17)
-        ok = [r for r in probe if _tool_down_reachable(float(r), z, tool_length)]
+        ok = [r for r in probe if _tool_down_reachable(float(r), z, key)]
         if not ok:
             return 0.0
         lo = max(ok)
@@ -77,7 +118,7 @@ def ik_radius_limit(z: float, tool_length: float) -> float:
         lo = 0.3
     while hi - lo > RADIUS_RESOLUTION:
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if _tool_down_reachable(mid, z, tool_length) else (lo, mid)
+        lo, hi = (mid, hi) if _tool_down_reachable(mid, z, key) else (lo, mid)
     return lo
 
 
@@ -97,11 +138,13 @@ def tool_heights(case: Case, model: RobotTimeModel) -> tuple[float, float]:
     return float(low), float(high)
 
 
-def case_reach(case: Case, model: RobotTimeModel, tool_length: float) -> tuple[float, float]:
-    """The case's reach annulus ``(r_min, r_max)`` (m from the base axis)."""
+def case_reach(case: Case, model: RobotTimeModel, mount) -> tuple[float, float]:
+    """The case's reach annulus ``(r_min, r_max)`` (m from the base axis) for ``mount``
+    (a tool length in m, or the ``(4, 4)`` cup tip in the flange frame:
+    :func:`ik_radius_limit`)."""
     low, high = tool_heights(case, model)
     heights = np.linspace(low, high, HEIGHT_SAMPLES)
-    r_max = min(ik_radius_limit(round(float(z), 4), tool_length) for z in heights)
+    r_max = min(ik_radius_limit(round(float(z), 4), mount) for z in heights)
     return (REACH_MIN_RADIUS, float(r_max - REACH_EDGE_MARGIN))
 
 
@@ -131,8 +174,7 @@ def check_case_reach(case: Case, model: RobotTimeModel, T_flange_tool: np.ndarra
             workspace field for home and the observe pose.
     """
     source = source or case.name
-    tool_length = float(T_flange_tool[2, 3])
-    r_min, r_max = case_reach(case, model, tool_length)
+    r_min, r_max = case_reach(case, model, T_flange_tool)
     low, high = tool_heights(case, model)
     for label, poses in (("start", case.start), ("goal", case.goal)):
         for obj, pose in zip(case.objects, poses):

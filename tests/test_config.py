@@ -142,7 +142,7 @@ def test_the_cell_example_loads_and_sets_every_key_of_every_section():
 
     import yaml
 
-    from app.config import SECTIONS, AppConfig
+    from app.config import SECTIONS, AppConfig, section_keys
 
     path = Path(__file__).resolve().parent.parent / "docs" / "cell.example.yaml"
     cfg = load_config(path)
@@ -150,8 +150,11 @@ def test_the_cell_example_loads_and_sets_every_key_of_every_section():
     assert set(raw) == set(SECTIONS)
     defaults = AppConfig()
     for name in SECTIONS:
-        expected = {f.name for f in fields(getattr(defaults, name))}
+        expected = set(section_keys(getattr(defaults, name)))
         assert set(raw[name]) == expected, name
+        # a field left out is copied from a section that exists (robot_time.tool: tool)
+        for f in fields(getattr(defaults, name)):
+            assert f.name in expected or f.metadata["from_section"] in SECTIONS
     assert given_keys(path) == frozenset(f"{s}.{k}" for s in SECTIONS for k in raw[s])
     assert cfg.ur5e.host == "ur5e.example"
     assert cfg.cell.workspace == tuple(raw["cell"]["workspace"])

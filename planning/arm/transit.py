@@ -5,8 +5,10 @@ moves between home and the observe pose are joint-space motions (URScript ``move
 joints start and stop together, the slowest one at ``joint_speed`` / ``joint_accel`` on a
 trapezoidal profile, so the move lasts ``trapezoid_time(max |q1 - q0|, speed, accel)``.
 The joints come from the analytic inverse kinematics of :mod:`planning.arm.kinematics` (pure
-numpy) with the nominal cup mount, the branch chosen for continuity: home is solved from a
-seed that turns with the workspace (:func:`home_seed`), every other pose from home.
+numpy) for the configured cup tip (:class:`planning.arm.tool.Tool`: the TCP's full pose in
+the flange frame, the nominal 0.10 m straight tool by default), the branch chosen for
+continuity: home is solved from a seed that turns with the workspace (:func:`home_seed`),
+every other pose from home.
 
 This is the one place the planner's robot-time model, the simulator, the loopback and the
 real-arm programs get transit joints from, so they agree. Units: metres, radians, seconds;
@@ -19,7 +21,7 @@ from functools import lru_cache
 import numpy as np
 
 from planning.arm.kinematics import fk, ik, tool_down_pose
-from planning.arm.mounts import TOOL_LENGTH
+from planning.arm.tool import DEFAULT_TOOL, Tool
 from planning.case import Workspace
 from planning.cell_layout import workspace_azimuth
 from planning.geometry import wrap_angle
@@ -41,19 +43,17 @@ def home_seed(workspace: Workspace) -> np.ndarray:
 
 @lru_cache(maxsize=4096)
 def _tool_down_joints(x: float, y: float, z: float, yaw: float, seed: tuple,
-                      tool_length: float, yaw_turn: float | None) -> tuple:
-    T_tool = np.eye(4)
-    T_tool[2, 3] = tool_length
-    q = ik(tool_down_pose(x, y, z, yaw), np.asarray(seed), T_flange_tool=T_tool,
+                      tool: Tool, yaw_turn: float | None) -> tuple:
+    q = ik(tool_down_pose(x, y, z, yaw), np.asarray(seed), T_flange_tool=tool.T_flange_tcp(),
            keep_branch=True, yaw_turn=yaw_turn)
     return tuple(float(v) for v in q)
 
 
-def tool_down_joints(xyz, yaw: float, seed, tool_length: float = TOOL_LENGTH,
+def tool_down_joints(xyz, yaw: float, seed, tool: Tool = DEFAULT_TOOL,
                      seed_yaw: float | None = None) -> np.ndarray:
-    """``(6,)`` joints (rad) of the cup tip at ``xyz`` (m) pointing down at ``yaw`` (rad),
-    the solution on ``seed``'s IK branch (shoulder, elbow, wrist) closest to it: a transit
-    keeps the arm's posture. ``seed_yaw`` (rad, unwrapped like ``yaw``) is the tool yaw at
+    """``(6,)`` joints (rad) of ``tool``'s cup tip (its TCP) at ``xyz`` (m) with the TCP's
+    z axis pointing down at ``yaw`` (rad), the solution on ``seed``'s IK branch (shoulder,
+    elbow, wrist) closest to it: a transit keeps the arm's posture. ``seed_yaw`` (rad, unwrapped like ``yaw``) is the tool yaw at
     ``seed``: the last wrist joint then turns by exactly the planned yaw change
     (:func:`planning.arm.kinematics.ik`'s ``yaw_turn``). Memoised on rounded inputs (1e-9).
 
@@ -63,12 +63,14 @@ def tool_down_joints(xyz, yaw: float, seed, tool_length: float = TOOL_LENGTH,
     turn = None if seed_yaw is None else r(yaw - seed_yaw)
     return np.array(_tool_down_joints(r(xyz[0]), r(xyz[1]), r(xyz[2]), r(yaw),
                                       tuple(r(v) for v in np.asarray(seed).reshape(6)),
-                                      float(tool_length), turn))
+                                      tool, turn))
 
 
-def home_joints(workspace: Workspace, home_xyz, home_yaw: float) -> np.ndarray:
-    """``(6,)`` joints (rad) at home (``home_xyz`` m, ``home_yaw`` rad) over ``workspace``."""
-    return tool_down_joints(home_xyz, home_yaw, home_seed(workspace))
+def home_joints(workspace: Workspace, home_xyz, home_yaw: float,
+                tool: Tool = DEFAULT_TOOL) -> np.ndarray:
+    """``(6,)`` joints (rad) at home (``home_xyz`` m, ``home_yaw`` rad) over ``workspace``
+    for ``tool``'s cup tip."""
+    return tool_down_joints(home_xyz, home_yaw, home_seed(workspace), tool)
 
 
 #: Samples of a joint interpolation used to bound the tool's speed along it.
@@ -76,23 +78,21 @@ TOOL_SPEED_SAMPLES = 32
 
 
 @lru_cache(maxsize=4096)
-def _tool_rate(q0: tuple, q1: tuple, tool_length: float) -> float:
-
-    T_tool = np.eye(4)
-    T_tool[2, 3] = tool_length
+def _tool_rate(q0: tuple, q1: tuple, tool: Tool) -> float:
+    T_tool = tool.T_flange_tcp()
     a, b = np.asarray(q0), np.asarray(q1)
     s = np.linspace(0.0, 1.0, TOOL_SPEED_SAMPLES + 1)
     tips = np.array([fk(a + si * (b - a), T_flange_tool=T_tool)[:3, 3] for si in s])
     return float(np.max(np.linalg.norm(np.diff(tips, axis=0), axis=1)) * TOOL_SPEED_SAMPLES)
 
 
-def tool_rate(q0, q1, tool_length: float = TOOL_LENGTH) -> float:
-    """Largest ``|dp/ds|`` (m per unit progress) of the cup tip along the joint
+def tool_rate(q0, q1, tool: Tool = DEFAULT_TOOL) -> float:
+    """Largest ``|dp/ds|`` (m per unit progress) of ``tool``'s cup tip along the joint
     interpolation ``q0 -> q1`` ``(6,)`` rad: the tool's peak speed is at most this times
     the peak progress rate. Finite differences over ``TOOL_SPEED_SAMPLES`` steps;
     memoised on rounded joints."""
     r = lambda q: tuple(round(float(v), 9) for v in np.asarray(q).reshape(6))  # noqa: E731
-    return _tool_rate(r(q0), r(q1), float(tool_length))
+    return _tool_rate(r(q0), r(q1), tool)
 
 
 def joint_spread(q0, q1) -> float:

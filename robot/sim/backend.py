@@ -40,7 +40,7 @@ from planning.actions import Action
 from planning.arm.kinematics import fk, ik, tool_down_pose, tool_yaw
 from planning.arm.mounts import T_flange_camera
 from planning.arm.phases import ATTACH, MOVE, RELEASE, PhasePlan, plan_action
-from planning.arm.tool import DEFAULT_TOOL, Tool
+from planning.arm.tool import Tool
 from planning.arm.tool_motion import ToolWaypoint, segment_samples, trapezoid_progress
 from planning.arm.transit import home_seed
 from planning.case import PICK_PLACE, Case
@@ -119,7 +119,9 @@ class SimRobot:
             the ideal camera (what the app's ``--camera ideal`` gives).
         tool: the configured suction tool (:class:`~planning.arm.tool.Tool`, the
             configuration's ``tool`` section, passed by the application): the cup link
-            reaches its TCP, and the IK solves for it; ``None``: the nominal tool.
+            reaches its TCP, the IK solves for it and the time model times it
+            (:meth:`planning.cost.RobotTimeModel.for_tool`); ``None``: the time model's
+            (the nominal tool by default).
     """
 
     name = "sim"
@@ -137,7 +139,9 @@ class SimRobot:
         if self.start.shape != (case.n, 3):
             raise BadInputError(f"start poses must be ({case.n}, 3), got {self.start.shape}",
                                 source=case.name, field="start")
-        self.time_model = time_model if time_model is not None else RobotTimeModel()
+        # the time model times the tool this arm carries (the configured one: the same)
+        self.time_model = (time_model if time_model is not None
+                           else RobotTimeModel()).for_tool(tool)
         self.margin = float(margin)
         self.intrinsics = intrinsics
         self.config = config
@@ -162,7 +166,7 @@ class SimRobot:
         self._actions = 0
         self._frames = 0
         #: the configured suction tool (TCP and payload; the configuration's ``tool``)
-        self.tool = tool if tool is not None else DEFAULT_TOOL
+        self.tool = self.time_model.tool
         self._T_tool = self.tool.T_flange_tcp()
         self._home_q: np.ndarray | None = None
         self._before: np.ndarray | None = None

@@ -81,7 +81,7 @@ from planning.actions import Action
 from planning.arm.kinematics import fk, ik, tool_yaw
 from planning.arm.mounts import T_flange_camera
 from planning.arm.phases import plan_action, tip_lines
-from planning.arm.tool import DEFAULT_TOOL, Tool
+from planning.arm.tool import Tool
 from planning.case import Case
 from planning.cell_layout import OBSERVE_CAMERA_HEIGHT
 from planning.cost import RobotTimeModel, trapezoid_time
@@ -151,11 +151,13 @@ class UR5eRobot:
         case: the case (object names for faults, the workspace for the observe pose).
         settings: controller address, ports, suction output, timeouts.
         camera: the wrist camera source, or ``None`` (then :meth:`capture` raises).
-        time_model: home pose, table height and the speeds of the phase plans.
+        time_model: home pose, table height and the speeds of the phase plans; it is
+            made to time ``tool`` (:meth:`planning.cost.RobotTimeModel.for_tool`).
         T_flange_tcp: ``(4, 4)`` suction-cup tip in the flange frame (m); ``None``:
             ``tool``'s TCP.
         tool: the configured tool (TCP and payload; the configuration's ``tool``
-            section); ``None``: the nominal one (:data:`planning.arm.tool.DEFAULT_TOOL`).
+            section); ``None``: the time model's (the nominal
+            :data:`planning.arm.tool.DEFAULT_TOOL` by default).
         press: ``(depth m, speed m/s)`` of the seal's press (``suction.press_depth_m``,
             ``suction.press_speed_mps``; :func:`robot.ur.script.action_program`);
             ``None``: the cup stops at the seal height.
@@ -192,8 +194,10 @@ class UR5eRobot:
         self.case = case
         self.settings = settings
         self.camera = camera
-        self.time_model = time_model if time_model is not None else RobotTimeModel()
-        self.tool = tool if tool is not None else DEFAULT_TOOL
+        # the time model times the tool this arm moves (the configured one: the same)
+        self.time_model = (time_model if time_model is not None
+                           else RobotTimeModel()).for_tool(tool)
+        self.tool = self.time_model.tool
         self.press = press
         self.T_flange_tcp = self.tool.T_flange_tcp() if T_flange_tcp is None \
             else np.asarray(T_flange_tcp)

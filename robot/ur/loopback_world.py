@@ -428,7 +428,8 @@ def create(case: Case, *, gui: bool = False, seed: int = 0,
     by the application) as :class:`~robot.ur.backend.UR5eRobot` takes them."""
     if gui:
         raise BadInputError("the loopback cell has no window", source="--gui")
-    model = time_model if time_model is not None else RobotTimeModel()
+    # the arm starts at home for the tool it carries
+    model = (time_model if time_model is not None else RobotTimeModel()).for_tool(tool)
     press = press_of(config)
     wiring = getattr(config, "ur5e", None) or UR5eSettings()
     world = LoopbackWorld(world if world is not None else case, start=start,

@@ -178,9 +178,14 @@ def test_backend_allows_the_tool_and_the_tool_with_each_known_mass():
 
 
 # ----------------------------------------------------------------- done when
-def _run_recording(tmp_path, monkeypatch, config: dict | None, name: str):
-    """``remp-app run --robot ur5e-loopback`` (with ``config``): every script the
-    loopback controller received over its socket, and every TCP the envelope checked."""
+#: Each object's mass (kg) in the weighed demo of the done-when run.
+_OBJECT_KG = 0.1
+
+
+def _run_recording(tmp_path, monkeypatch, config: dict | None, name: str, extra=()):
+    """``remp-app run --robot ur5e-loopback`` (with ``config`` and the arguments
+    ``extra``): every script the loopback controller received over its socket, and every
+    envelope check ``(tcp, payloads, (text, q, table_z))``."""
     from app.cli import main
     from robot.ur import backend as backend_module
     from robot.ur import envelope
@@ -197,13 +202,13 @@ def _run_recording(tmp_path, monkeypatch, config: dict | None, name: str):
     check = envelope.check_program
 
     def recording_check(text, envelope, q, table_z, tcp=None, payloads=None):
-        checked.append((tcp, payloads))
+        checked.append((tcp, payloads, (text, np.array(q), table_z)))
         return check(text, envelope, q, table_z, tcp=tcp, payloads=payloads)
 
     monkeypatch.setattr(LoopbackController, "_receive_script", recording_receive)
     monkeypatch.setattr(backend_module, "check_program", recording_check)
     args = ["run", "--robot", "ur5e-loopback", "--out", str(tmp_path / name), "--no-images",
-            "--yes"]
+            "--yes", *extra]
     if config is not None:
         path = tmp_path / f"{name}.yaml"
         path.write_text(yaml.safe_dump(config))
@@ -216,12 +221,23 @@ def _run_recording(tmp_path, monkeypatch, config: dict | None, name: str):
 
 def test_the_configured_tcp_is_in_every_program_sent_and_in_the_envelope(tmp_path, monkeypatch):
     """Done when: change the TCP in the configuration, and both the programs sent over the
-    loopback sockets (127.0.0.1) and the TCP the envelope checks change with it."""
+    loopback sockets (127.0.0.1) and the TCP the envelope checks change with it: the
+    envelope passes each program sent for the configured TCP and refuses it for the
+    default one. With the tool's mass configured and the objects' masses known, the
+    payload while an object is held is the tool plus the object, as the envelope allows."""
+    import dataclasses
+
+    from planning.case_io import save_case
+
     _, _, default_programs, default_checked = _run_recording(tmp_path, monkeypatch, None,
                                                              "default")
     tool = {"tcp_xyz_m": [0.0, 0.0, 0.125], "mass_kg": 0.8, "cog_m": [0.0, 0.0, 0.04]}
+    demo = resolve_case("demo")
+    weighed = dataclasses.replace(demo, objects=tuple(
+        dataclasses.replace(o, mass=_OBJECT_KG) for o in demo.objects))
+    case_path = save_case(weighed, tmp_path / "weighed.yaml")
     _, summary, programs, checked = _run_recording(tmp_path, monkeypatch, {"tool": tool},
-                                                   "longer")
+                                                   "longer", ("--case", str(case_path)))
     assert summary["actions"] >= 1 and programs and default_programs
     default_tcp = urscript_pose(T_flange_tool())
     configured_tcp = urscript_pose(Tool(tcp_xyz_m=(0.0, 0.0, 0.125)).T_flange_tcp())
@@ -237,12 +253,149 @@ def test_the_configured_tcp_is_in_every_program_sent_and_in_the_envelope(tmp_pat
     assert any("set_tool_digital_out" in t for t in programs)  # an action was sent
     np.testing.assert_array_equal(default_checked[0][0], T_flange_tool())
     assert all(np.array_equal(tcp, T_flange_tool()) and payloads is None
-               for tcp, payloads in default_checked)
-    expected = Tool(tcp_xyz_m=(0.0, 0.0, 0.125)).T_flange_tcp()
+               for tcp, payloads, _ in default_checked)
+    configured = Tool(**tool)
+    expected = configured.T_flange_tcp()
+    held = configured.payload(_OBJECT_KG)
+    assert held.mass_kg == pytest.approx(0.8 + _OBJECT_KG)
+    held_line = payload_statement(held, (5, 12, 6))
     assert len(checked) == len(programs)
-    for tcp, payloads in checked:
+    for tcp, payloads, _ in checked:
         np.testing.assert_allclose(tcp, expected, atol=1e-12)
         assert payloads[0] == ("set_target_payload", 0.8, (0.0, 0.0, 0.04))
+        # the tool with the held object (every object weighs the same)
+        assert payloads[1] == ("set_target_payload", held.mass_kg, held.cog_m)
+    actions = [t for t in programs if "set_tool_digital_out" in t]
+    assert actions and all(held_line in [line.strip() for line in t.splitlines()]
+                           for t in actions)
+    # the envelope's verdict follows the configured TCP: each program sent passes for it
+    # and is refused for the default TCP
+    for tcp, payloads, (text, q, table_z) in checked:
+        assert check_program(text, SafetyEnvelope(), q, table_z, tcp=tcp, payloads=payloads) > 0
+        with pytest.raises(EnvelopeViolation, match="differs from the configured TCP"):
+            check_program(text, SafetyEnvelope(), q, table_z, tcp=T_flange_tool(),
+                          payloads=payloads)
+
+
+# ----------------------------------------------------------------- the time model and reach
+def _configured(tmp_path, tool: dict | None):
+    path = tmp_path / "cell.yaml"
+    path.write_text(yaml.safe_dump({} if tool is None else {"tool": tool}))
+    return load_config(str(path))
+
+
+def test_the_time_model_times_the_configured_tcp(tmp_path):
+    """The ``tool`` section reaches the robot-time model: the transits' joints are solved
+    for the configured cup tip (its full pose), so an action's robot time changes with
+    the TCP; ``robot_time.tool`` is not a key of its own."""
+    from planning.arm.transit import home_joints
+
+    case = resolve_case("demo")
+    obj = next(i for i, o in enumerate(case.objects) if o.can_pick)
+    action = Action.pick_place(obj, case.start[obj], case.goal[obj])
+    default = _configured(tmp_path, None).robot_time
+    assert default.tool == DEFAULT_TOOL
+    times = {}
+    for name, tool in (("longer", {"tcp_xyz_m": [0.0, 0.0, 0.13]}),
+                       ("offset", {"tcp_xyz_m": [0.04, 0.0, 0.12], "tcp_rpy_deg": [0, 15, 0]})):
+        config = _configured(tmp_path, tool)
+        model = config.robot_time
+        assert model.tool == config.tool == Tool(**tool)
+        q = model.home_joints_for(case.workspace)
+        # home puts the configured cup tip where the model says, pointing down
+        T = fk(q) @ config.tool.T_flange_tcp()
+        np.testing.assert_allclose(T[:3, 3], model.home_for(case.workspace), atol=1e-9)
+        np.testing.assert_allclose(T[:3, 2], [0.0, 0.0, -1.0], atol=1e-9)
+        assert np.max(np.abs(q - default.home_joints_for(case.workspace))) > 0.01
+        np.testing.assert_array_equal(q, home_joints(case.workspace, model.home_for(
+            case.workspace), model.home_yaw_for(case.workspace), config.tool))
+        times[name] = dict(model.phases(action, case))
+    base = dict(default.phases(action, case))
+    for name in times:
+        # the transits (a straight longer tool can leave one of them unchanged: its
+        # slowest joint, the shoulder pan, turns as far)
+        transits = times[name]["approach"] + times[name]["return"]
+        assert transits != pytest.approx(base["approach"] + base["return"], abs=1e-6), name
+        # straight tool lines do not depend on the mount
+        assert times[name]["descend"] == base["descend"]
+    with pytest.raises(BadInputError) as info:
+        load_config(str(_write(tmp_path, {"robot_time": {"tool": {"mass_kg": 1.0}}})))
+    assert info.value.field == "robot_time.tool"
+
+
+def _write(tmp_path, doc: dict):
+    path = tmp_path / "other.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+def test_plan_robot_time_follows_the_configured_tcp(tmp_path):
+    """``remp-app plan --config``: the same plan, timed for the configured cup tip."""
+    from app.cli import main
+
+    totals = {}
+    for name, tool in (("default", None), ("offset", {"tcp_xyz_m": [0.04, 0.0, 0.12],
+                                                      "tcp_rpy_deg": [0, 15, 0]})):
+        out = tmp_path / f"{name}.json"
+        args = ["plan", "demo", "--planner", "greedy", "--json", str(out)]
+        if tool is not None:
+            args += ["--config", str(_write(tmp_path, {"tool": tool}))]
+        assert main(args) == 0
+        totals[name] = json.loads(out.read_text())["totals"]
+    assert totals["offset"]["cost"] == totals["default"]["cost"]
+    assert totals["offset"]["robot_time_s"] != pytest.approx(totals["default"]["robot_time_s"],
+                                                             abs=1e-3)
+
+
+def test_backends_time_the_tool_they_move():
+    """A backend given the configured tool times it, whatever time model it is given."""
+    from robot.ur.backend import UR5eRobot
+    from robot.ur.settings import UR5eSettings
+
+    case = resolve_case("demo")
+    tool = Tool(tcp_xyz_m=(0.0, 0.02, 0.13))
+    robot = UR5eRobot(case, settings=UR5eSettings(host="127.0.0.1"), tool=tool)
+    assert robot.time_model.tool == tool == robot.tool
+    timed = RobotTimeModel(tool=tool)
+    assert UR5eRobot(case, settings=UR5eSettings(host="127.0.0.1"),
+                     time_model=timed).tool == tool  # no tool given: the model's
+    assert RobotTimeModel().for_tool(None) == RobotTimeModel()
+
+
+def test_reach_follows_the_full_tcp_pose():
+    """An off-axis TCP puts the flange beside the tip, on a side that turns with the yaw:
+    the reach annulus shrinks by about the offset; a straight longer tool barely."""
+    from robot.reach import ik_radius_limit
+
+    z = 0.1
+    straight = ik_radius_limit(z, 0.10)
+    assert ik_radius_limit(z, T_flange_tool()) == straight
+    offset = ik_radius_limit(z, Tool(tcp_xyz_m=(0.05, 0.0, 0.10)).T_flange_tcp())
+    assert offset == pytest.approx(straight - 0.05, abs=0.005)
+    tilted = ik_radius_limit(z, Tool(tcp_rpy_deg=(0.0, 20.0, 0.0)).T_flange_tcp())
+    assert tilted < straight - 0.05
+    assert abs(ik_radius_limit(z, Tool(tcp_xyz_m=(0.0, 0.0, 0.13)).T_flange_tcp())
+               - straight) < 0.01
+
+
+def test_a_case_at_the_edge_of_reach_is_refused_for_an_offset_tcp():
+    import dataclasses
+
+    from robot.reach import case_reach, check_case_reach
+
+    case = resolve_case("demo")
+    model = RobotTimeModel()
+    r_max = case_reach(case, model, T_flange_tool())[1]
+    # an object moved out to 0.02 m inside the straight tool's reach
+    k = 0
+    r = r_max - 0.02
+    start = np.array(case.start, dtype=float)
+    start[k, :2] = [0.0, -r]
+    edge = dataclasses.replace(case, start=start)
+    assert check_case_reach(edge, model, T_flange_tool()).workspace.reach[1] == r_max
+    tool = Tool(tcp_xyz_m=(0.05, 0.0, 0.10))
+    with pytest.raises(BadInputError, match="out of the arm's reach"):
+        check_case_reach(edge, model.for_tool(tool), tool.T_flange_tcp())
 
 
 # ----------------------------------------------------------------- clearances, sim
