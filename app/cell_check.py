@@ -17,7 +17,7 @@ import numpy as np
 
 from calibration.procedure import load_mount
 from planning.arm.mounts import T_flange_camera
-from planning.arm.tool import DEFAULT_TOOL, Tool
+from planning.arm.tool import DEFAULT_TOOL, PERCEPTION_SPARE_M, Tool
 from planning.case import Case
 from planning.errors import BadInputError
 from planning.seal import choose_seal_point
@@ -65,6 +65,15 @@ def camera_mount(robot: str, config) -> np.ndarray:
 def tool_of(config) -> Tool:
     """The configured suction tool (``tool`` section; the nominal one without)."""
     return getattr(config, "tool", None) or DEFAULT_TOOL
+
+
+def perception_clearance_of(config) -> float:
+    """The least distance (m) perception keeps an object frame's origin (its suction
+    point) from the outline: the configured cup's reach (``suction.cup_diameter_m`` / 2 +
+    ``suction.seal_margin_m``) plus ``PERCEPTION_SPARE_M``
+    (:func:`perception.case_builder.build_case`'s ``suction_clearance_m``)."""
+    model = getattr(config, "suction", None) or SuctionModel()
+    return model.clearance(PERCEPTION_SPARE_M)
 
 
 def checked_case(case: Case, robot: str, config, source: str | None = None) -> Case:

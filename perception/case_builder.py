@@ -37,7 +37,7 @@ from perception.frame import Frame
 from perception.matching import MatchWeights
 from perception.pipeline import SceneResult, perceive
 from perception.pose_fit import fit_pose, nearest_equivalent
-from perception.shape_model import ShapeEstimate, estimate_shape
+from perception.shape_model import MIN_CENTROID_CLEARANCE, ShapeEstimate, estimate_shape
 from perception.table_frame import TABLE_PLANE
 from planning.case import PAPER_WORKSPACE, PICK_PLACE, PUSH, Case
 from planning.case_io import case_from_dict
@@ -149,12 +149,13 @@ def _split_small(result: SceneResult, min_area: float) -> tuple[list, list]:
 
 
 def _shapes(objects: list, result: SceneResult, perception: PerceptionConfig,
-            cfg: CaseBuildingConfig, source: str, role: str) -> list[ShapeEstimate]:
+            cfg: CaseBuildingConfig, source: str, role: str,
+            min_clearance: float = MIN_CENTROID_CLEARANCE) -> list[ShapeEstimate]:
     shapes = []
     hm = result.heightmap
     for k, o in enumerate(objects):
         s = estimate_shape(o.mask, hm, cfg.polygon_tolerance, cfg.symmetry_iou,
-                           perception.top_percentile)
+                           perception.top_percentile, min_clearance=min_clearance)
         if s is None:
             raise CaseBuildError(f"the {role} object at ({o.pose[0]:.3f}, {o.pose[1]:.3f}) has "
                                  f"no usable outline", source=source, obj=f"#{k}")
@@ -227,7 +228,8 @@ def build_case(start_frame: Frame, goal_frame: Frame, *, name: str = "from_frame
                settings: CaseBuildingConfig | None = None,
                push_only: tuple[str, ...] = (), push_only_above: float | None = None,
                workspace: tuple[float, float, float, float] | None = None,
-               start_source: str | None = None, goal_source: str | None = None) -> BuiltCase:
+               start_source: str | None = None, goal_source: str | None = None,
+               suction_clearance_m: float | None = None) -> BuiltCase:
     """Build the case that turns ``start_frame``'s arrangement into ``goal_frame``'s.
 
     Args:
@@ -244,6 +246,11 @@ def build_case(start_frame: Frame, goal_frame: Frame, *, name: str = "from_frame
             for robot frames (default the paper's); without camera poses, default what the
             camera saw (:func:`_table_workspace`).
         start_source, goal_source: how to name the frames in errors (default their names).
+        suction_clearance_m: the least distance (m) of each object frame's origin (its
+            suction point) from the outline where the outline allows it: the configured
+            cup's reach plus ``PERCEPTION_SPARE_M``
+            (:data:`perception.shape_model.MIN_CENTROID_CLEARANCE`, the default cup's,
+            when ``None``).
 
     Raises:
         CaseBuildError: different object counts, an object without a counterpart, an
@@ -265,8 +272,9 @@ def build_case(start_frame: Frame, goal_frame: Frame, *, name: str = "from_frame
     ws = _workspace(start, workspace)
     start_objs = _objects_to_model(start, cfg, min_area, starts, "start")
     goal_objs = _objects_to_model(goal, cfg, min_area, goals, "goal")
-    start_shapes = _shapes(start_objs, start, pcfg, cfg, starts, "start")
-    goal_shapes = _shapes(goal_objs, goal, pcfg, cfg, goals, "goal")
+    clearance = MIN_CENTROID_CLEARANCE if suction_clearance_m is None else suction_clearance_m
+    start_shapes = _shapes(start_objs, start, pcfg, cfg, starts, "start", clearance)
+    goal_shapes = _shapes(goal_objs, goal, pcfg, cfg, goals, "goal", clearance)
     pairing = _pair(start_shapes, goal_shapes, cfg, starts, goals)
     order, names = _names(start_shapes, push_only)
     objects = [_built_object(i, names[i], start_shapes[i], pairing, goal, goal_objs, pcfg,

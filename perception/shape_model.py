@@ -6,8 +6,9 @@
   (mitred offset) so that it follows the pixels' outer edges rather than their centres.
 - **Object frame**: origin at the suction point: the polygon's area centroid when it
   lies well inside the outline (at least ``CENTROID_CLEARANCE`` of the largest clearance
-  any inner point has, and at least ``MIN_CENTROID_CLEARANCE`` m: room for the cup's
-  lip and a perception error of a few millimetres), else the inner point farthest from
+  any inner point has, and at least the configured cup's clearance, by default
+  ``MIN_CENTROID_CLEARANCE`` m: room for the cup's lip and a perception error of a few
+  millimetres), else the inner point farthest from
   the outline (the pole of inaccessibility, ``shapely.polylabel``: the centroid of an L
   can fall outside it, and on a small object it leaves the cup the most room); x
   axis along the mask's major axis (second moments). The pose of that frame where the
@@ -42,9 +43,12 @@ from planning.arm.tool import PERCEPTION_SPARE_M, suction_clearance
 #: The centroid is the suction point when its distance to the outline is at least this
 #: share of the largest distance any inner point has.
 CENTROID_CLEARANCE = 0.7
-#: ... and at least this far (m) from it: the default cup's reach (its radius and seal
-#: margin, :func:`planning.arm.tool.suction_clearance`; 9 mm for the 16 mm cup) plus
-#: ``PERCEPTION_SPARE_M`` (4 mm) for where perception puts the outline: 13 mm.
+#: ... and at least this far (m) from it: the cup's reach (its radius and seal margin,
+#: :func:`planning.arm.tool.suction_clearance`) plus ``PERCEPTION_SPARE_M`` (4 mm) for
+#: where perception puts the outline. This is the default cup's (9 + 4 = 13 mm for the
+#: 16 mm cup); the application passes the configured cup's (``suction.cup_diameter_m``,
+#: ``suction.seal_margin_m``: ``SuctionModel.clearance(PERCEPTION_SPARE_M)``) as
+#: ``min_clearance``.
 MIN_CENTROID_CLEARANCE = suction_clearance(spare_m=PERCEPTION_SPARE_M)
 #: Rotational symmetry orders tried, largest first (36: round).
 SYMMETRY_ORDERS = (36, 12, 8, 6, 5, 4, 3, 2)
@@ -109,16 +113,17 @@ def outline(mask: np.ndarray, heightmap: Heightmap, tolerance: float) -> Polygon
     return Polygon(poly.exterior.coords)
 
 
-def suction_point(poly: Polygon) -> np.ndarray:
+def suction_point(poly: Polygon, min_clearance: float = MIN_CENTROID_CLEARANCE) -> np.ndarray:
     """``(2,)`` the object frame's origin for outline ``poly`` (module docstring), in the
-    outline's frame (m)."""
+    outline's frame (m); the centroid needs ``min_clearance`` (m) from the outline (the
+    cup's reach and ``PERCEPTION_SPARE_M``) or the largest any point has."""
 
     centroid = poly.centroid
     pole = polylabel(poly, tolerance=1e-4)
     best = poly.exterior.distance(pole)
     clearance = poly.exterior.distance(centroid)
     if poly.contains(centroid) and clearance >= CENTROID_CLEARANCE * best \
-            and clearance >= min(MIN_CENTROID_CLEARANCE, best):
+            and clearance >= min(min_clearance, best):
         return np.array([centroid.x, centroid.y])
     return np.array([pole.x, pole.y])
 
@@ -138,7 +143,8 @@ def symmetry_order(polygon: np.ndarray, min_iou: float) -> int:
 
 def estimate_shape(mask: np.ndarray, heightmap: Heightmap, tolerance: float = 0.002,
                    symmetry_iou: float = 0.95, top_percentile: float = 95.0,
-                   regular_shapes: bool = True) -> ShapeEstimate | None:
+                   regular_shapes: bool = True,
+                   min_clearance: float = MIN_CENTROID_CLEARANCE) -> ShapeEstimate | None:
     """The :class:`ShapeEstimate` of one footprint ``mask`` ``(rows, cols)`` bool on
     ``heightmap``'s grid; ``None`` when it yields no polygon.
 
@@ -149,6 +155,8 @@ def estimate_shape(mask: np.ndarray, heightmap: Heightmap, tolerance: float = 0.
         top_percentile: the height is this percentile of the mask's heights.
         regular_shapes: regularize the outline and decide the symmetry with a margin
             (module docstring); ``False``: the traced outline and the plain threshold.
+        min_clearance: the suction point's least distance (m) from the outline
+            (:func:`suction_point`; default: the default cup's, ``MIN_CENTROID_CLEARANCE``).
     """
     traced = outline(mask, heightmap, tolerance)
     if traced is None:
@@ -166,7 +174,7 @@ def estimate_shape(mask: np.ndarray, heightmap: Heightmap, tolerance: float = 0.
     verts = np.asarray(poly.exterior.coords, dtype=float)[:-1]
     if not poly.exterior.is_ccw:
         verts = verts[::-1]
-    centre = suction_point(Polygon(verts))
+    centre = suction_point(Polygon(verts), min_clearance)
     yaw = principal_yaw(mask)
     c, s = np.cos(yaw), np.sin(yaw)
     local = (verts - centre) @ np.array([[c, -s], [s, c]])      # R(yaw)^T (v - centre)

@@ -15,6 +15,7 @@ from rich.table import Table
 
 from app.commands.common_options import (add_config_option, add_out_option, add_push_only_options,
                                          add_segmenter_option)
+from app.cell_check import perception_clearance_of
 from app.exit_codes import EXIT_OK
 from app.options import config_from, push_only_names
 from perception.case_builder import build_case
@@ -66,7 +67,8 @@ def cmd_from_frames(args: argparse.Namespace) -> int:
                        push_only=push_only, push_only_above=args.push_only_above,
                        workspace=args.workspace or (config.cell.workspace
                                                     if start.T_base_camera is not None else None),
-                       start_source=args.start_frame, goal_source=args.goal_frame)
+                       start_source=args.start_frame, goal_source=args.goal_frame,
+                       suction_clearance_m=perception_clearance_of(config))
     save_case(built.case, out)
     load_case(out)   # the written file loads back under every rule
     console = Console()

@@ -18,6 +18,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from app.cell_check import perception_clearance_of
 from app.options import backend_options, push_only_names
 from app.run.truth_link import (TruthLink, label_from_truth, link_to_truth, shape_report,
                                 true_verdict)
@@ -192,7 +193,8 @@ def _build(args, config, world: Case, start_frame, goal_frame, goal_source: str,
                           perception=config.perception, settings=config.case_building,
                           push_only=push_only, push_only_above=args.push_only_above,
                           workspace=workspace if start_frame.T_base_camera is not None
-                          else None, start_source="start frame", goal_source=goal_source)
+                          else None, start_source="start frame", goal_source=goal_source,
+                          suction_clearance_m=perception_clearance_of(config))
     except CaseBuildError as exc:
         recorder.event("error", step=0, reason="case_build_failed", message=exc.one_line())
         raise

@@ -111,6 +111,30 @@ def test_action_program_sets_the_configured_tcp_and_payloads():
     assert not _PAYLOAD_LINE.search(plain)
 
 
+def test_split_programs_carry_the_tool_and_the_held_object():
+    """With a vacuum input each action is three programs (seal, carry, release): each
+    starts with the configured TCP and the payload of what the cup holds at its start,
+    the tool and the object from the seal until the release."""
+    from robot.ur.script import action_programs
+
+    case = resolve_case("demo")
+    model = RobotTimeModel()
+    obj = next(i for i, o in enumerate(case.objects) if o.can_pick)
+    phases = plan_action(Action.pick_place(obj, case.start[obj], case.goal[obj]), case, model)
+    tool = Tool(tcp_xyz_m=(0.0, 0.0, 0.12), mass_kg=0.8, cog_m=(0.0, 0.0, 0.04))
+    alone, held = (payload_statement(tool.payload(m), (5, 12, 6)) for m in (None, 0.3))
+    assert alone != held
+    seal, carry, release = action_programs(phases, tool.T_flange_tcp(),
+                                           q_start=model.home_joints_for(case.workspace),
+                                           payloads=(alone, held))
+    tcp_line = f"set_tcp({urscript_pose(tool.T_flange_tcp())})"
+    assert [tuple(line.strip() for line in p.head) for p in (seal, carry, release)] == \
+        [(tcp_line, alone), (tcp_line, held), (tcp_line, held)]
+    assert held in [line.strip() for line in seal.body]        # set after the seal
+    assert [line.strip() for line in release.body].count(alone) == 1  # after the release
+    assert not any(line.strip().startswith("set_target_payload") for line in carry.body)
+
+
 def _move_program(tcp: np.ndarray, extra: str = "") -> str:
     case = resolve_case("demo")
     model = RobotTimeModel()
