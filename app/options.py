@@ -231,6 +231,8 @@ def planner_extra(args: argparse.Namespace) -> dict:
         extra["follow_incumbent"] = False
     if getattr(args, "secondary", None) is not None:
         extra["secondary"] = args.secondary
+    if getattr(args, "prove", False):
+        extra["prove"] = True
     planners = [p.strip() for p in args.planner.split(",") if p.strip()]
     check_options(planners, extra)
     return extra

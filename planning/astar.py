@@ -87,6 +87,7 @@ from planning.geometry import inside_workspace, overlaps_elementwise, within_rea
 from planning.lower_bound import minimum_feedback_vertex_set_size
 from planning.motion.push_planner import PushMotion
 from planning.moves import DEFAULT_MARGIN, MoveChecker
+from planning.ordering_bound import ordering_lower_bound
 from planning.plan_io import Plan
 from planning.plan_shortening import shorten
 from planning.pmmr.targeted_rollout import targeted_checker, targeted_plan
@@ -130,6 +131,26 @@ PORTFOLIO_SEED_OFFSET = 1
 #: the plain heuristic's plateaus stall (large push-only objects), and misleads on some
 #: small cases, so the two members are diverse where it matters.
 PORTFOLIO_SCHEDULE = ((3.0, 1.5, 1.0, 1.0, 1.0), (2, 3, 4, 5, 8))
+#: Proof mode (``AStarParams.prove``, ``--prove``): the default budget (s) when none is
+#: given, and the buffer pools of the weight-1 rounds over the dense move set that follow
+#: the schedule (:data:`DENSE_GOAL_SET`).
+PROVE_BUDGET_S = 120.0
+PROVE_POOLS = (4, 8)
+#: The goal-pose sets of a move set: ``AXIS_GOAL_SET``, the exact goal and four shifts by
+#: 0.8 of the tolerance (rows ``AXIS_GOAL_VARIANT_ROWS`` of
+#: :func:`~planning.sampling.goal_variants`); ``DENSE_GOAL_SET``, a grid over the whole
+#: tolerance (``DENSE_POSITION_FRACTIONS`` per axis x ``DENSE_YAW_FRACTIONS``, 245 poses,
+#: nearest the exact goal first), which finds the poses that dodge a thin overlap.
+AXIS_GOAL_SET = "axis"
+DENSE_GOAL_SET = "dense"
+DENSE_POSITION_FRACTIONS = (0.0, 0.4, -0.4, 0.8, -0.8, 0.995, -0.995)
+DENSE_YAW_FRACTIONS = (0.0, 0.5, -0.5, 0.995, -0.995)
+#: Proof mode: the share of the budget kept for the strengthened sound bound
+#: (:func:`planning.ordering_bound.ordering_lower_bound`), computed after the search when
+#: the plan is above the robust bound (it gets whatever is left, at least
+#: ``PROVE_BOUND_MIN_S``).
+PROVE_BOUND_SHARE = 0.25
+PROVE_BOUND_MIN_S = 5.0
 
 
 @dataclass(frozen=True)
@@ -173,6 +194,12 @@ class AStarParams:
             actions as certified, and usually but not provably the cheapest of that length.
         time_model: the robot-time model of ``secondary="robot_time"`` (the
             configuration's ``robot_time``).
+        prove: proof mode (``--prove``): the strengthened sound bound
+            (:func:`planning.ordering_bound.ordering_lower_bound`) is computed, the rounds
+            stop only when the plan meets it (not at the move-set bound), and the schedule
+            goes on with weight-1 rounds over the dense move set (``DENSE_GOAL_SET``, pools
+            ``PROVE_POOLS``) until the plan is proven, those rounds finish, or the budget
+            ends.
     """
 
     seed: int = 0
@@ -191,6 +218,7 @@ class AStarParams:
     rollout_incumbent: bool = True
     secondary: str = "cost"
     time_model: RobotTimeModel = field(default_factory=RobotTimeModel)
+    prove: bool = False
 
 
 #: Secondary objectives (tie-breaks among nodes of equal priority and ``h``, and the
@@ -209,23 +237,45 @@ class _Node:
     action: Action | None = None
 
 
+#: The kinds of :attr:`Certificate.result`, strongest first.
+RESULTS = ("proven", "optimal_for_move_set", "gap", "unsolved")
+
+
 @dataclass
 class Certificate:
-    """What the plan is known to be.
+    """What the plan is known to be: the one certificate of A* (plan ``extra["certificate"]``).
+
+    Two kinds of claim, kept apart. **Proven** is a claim about the problem: the plan's
+    length equals a sound lower bound, so no valid plan of any kind is shorter.
+    **Optimal for the move set** is a claim about our search: an admissible search over the
+    stated move set (:attr:`move_set`: goal poses, buffer grid and pool, the lazy push
+    checks' answers) finished, so no shorter plan exists *in that move set*.
 
     Attributes:
         actions: the plan's length.
-        lower_bound: the case's action lower bound, sound under the goal tolerance
+        lower_bound: the case's sound lower bound of ``outputs.md``
             (:func:`planning.robust_dependency.robust_lower_bound`: objects off goal + MFVS
             of the tolerance-robust dependency graph); no valid solving plan is shorter.
-        moveset_bound: the heuristic at the start: a bound for plans of this move set
-            only (not for every plan: see the module docstring); at least
+        best_bound: the best sound lower bound found, at least ``lower_bound``: in proof
+            mode the strengthened bound of :func:`planning.ordering_bound.ordering_lower_bound`
+            when higher (``docs/lower-bound.md``), else ``lower_bound``.
+        bound_argument: which argument gave ``best_bound`` ("robust_mfvs" or "ordering").
+        moveset_bound: the heuristic at the start: a bound for plans of the 5-goal-pose
+            move set only (not for every plan: see the module docstring); at least
             ``lower_bound``.
-        proven_optimal: ``actions <= lower_bound``: no plan of any kind is shorter.
-        optimal_for_move_set: a weight-1 round finished, or ``actions <= moveset_bound``
-            (no shorter plan in the move set, given the lazy push checks' answers: a push
-            that OMPL does not find within its check budget counts as infeasible).
-        rounds: per round: weight, pool, guided, complete, found, seconds.
+        proven_optimal: ``actions <= best_bound``: no plan of any kind is shorter.
+        optimal_for_move_set: a weight-1 round finished, or ``actions`` is at most the
+            move-set bound of a move set searched (:attr:`move_set` says which).
+        result: one of :data:`RESULTS`: "proven" (``proven_optimal``), else
+            "optimal_for_move_set", else "gap" (a solved plan with neither), else
+            "unsolved".
+        gap: ``actions - best_bound`` for a solved plan (0 when proven), else ``None``.
+        move_set: the largest move set the plan is optimal for (``None`` when none):
+            ``goal_poses`` per object, ``buffer_pool`` (buffer poses per object; "any" when
+            the plan meets that goal-pose set's move-set bound, which no pool beats),
+            ``buffer_grid_step_m``, ``push_checks``.
+        prove: whether the plan came from proof mode.
+        rounds: per round: weight, pool, goal poses, guided, complete, found, seconds.
         shortened_by: actions removed after the search by :func:`planning.plan_shortening.shorten`.
     """
 
@@ -236,6 +286,32 @@ class Certificate:
     optimal_for_move_set: bool
     rounds: list = field(default_factory=list)
     shortened_by: int = 0
+    best_bound: int | None = None
+    bound_argument: str = "robust_mfvs"
+    result: str = "unsolved"
+    gap: int | None = None
+    move_set: dict | None = None
+    prove: bool = False
+
+    def __post_init__(self):
+        if self.best_bound is None:
+            self.best_bound = self.lower_bound
+
+
+def settle_certificate(cert: dict, solved: bool) -> dict:
+    """``cert`` (a :class:`Certificate` as a dict) with ``result``, ``gap`` and the two
+    claims made consistent with whether the plan is ``solved``: an unsolved plan claims
+    nothing."""
+    cert = dict(cert)
+    if not solved:
+        cert.update(proven_optimal=False, optimal_for_move_set=False, result="unsolved",
+                    gap=None, move_set=None)
+        return cert
+    cert["proven_optimal"] = cert["actions"] <= cert["best_bound"]
+    cert["gap"] = max(0, cert["actions"] - cert["best_bound"])
+    cert["result"] = ("proven" if cert["proven_optimal"] else "optimal_for_move_set"
+                      if cert["optimal_for_move_set"] else "gap")
+    return cert
 
 
 class AStarSearch:
@@ -264,6 +340,10 @@ class AStarSearch:
         self._adj_cache: dict[bytes, np.ndarray] = {}
         self._variant_cache: dict[tuple, np.ndarray] = {}
         self._succ_cache: dict[tuple, list] = {}
+        #: the move set's goal-pose set (:meth:`use_goal_set`): ``AXIS_GOAL_SET`` or
+        #: ``DENSE_GOAL_SET``
+        self.goal_set: str = AXIS_GOAL_SET
+        self._dense_offsets = _dense_offsets(case.tolerance.position, case.tolerance.angle)
         self._grid_cache: dict[int, np.ndarray] = {}
         self._candidate_cache: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._relation_cache: dict[tuple, np.ndarray] = {}
@@ -312,11 +392,25 @@ class AStarSearch:
         return np.round(state / STATE_KEY_STEP).astype(np.int64).tobytes()
 
     def goal_poses(self, state: np.ndarray, i: int) -> np.ndarray:
-        """The goal poses of the move set: the exact goal and four shifted by
-        0.8 of the tolerance along +-x, +-y (the heuristic tests the same set)."""
+        """The goal poses of the move set (:attr:`goal_set`): by default the exact goal and
+        four shifted by 0.8 of the tolerance along +-x, +-y; with ``DENSE_GOAL_SET`` the
+        245 poses of a grid over the tolerance, nearest first. The heuristic tests the same
+        set. A symmetric object's goal yaw is the equivalent one nearest its yaw."""
         poses = goal_variants(self.case.goal[i], self.case.tolerance.position,
                               self.case.objects[i].symmetry, float(state[i, 2]))
+        if self.goal_set == DENSE_GOAL_SET:
+            return poses[0] + self._dense_offsets
         return poses[list(AXIS_GOAL_VARIANT_ROWS)]
+
+    def use_goal_set(self, goal_set: str) -> None:
+        """Switch the move set's goal poses (``AXIS_GOAL_SET`` or ``DENSE_GOAL_SET``; the
+        heuristic follows: its edges need every goal pose of the set to overlap); the caches
+        that depend on them are cleared."""
+        if goal_set == self.goal_set:
+            return
+        self.goal_set = goal_set
+        for cache in (self._h_cache, self._adj_cache, self._variant_cache, self._succ_cache):
+            cache.clear()
 
     def goal_move(self, state: np.ndarray, i: int) -> np.ndarray | None:
         """The goal pose ``i`` would move to: exact goal first, margin kept if possible."""
@@ -626,21 +720,47 @@ class AStarSearch:
         On hard cases (once ``INCUMBENT_AFTER_EXPANSIONS`` expansions are spent without
         a plan at the bound, inside whichever round; easy cases never pay for it) the
         targeted rollout policy gets up to ``INCUMBENT_SHARE`` of the remaining budget
-        for a shorter incumbent (:meth:`rollout_incumbent`), which prunes the rest."""
+        for a shorter incumbent (:meth:`rollout_incumbent`), which prunes the rest.
+
+        In proof mode (``params.prove``) the rounds stop only at the sound bound, a
+        goal-pose set's rounds are skipped once the plan meets that set's move-set bound
+        (no pool of it can beat that), weight-1 rounds over the dense goal-pose set
+        (``DENSE_GOAL_SET``, pools ``PROVE_POOLS``) follow the schedule. After them, when the
+        plan is above the robust bound, the strengthened bound
+        (:func:`planning.ordering_bound.ordering_lower_bound`, up to the plan's length) gets
+        what is left of the budget (``PROVE_BOUND_SHARE`` is kept for it; at least
+        ``PROVE_BOUND_MIN_S``; under a node budget only its own effort cap)."""
         if self.by_nodes:
             final_deadline = float("inf")  # the shortening pops no node: it runs to the end
         else:
             final_deadline = deadline
             deadline -= SHORTEN_SHARE * max(0.0, deadline - time.monotonic())
+        prove = self.params.prove
         bound = robust_lower_bound(self.case).actions
+        best_bound, argument = bound, "robust_mfvs"
+        if prove and not self.by_nodes:
+            # the share kept for the strengthened bound, computed after the search when the
+            # plan is not at the robust bound already
+            deadline -= PROVE_BOUND_SHARE * max(0.0, deadline - time.monotonic())
+        narrow = self.goal_set
         moveset_bound = self.heuristic(self.case.start)
-        # The rounds stop at the move-set bound: no round of any pool can beat it (nor the
-        # sound bound, which is at most it); ``max`` keeps the rule sound either way.
-        stop_at = max(bound, moveset_bound)
+        # Outside proof mode the rounds stop at the move-set bound: no round of any pool can
+        # beat it (nor the sound bound, which is at most it); ``max`` keeps the rule sound
+        # either way. In proof mode only a sound bound stops them.
+        stop_at = best_bound if prove else max(best_bound, moveset_bound)
+        schedule = [(w, p, narrow) for w, p in zip(weights, pools)]
+        if prove:
+            schedule += [(1.0, p, DENSE_GOAL_SET) for p in PROVE_POOLS]
+        set_bounds = {narrow: moveset_bound}
+        complete_sets: list[tuple[str, int]] = []
         best: _Node | None = None
         rollout_plan: list[Action] | None = None
-        optimal_for_moves = False
         rounds = []
+
+        def best_len() -> int | None:
+            lengths = ([best.g] if best is not None else []) + (
+                [len(rollout_plan)] if rollout_plan is not None else [])
+            return min(lengths) if lengths else None
 
         def rollout_hook(incumbent: int, round_deadline: float) -> int:
             """Called once by :meth:`round` on a hard case: the rollout phase."""
@@ -656,29 +776,33 @@ class AStarSearch:
             return len(plan)
 
         self._rollout_hook = rollout_hook if self.params.rollout_incumbent else None
-        for weight, pool in zip(weights, pools):
+        for weight, pool, rows in schedule:
             if self.now() > deadline:
                 break
             if weight > 1.0 and rollout_plan is not None:
                 continue  # the rollout phase supplied the first plan
-            incumbent = best.g if best is not None else self.params.max_actions + 1
-            if rollout_plan is not None:
-                incumbent = min(incumbent, len(rollout_plan))
+            self.use_goal_set(rows)
+            if rows not in set_bounds:
+                set_bounds[rows] = self.heuristic(self.case.start)
+            current = best_len()
+            if prove and current is not None and current <= set_bounds[rows]:
+                continue  # no round of this goal-pose set can beat the plan
+            incumbent = current if current is not None else self.params.max_actions + 1
             guided = self.params.guided and weight > 1.0
             t0 = time.monotonic()
             found, complete = self.round(weight, pool, deadline, incumbent, guided)
-            rounds.append({"weight": weight, "pool": pool, "guided": guided,
-                           "complete": complete,
+            rounds.append({"weight": weight, "pool": pool, "goal_poses": rows,
+                           "guided": guided, "complete": complete,
                            "found": None if found is None else found.g,
                            "seconds": round(time.monotonic() - t0, 3)})
             if found is not None and (best is None or found.g < best.g):
                 best = found
             if complete and weight <= 1.0:
-                optimal_for_moves = True
-            if best is not None and best.g <= stop_at:
+                complete_sets.append((rows, pool))
+            current = best_len()
+            if current is not None and current <= stop_at:
                 break
-            if rollout_plan is not None and len(rollout_plan) <= stop_at:
-                break
+        self.use_goal_set(narrow)
         actions = []
         n = best
         while n is not None and n.parent is not None:
@@ -694,12 +818,50 @@ class AStarSearch:
             if len(shorter) < len(actions) and validate_actions(self.case, shorter).valid:
                 shortened = len(actions) - len(shorter)
                 actions = shorter
+        if prove and found_any and len(actions) > best_bound:
+            limit = None if self.by_nodes else max(PROVE_BOUND_MIN_S,
+                                                   final_deadline - time.monotonic())
+            strong = ordering_lower_bound(self.case, time_limit_s=limit,
+                                          stop_at=len(actions))
+            rounds.append({"ordering_bound": strong.actions, "exact": strong.exact,
+                           "seconds": round(strong.seconds, 3)})
+            if strong.actions > best_bound:
+                best_bound, argument = strong.actions, "ordering"
+        move_sets = [self.move_set(rows, "any") for rows, b in set_bounds.items()
+                     if found_any and len(actions) <= b]
+        move_sets += [self.move_set(rows, pool) for rows, pool in complete_sets
+                      if found_any and set_bounds[rows] < len(actions)]
         cert = Certificate(actions=len(actions), lower_bound=bound, moveset_bound=moveset_bound,
-                           proven_optimal=found_any and len(actions) <= bound,
-                           optimal_for_move_set=found_any and (optimal_for_moves
-                                                               or len(actions) <= moveset_bound),
-                           rounds=rounds, shortened_by=shortened)
-        return actions, cert
+                           proven_optimal=found_any and len(actions) <= best_bound,
+                           optimal_for_move_set=bool(move_sets),
+                           rounds=rounds, shortened_by=shortened, best_bound=best_bound,
+                           bound_argument=argument, move_set=move_sets[-1] if move_sets else None,
+                           prove=prove)
+        return actions, Certificate(**settle_certificate(asdict(cert), found_any))
+
+    def move_set(self, goal_set: str, pool) -> dict:
+        """The move set of a certificate's "optimal for the move set" claim: the goal-pose
+        set (the first free pose of it, safety margin kept if possible, is the goal move;
+        ``goal_poses`` counts its poses per object), ``pool`` buffer poses per object ("any":
+        every pool), the buffer grid, and the lazy push checks whose answers it takes."""
+        count = len(self._dense_offsets) if goal_set == DENSE_GOAL_SET else len(
+            AXIS_GOAL_VARIANT_ROWS)
+        return {"goal_set": goal_set, "goal_poses": count, "buffer_pool": pool,
+                "buffer_grid_step_m": BUFFER_GRID_STEP,
+                "push_checks": f"lazy (straight, rotate-translate, C-space grid, then OMPL "
+                               f"within {OMPL_MAX_CHECKS} validity checks); a push not found "
+                               f"counts as infeasible"}
+
+
+def _dense_offsets(position: float, angle: float) -> np.ndarray:
+    """``(245, 3)`` offsets ``[dx, dy, dyaw]`` (m, rad) of ``DENSE_GOAL_SET`` inside a goal
+    tolerance of ``position`` m per axis and ``angle`` rad, nearest the exact goal first."""
+    out = np.array([[fx * position, fy * position, fa * angle]
+                    for fx in DENSE_POSITION_FRACTIONS for fy in DENSE_POSITION_FRACTIONS
+                    for fa in DENSE_YAW_FRACTIONS])
+    scale = np.array([max(position, 1e-9), max(position, 1e-9), max(angle, 1e-9)])
+    order = np.argsort(np.abs(out / scale).sum(axis=1), kind="stable")
+    return out[order]
 
 
 def _member(case: Case, params: AStarParams, weights, pools, index: int, out) -> None:
@@ -727,15 +889,15 @@ def plan_astar(case: Case, params: AStarParams = AStarParams(), progress=None) -
     for a in actions:
         state = a.apply(state)
     solved = case.is_solved(state)
-    if not solved:
-        cert["proven_optimal"] = cert["optimal_for_move_set"] = False
+    cert = settle_certificate(cert, solved)
     recorded = asdict(params)
     if params.secondary != "robot_time":
         recorded.pop("time_model")  # unused: keep the record short
     return Plan(case=case.name, planner="astar", params=recorded, actions=actions,
                 solved=solved, plan_time_s=time.monotonic() - t0,
                 max_step_time_s=time.monotonic() - t0,
-                extra={"lower_bound": cert["lower_bound"], "certificate": cert,
+                extra={"lower_bound": cert["lower_bound"], "best_bound": cert["best_bound"],
+                       "proven": cert["proven_optimal"], "certificate": cert,
                        "expanded": expanded,
                        "secondary": {"objective": params.secondary,
                                      "value": plan_secondary(actions, case, params)}})
@@ -774,9 +936,12 @@ def _portfolio(case: Case, params: AStarParams) -> list:
             results.append((actions, cert, expanded, index))
             if by_nodes:
                 continue  # both members run to their own budget: no race decides
-            if actions and cert["actions"] <= max(cert["lower_bound"], cert["moveset_bound"]):
+            stop = (cert["best_bound"] if params.prove
+                    else max(cert["best_bound"], cert["moveset_bound"]))
+            if actions and cert["actions"] <= stop:
                 # each member's own stopping rule: no move set has a shorter plan (the
-                # other member's rollouts or shortening might still find one, rarely)
+                # other member's rollouts or shortening might still find one, rarely); in
+                # proof mode only a plan at the sound bound stops the other
                 break
     finally:
         for p in procs:

@@ -25,7 +25,10 @@ from planning.validator import validate_actions
 
 COLUMNS = ["case", "n_objects", "planner", "params", "trial", "seed", "solved", "actions",
            "lower_bound", "cost", "robot_time_s", "plan_time_s", "max_step_time_s", "error",
-           "valid", "budget_s", "label"]
+           "valid", "budget_s", "label", "best_bound", "proven"]
+#: The columns of results.csv before ``best_bound`` and ``proven`` were appended (issue 28):
+#: such a file is still read by ``--resume`` (``best_bound`` = ``lower_bound``).
+COLUMNS_BEFORE_PROOF = COLUMNS[:-2]
 CASE_SUFFIXES = (".yaml", ".yml", ".txt")
 
 
@@ -50,7 +53,13 @@ def collect_cases(specs: list[str]) -> list[Case]:
 
 @dataclass
 class Row:
-    """One benchmark row (see ``COLUMNS``)."""
+    """One benchmark row (see ``COLUMNS``).
+
+    ``best_bound`` is the best sound lower bound known for the case: the plan's own
+    ``extra["best_bound"]`` (A*'s certificate; in proof mode the strengthened bound of
+    :mod:`planning.ordering_bound`), else ``lower_bound``. ``proven``: the row is solved by
+    a valid plan whose length equals ``best_bound``, so no valid plan is shorter (a fact
+    about the plan and the bound, whichever planner made it)."""
 
     case: str
     n_objects: int
@@ -69,6 +78,12 @@ class Row:
     valid: bool
     budget_s: float | None = None
     label: str = ""
+    best_bound: int | None = None
+    proven: bool = False
+
+    def __post_init__(self):
+        if self.best_bound is None:
+            self.best_bound = self.lower_bound
 
     def as_csv(self) -> dict:
         d = dict(self.__dict__)
@@ -163,13 +178,17 @@ def plan_one(case: Case, planner: str, options: PlannerOptions, trial: int, conf
     totals = summarise(plan.actions, case, config.robot_time)
     doc = plan_to_dict(plan, case, config.robot_time)
     error = "" if report.valid else report.errors[0]
+    lower_bound = robust_lower_bound(case).actions
+    best_bound = max(lower_bound, int((plan.extra or {}).get("best_bound", lower_bound)))
+    solved = plan.solved and report.valid
     row = Row(case=case.name, n_objects=case.n, planner=planner,
               params=json.dumps(plan.params, sort_keys=True), trial=trial, seed=options.seed,
-              solved=plan.solved and report.valid, actions=totals.actions,
-              lower_bound=robust_lower_bound(case).actions, cost=totals.cost,
+              solved=solved, actions=totals.actions,
+              lower_bound=lower_bound, cost=totals.cost,
               robot_time_s=totals.robot_time_s, plan_time_s=plan.plan_time_s,
               max_step_time_s=plan.max_step_time_s, error=error, valid=report.valid,
-              budget_s=options.budget_s, label=label)
+              budget_s=options.budget_s, label=label, best_bound=best_bound,
+              proven=solved and totals.actions <= best_bound)
     return row, doc
 
 

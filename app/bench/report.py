@@ -19,12 +19,15 @@ def _mean(xs) -> float:
 
 
 def summary_markdown(rows: list[Row], command: str) -> str:
-    """The summary table: one line per planner, the paper's columns plus actions / bound."""
+    """The summary table: one line per planner, the paper's columns plus actions / bound,
+    then (appended, issue 28) ``proven`` (rows whose valid plan meets the best sound bound)
+    and ``best bound`` (mean of the rows' ``best_bound``); the per-case table appends the
+    same two."""
     lines = ["# Benchmark summary", "", f"Command: `{command}`", "",
              "| planner | cases | trials | completion | actions (solved) | actions / lower bound "
              "| lower bound | robot time s (solved) | cost (solved) | plan time per case: mean "
-             "| median | max | invalid plans |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| median | max | invalid plans | proven | best bound |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for planner in _labels(rows):
         rs = [r for r in rows if r.label == planner]
         ok = [r for r in rs if r.solved]
@@ -36,17 +39,20 @@ def summary_markdown(rows: list[Row], command: str) -> str:
             f"{_mean([r.lower_bound for r in rs]):.2f} | "
             f"{_mean([r.robot_time_s for r in ok]):.1f} | {_mean([r.cost for r in ok]):.3f} | "
             f"{_mean(times):.2f} s | {statistics.median(times):.2f} s | {max(times):.2f} s | "
-            f"{sum(not r.valid for r in rs)} |")
+            f"{sum(not r.valid for r in rs)} | {sum(r.proven for r in rs)} | "
+            f"{_mean([r.best_bound for r in rs]):.2f} |")
     lines += ["", "Per case (mean over trials):", "",
-              "| case | n | planner | solved | actions | lower bound | plan time s |",
-              "|---|---|---|---|---|---|---|"]
+              "| case | n | planner | solved | actions | lower bound | plan time s | proven "
+              "| best bound |",
+              "|---|---|---|---|---|---|---|---|---|"]
     keys = sorted({(r.case, r.label) for r in rows})
     for case, planner in keys:
         rs = [r for r in rows if r.case == case and r.label == planner]
         ok = [r for r in rs if r.solved]
         lines.append(f"| {case} | {rs[0].n_objects} | {planner} | {len(ok)}/{len(rs)} | "
                      f"{_mean([r.actions for r in ok]):.2f} | {rs[0].lower_bound} | "
-                     f"{_mean([r.plan_time_s for r in rs]):.2f} |")
+                     f"{_mean([r.plan_time_s for r in rs]):.2f} | "
+                     f"{sum(r.proven for r in rs)}/{len(rs)} | {max(r.best_bound for r in rs)} |")
     errors = [r for r in rows if r.error]
     if errors:
         lines += ["", "Errors:", ""]

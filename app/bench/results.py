@@ -12,14 +12,15 @@ import csv
 import os
 from pathlib import Path
 
-from app.bench.jobs import COLUMNS, Row
+from app.bench.jobs import COLUMNS, COLUMNS_BEFORE_PROOF, Row
 from planning.errors import BadInputError
 
 #: How a results.csv cell turns back into a :class:`Row` field.
 _PARSE = {"n_objects": int, "trial": int, "seed": int, "actions": int, "lower_bound": int,
           "cost": float, "robot_time_s": float, "plan_time_s": float, "max_step_time_s": float,
           "solved": lambda v: v == "True", "valid": lambda v: v == "True",
-          "budget_s": lambda v: None if v == "" else float(v)}
+          "budget_s": lambda v: None if v == "" else float(v), "best_bound": int,
+          "proven": lambda v: v == "True"}
 
 
 def read_finished_rows(path: Path) -> list[Row]:
@@ -35,17 +36,20 @@ def read_finished_rows(path: Path) -> list[Row]:
     with path.open(newline="") as fh:
         reader = csv.reader(fh)
         header = next(reader, None)
-        if header != COLUMNS:
+        if header not in (COLUMNS, COLUMNS_BEFORE_PROOF):
             raise BadInputError(f"header {header} is not this version's {COLUMNS}",
                                 source=str(path), field="header")
         for cells in reader:
-            if len(cells) != len(COLUMNS):
+            if len(cells) != len(header):
                 break
-            raw = dict(zip(COLUMNS, cells))
+            raw = dict(zip(header, cells))
             try:
-                rows.append(Row(**{k: _PARSE.get(k, str)(v) for k, v in raw.items()}))
+                row = Row(**{k: _PARSE.get(k, str)(v) for k, v in raw.items()})
             except ValueError:
                 break
+            if header == COLUMNS_BEFORE_PROOF:
+                row.proven = row.solved and row.actions <= row.best_bound
+            rows.append(row)
     return rows
 
 

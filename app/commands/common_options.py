@@ -110,6 +110,15 @@ def add_budget_nodes_option(p) -> None:
                    "so the plan is the same on any machine (not with --budget)")
 
 
+def add_prove_option(p) -> None:
+    """``--prove``: A*'s proof mode (:attr:`planning.astar.AStarParams.prove`)."""
+    p.add_argument("--prove", action="store_true",
+                   help="A*: search until the plan is proven optimal (its length equals a "
+                   "sound lower bound) or the budget ends (default budget 120 s); reports "
+                   "the best sound bound and the kind of proof: proven, optimal for the "
+                   "move set, or the gap")
+
+
 def add_secondary_option(p, help: str) -> None:
     """``--secondary cost|robot_time``: A*'s tie-break after the action count."""
     p.add_argument("--secondary", choices=("cost", "robot_time"), default=None, help=help)
@@ -129,6 +138,7 @@ def add_planner_options(p, multi: bool = False) -> None:
     else:
         add_budget_option(p, "planning budget in seconds (HBFS: total; PMMR: per step, PMMR-X)")
     add_budget_nodes_option(p)
+    add_prove_option(p)
     add_max_actions_option(p)
     p.add_argument("--restarts", type=int, default=None, help="HBFS restarts (default 6)")
     p.add_argument("--iterations", type=int, default=None,
