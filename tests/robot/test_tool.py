@@ -422,6 +422,33 @@ def test_a_case_at_the_edge_of_reach_is_refused_for_an_offset_tcp():
         check_case_reach(edge, model.for_tool(tool), tool.T_flange_tcp())
 
 
+@pytest.mark.parametrize("robot", ["sim", "ur5e-loopback"])
+def test_calibrate_moves_the_configured_tool(tmp_path, monkeypatch, robot):
+    """``remp-app calibrate``: the views are reached with the configured TCP, by a
+    backend that carries and times that tool (the solver itself is tested elsewhere:
+    here the procedure only records what it is given and stops)."""
+    from app.cli import main
+    from app.commands import calibrate
+
+    seen = {}
+
+    class Stop(Exception):
+        pass
+
+    def recording(robot_, target, centre, views, rng, T_nominal, T_flange_tool, progress=None):
+        seen.update(T=T_flange_tool, tool=robot_.tool, model_tool=robot_.time_model.tool)
+        raise Stop
+
+    monkeypatch.setattr(calibrate, "run_calibration", recording)
+    tool = {"tcp_xyz_m": [0.0, 0.01, 0.13], "tcp_rpy_deg": [0.0, 0.0, 30.0]}
+    path = _write(tmp_path, {"tool": tool})
+    with pytest.raises(Stop):
+        main(["calibrate", "--robot", robot, "--config", str(path), "--views", "3", "--yes",
+              "--out", str(tmp_path / "calibration.yaml")])
+    np.testing.assert_allclose(seen["T"], Tool(**tool).T_flange_tcp(), atol=1e-12)
+    assert seen["tool"] == seen["model_tool"] == Tool(**tool)
+
+
 # ----------------------------------------------------------------- clearances, sim
 def test_suction_clearances_are_derived_from_the_cup():
     from perception.shape_model import MIN_CENTROID_CLEARANCE
