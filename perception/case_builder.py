@@ -16,7 +16,9 @@ real cell takes its task (``remp-app cases from-frames``, ``remp-app run --goal-
 5. Push-only: the objects named in ``push_only`` and those larger than
    ``push_only_above``; the others are pick-n-place.
 6. The case is checked by the case loader (``case-format.md``); touching objects whose
-   built outlines overlap are shrunk by up to ``max_separation`` first.
+   built outlines overlap are shrunk by up to ``max_separation`` first, and an outline
+   that leaves the workspace by no more than the outline noise at its start or goal is
+   cut at the workspace's edge (:func:`_clipped_to_workspace`).
 
 Every rejection is a :class:`~perception.errors.CaseBuildError` (bad input, exit 2) naming
 the frame and the object.
@@ -35,6 +37,7 @@ from perception.correspondence import Pairing, pair_objects
 from perception.errors import CaseBuildError, NoTablePlaneError
 from perception.frame import Frame
 from perception.matching import MatchWeights
+from perception.outline_fit import OUTLINE_NOISE_MAX_M
 from perception.pipeline import SceneResult, perceive
 from perception.pose_fit import fit_pose, nearest_equivalent
 from perception.shape_model import MIN_CENTROID_CLEARANCE, ShapeEstimate, estimate_shape
@@ -282,6 +285,7 @@ def build_case(start_frame: Frame, goal_frame: Frame, *, name: str = "from_frame
                for i in order]
     if ws is None:
         ws = _table_workspace(start, goal, objects)
+    objects = [_clipped_to_workspace(o, ws) for o in objects]
     _check_sizes(objects, ws, starts, goals)
     alike = [[names[i] for i in sorted(g, key=lambda i: order.index(i))] for g in pairing.alike]
     case = _validated_case(objects, ws, name, cfg, starts, goals, start, alike, seg.name)
@@ -391,6 +395,43 @@ def _built_object(i: int, name: str, shape: ShapeEstimate, pairing: Pairing,
     return BuiltObject(name=name, shape=shape, start=shape.pose.copy(), goal=goal_pose,
                        start_index=i, goal_index=j, match_cost=float(pairing.cost[i]),
                        goal_fit=fit, push_only=push_only)
+
+
+def _clipped_to_workspace(o: BuiltObject, ws) -> BuiltObject:
+    """``o`` with the parts of its outline that leave the workspace ``ws`` by at most the
+    outline noise (:data:`perception.outline_fit.OUTLINE_NOISE_MAX_M`) at its start or
+    goal pose cut off: an object the case's wall clearance keeps a few millimetres from
+    the edge is traced a little larger than it is (and a regularized corner reaches
+    further), which is noise, not a footprint off the table. Larger overhangs are left
+    for :func:`_check_sizes` to refuse."""
+    x0, x1, y0, y1 = ws
+    eps = 1e-5
+    box = Polygon([(x0 + eps, y0 + eps), (x1 - eps, y0 + eps), (x1 - eps, y1 - eps),
+                   (x0 + eps, y1 - eps)])
+    poly = Polygon(o.shape.polygon)
+    cut = False
+    for pose in (o.start, o.goal):
+        v = o.shape.placed(pose)
+        out = max(x0 - v[:, 0].min(), v[:, 0].max() - x1, y0 - v[:, 1].min(),
+                  v[:, 1].max() - y1)
+        if not 0.0 < out <= OUTLINE_NOISE_MAX_M:
+            continue
+        c, s = np.cos(pose[2]), np.sin(pose[2])
+        corners = np.asarray(box.exterior.coords)[:-1] - pose[:2]
+        local = corners @ np.array([[c, -s], [s, c]])          # R(yaw)^T (p - t)
+        piece = poly.intersection(Polygon(local))
+        if piece.geom_type == "MultiPolygon":
+            piece = max(piece.geoms, key=lambda g: g.area)
+        if piece.geom_type != "Polygon" or piece.area < 0.9 * poly.area:
+            return o
+        poly, cut = piece, True
+    if not cut:
+        return o
+    v = np.asarray(poly.exterior.coords, dtype=float)[:-1]
+    if not poly.exterior.is_ccw:
+        v = v[::-1]
+    shape = dataclasses.replace(o.shape, polygon=v, area=float(poly.area))
+    return dataclasses.replace(o, shape=shape)
 
 
 def _check_sizes(objects: list[BuiltObject], ws, starts: str, goals: str) -> None:

@@ -154,3 +154,36 @@ def test_no_table_is_bad_input_naming_the_frame():
     with pytest.raises(CaseBuildError, match="no table in the start frame") as info:
         build_case(wall, f, start_source="wall_frame")
     assert "wall_frame" in info.value.one_line()
+
+
+def _built(polygon, start, goal):
+    from perception.case_builder import BuiltObject
+    from perception.shape_model import ShapeEstimate
+
+    shape = ShapeEstimate(polygon=np.asarray(polygon, float), pose=np.asarray(start, float),
+                          height=0.05, color=None, symmetry=2,
+                          area=float(Polygon(polygon).area), kind="rectangle")
+    return BuiltObject(name="obj0", shape=shape, start=np.asarray(start, float),
+                       goal=np.asarray(goal, float), start_index=0, goal_index=0,
+                       match_cost=0.0, goal_fit=1.0, push_only=False)
+
+
+def test_an_outline_over_the_workspace_edge_by_its_noise_is_cut_at_the_edge():
+    """A goal 3 mm over the edge (a traced outline a little larger than the object, a
+    regularized corner): cut there; 10 mm over is left for the size check to refuse."""
+    from perception.case_builder import _check_sizes, _clipped_to_workspace
+    from perception.outline_fit import OUTLINE_NOISE_MAX_M
+
+    ws = (0.0, 0.5, 0.0, 0.4)
+    square = _rect(0.1, 0.1)
+    near = _built(square, [0.2, 0.2, 0.0], [0.5 - 0.05 + 0.003, 0.2, 0.0])
+    cut = _clipped_to_workspace(near, ws)
+    v = cut.shape.placed(cut.goal)
+    assert v[:, 0].max() <= 0.5 and cut.shape.area < near.shape.area
+    assert Polygon(cut.shape.polygon).area > 0.96 * Polygon(square).area
+    _check_sizes([cut], ws, "start", "goal")
+    far = _built(square, [0.2, 0.2, 0.0], [0.5 - 0.05 + 0.010, 0.2, 0.0])
+    assert 0.010 > OUTLINE_NOISE_MAX_M
+    assert _clipped_to_workspace(far, ws) is far
+    with pytest.raises(CaseBuildError, match="leaves the workspace by 10 mm"):
+        _check_sizes([far], ws, "start", "goal")
