@@ -336,8 +336,8 @@ def test_the_time_model_times_the_configured_tcp(tmp_path):
         times[name] = dict(model.phases(action, case))
     base = dict(default.phases(action, case))
     for name in times:
-        # the transits (a straight longer tool can leave one of them unchanged: its
-        # slowest joint, the shoulder pan, turns as far)
+        # the transits (a straight longer tool can leave one of them unchanged: the
+        # joint that paces it may swing as far with either length)
         transits = times[name]["approach"] + times[name]["return"]
         assert transits != pytest.approx(base["approach"] + base["return"], abs=1e-6), name
         # straight tool lines do not depend on the mount
