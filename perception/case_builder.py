@@ -17,8 +17,8 @@ real cell takes its task (``remp-app cases from-frames``, ``remp-app run --goal-
    ``push_only_above``; the others are pick-n-place.
 6. The case is checked by the case loader (``case-format.md``); touching objects whose
    built outlines overlap are shrunk by up to ``max_separation`` first, and an outline
-   that leaves the workspace by no more than the outline noise at its start or goal is
-   cut at the workspace's edge (:func:`_clipped_to_workspace`).
+   that leaves the workspace by no more than ``EDGE_CLIP_M`` (the outline noise) at its
+   start or goal is cut at the workspace's edge (:func:`_clipped_to_workspace`).
 
 Every rejection is a :class:`~perception.errors.CaseBuildError` (bad input, exit 2) naming
 the frame and the object.
@@ -46,6 +46,12 @@ from planning.case import PAPER_WORKSPACE, PICK_PLACE, PUSH, Case
 from planning.case_io import case_from_dict
 from planning.errors import CaseFormatError
 
+#: A built outline may leave the workspace by up to this much (m) at its start or goal
+#: and is then cut at the edge (:func:`_clipped_to_workspace`): traced outlines reach
+#: beyond the true footprints by 7.8-9.7 mm at their farthest point (median over objects,
+#: D455 noise model, ``benchmarks/outline_noise.py``), twice the fit noise
+#: ``OUTLINE_NOISE_MAX_M``.
+EDGE_CLIP_M = 2.0 * OUTLINE_NOISE_MAX_M
 #: A camera that moved more than this between the two frames (m, degrees) breaks a
 #: start/goal pair without camera poses: their table frames differ.
 CAMERA_MOVE_TOL = (0.02, 2.0)
@@ -398,9 +404,8 @@ def _built_object(i: int, name: str, shape: ShapeEstimate, pairing: Pairing,
 
 
 def _clipped_to_workspace(o: BuiltObject, ws) -> BuiltObject:
-    """``o`` with the parts of its outline that leave the workspace ``ws`` by at most the
-    outline noise (:data:`perception.outline_fit.OUTLINE_NOISE_MAX_M`) at its start or
-    goal pose cut off: an object the case's wall clearance keeps a few millimetres from
+    """``o`` with the parts of its outline that leave the workspace ``ws`` by at most
+    ``EDGE_CLIP_M`` at its start or goal pose cut off: an object the case's wall clearance keeps a few millimetres from
     the edge is traced a little larger than it is (and a regularized corner reaches
     further), which is noise, not a footprint off the table. Larger overhangs are left
     for :func:`_check_sizes` to refuse."""
@@ -414,7 +419,7 @@ def _clipped_to_workspace(o: BuiltObject, ws) -> BuiltObject:
         v = o.shape.placed(pose)
         out = max(x0 - v[:, 0].min(), v[:, 0].max() - x1, y0 - v[:, 1].min(),
                   v[:, 1].max() - y1)
-        if not 0.0 < out <= OUTLINE_NOISE_MAX_M:
+        if not 0.0 < out <= EDGE_CLIP_M:
             continue
         c, s = np.cos(pose[2]), np.sin(pose[2])
         corners = np.asarray(box.exterior.coords)[:-1] - pose[:2]

@@ -171,8 +171,7 @@ def _built(polygon, start, goal):
 def test_an_outline_over_the_workspace_edge_by_its_noise_is_cut_at_the_edge():
     """A goal 3 mm over the edge (a traced outline a little larger than the object, a
     regularized corner): cut there; 10 mm over is left for the size check to refuse."""
-    from perception.case_builder import _check_sizes, _clipped_to_workspace
-    from perception.outline_fit import OUTLINE_NOISE_MAX_M
+    from perception.case_builder import EDGE_CLIP_M, _check_sizes, _clipped_to_workspace
 
     ws = (0.0, 0.5, 0.0, 0.4)
     square = _rect(0.1, 0.1)
@@ -183,7 +182,7 @@ def test_an_outline_over_the_workspace_edge_by_its_noise_is_cut_at_the_edge():
     assert Polygon(cut.shape.polygon).area > 0.96 * Polygon(square).area
     _check_sizes([cut], ws, "start", "goal")
     far = _built(square, [0.2, 0.2, 0.0], [0.5 - 0.05 + 0.010, 0.2, 0.0])
-    assert 0.010 > OUTLINE_NOISE_MAX_M
+    assert 0.010 > EDGE_CLIP_M
     assert _clipped_to_workspace(far, ws) is far
     with pytest.raises(CaseBuildError, match="leaves the workspace by 10 mm"):
         _check_sizes([far], ws, "start", "goal")
