@@ -42,7 +42,7 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from app.cli import main
-from app.config import AppConfig, load_config
+from app.config import AppConfig, load_config, section_keys
 from calibration.procedure import CALIBRATION_FORMAT, load_mount
 from perception.config import PerceptionConfig
 from perception.dataset_frames import load_image_pair
@@ -418,7 +418,11 @@ def _plain(value: Any) -> Any:
     return value
 
 
-CONFIG_DOC = _plain(asdict(AppConfig()))
+# every key of every section (a field copied from another section, robot_time.tool, is
+# not a key of its own)
+CONFIG_DOC = {name: {k: v for k, v in section.items()
+                     if k in section_keys(getattr(AppConfig(), name))}
+              for name, section in _plain(asdict(AppConfig())).items()}
 CONFIG_DOC["cell"]["home"] = [0.03, -0.5, 0.45]
 _OPTIONAL = tuple((s, k) for s, sec in CONFIG_DOC.items() for k, v in sec.items() if v is None)
 CONFIG_SCHEMA = Schema(
