@@ -4,9 +4,10 @@
 wraps the entry point of every planner, so each plan made in the test process, whether a
 test calls the planner itself or goes through ``planning.planners`` (``plan``, ``bench``,
 ``reproduce``, ``run``), passes :func:`check_plan_against_bound`: a solved plan is never
-shorter than :func:`planning.robust_dependency.robust_lower_bound` of its case, and a plan
-that reports ``extra["lower_bound"]`` reports that bound. A plan that broke the rule fails
-the test that made it.
+shorter than :func:`planning.robust_dependency.robust_lower_bound` of its case, nor than
+the ``extra["best_bound"]`` it reports (A*'s proof mode: the ordering bound of
+``planning/ordering_bound.py``), and a plan that reports ``extra["lower_bound"]`` reports
+that bound. A plan that broke the rule fails the test that made it.
 """
 from __future__ import annotations
 
@@ -36,6 +37,12 @@ def check_plan_against_bound(case, plan) -> None:
     if not plan.solved:
         return
     BOUND_CHECKS["solved"] += 1
+    best = (plan.extra or {}).get("best_bound")
+    if best is not None and len(plan.actions) < best:
+        report = validate_actions(case, plan.actions)
+        assert not (report.valid and report.solved), (
+            f"{plan.planner} on {case.name}: a valid solving plan of {len(plan.actions)} "
+            f"actions beats the best bound {best} it reports: that bound is not one")
     if len(plan.actions) < bound:
         report = validate_actions(case, plan.actions)
         assert not (report.valid and report.solved), (
