@@ -37,6 +37,9 @@ PERCEPTION_SPARE_M = 0.004
 GENERATOR_SPARE_M = 0.002
 #: Largest TCP offset and centre-of-gravity offset (m) from the flange accepted.
 MAX_OFFSET_M = 0.5
+#: Largest tilt (degrees) of the cup's axis from the flange's z axis: beyond it the cup
+#: would point back past the flange's plane.
+MAX_TILT_DEG = 80.0
 #: Largest tool mass (kg): the UR5e's rated payload.
 MAX_PAYLOAD_KG = 5.0
 
@@ -70,7 +73,8 @@ class Tool:
         tcp_xyz_m: ``(x, y, z)`` of the cup tip (the TCP) in the flange frame (m); z > 0
             (the tip lies beyond the flange along the tool axis).
         tcp_rpy_deg: ``(roll, pitch, yaw)`` of the TCP frame in the flange frame
-            (degrees, ``Rz(yaw) Ry(pitch) Rx(roll)``); its z axis is the cup's axis.
+            (degrees, ``Rz(yaw) Ry(pitch) Rx(roll)``); its z axis is the cup's axis,
+            tilted less than ``MAX_TILT_DEG`` from the flange's.
         mass_kg: the tool's mass (kg, 0 to ``MAX_PAYLOAD_KG``); 0: not configured, no
             payload is sent and the controller keeps the installation's payload.
         cog_m: ``(x, y, z)`` the tool's centre of gravity in the flange frame (m).
@@ -95,9 +99,19 @@ class Tool:
         if not self.tcp_xyz_m[2] > 0.0:
             raise SettingError("tcp_xyz_m", f"the cup tip must lie beyond the flange (z > 0), "
                                             f"got z {self.tcp_xyz_m[2]!r} m")
+        tilt = self.tilt_deg
+        if not tilt < MAX_TILT_DEG:
+            raise SettingError("tcp_rpy_deg", f"the cup's axis is tilted {tilt:.1f} degrees "
+                                              f"from the flange's z axis (at most "
+                                              f"{MAX_TILT_DEG:g})")
         if not (math.isfinite(self.mass_kg) and 0.0 <= self.mass_kg <= MAX_PAYLOAD_KG):
             raise SettingError("mass_kg", f"expected 0 to {MAX_PAYLOAD_KG} kg (the UR5e's "
                                           f"rated payload), got {self.mass_kg!r}")
+
+    @property
+    def tilt_deg(self) -> float:
+        """Angle (degrees) between the cup's axis (the TCP's z axis) and the flange's."""
+        return float(np.degrees(np.arccos(np.clip(self.T_flange_tcp()[2, 2], -1.0, 1.0))))
 
     @property
     def length(self) -> float:

@@ -11,8 +11,9 @@ the ``tool0`` frame (= DH frame 6, our flange):
 - ``camera``: the wrist camera's housing (a D455-sized box, ``CAMERA_BOX`` m), around
   the optical centre of :func:`planning.arm.mounts.T_flange_camera`, behind its lens;
 - ``cup``: the suction tool, a cylinder of the configured cup's radius (``CUP_RADIUS``
-  by default) x the configured TCP's distance along the flange z axis (``tool``
-  section, :class:`planning.arm.tool.Tool`; ``TOOL_LENGTH`` by default);
+  by default) along the cup's axis (the configured TCP's z axis: ``tool`` section,
+  :class:`planning.arm.tool.Tool`), from the flange plane to the TCP (``TOOL_LENGTH``
+  straight down by default);
 - ``tool``: the cup tip (TCP), at the configured TCP pose in the flange frame.
 
 Frames: the description's ``base_link`` is REP-103 aligned, half a turn about z from the
@@ -89,13 +90,17 @@ def _shape(geometry: str, xyz, rpy, color: str) -> str:
 
 def tool_links(cup_radius: float = CUP_RADIUS, tool: Tool | None = None) -> str:
     """URDF text of the camera housing, the cup (``cup_radius``, m) and the TCP, fixed
-    under ``tool0``: the cup a cylinder from the flange plane to the TCP of ``tool``
-    (the configured :class:`~planning.arm.tool.Tool`; ``None``: the nominal one) along
-    the flange z axis, under the TCP, and the ``tool`` link at the TCP's pose."""
+    under ``tool0``: the cup a cylinder along the cup's axis (the TCP's z axis) from the
+    flange plane to the TCP of ``tool`` (the configured :class:`~planning.arm.tool.Tool`;
+    ``None``: the nominal one), and the ``tool`` link at the TCP's pose."""
     tool = tool if tool is not None else DEFAULT_TOOL
-    length = tool.length
     tx, ty, tz = tool.tcp_xyz_m
     roll, pitch, yaw = np.radians(tool.tcp_rpy_deg)
+    axis = tool.T_flange_tcp()[:3, 2]
+    # from where the cup's axis crosses the flange plane to the tip (a straight tool:
+    # the TCP's z; Tool keeps the tilt below 90 degrees)
+    length = round(float(tz / axis[2]), 9)
+    cup_centre = np.array([tx, ty, tz]) - axis * (length / 2.0)
     T_cam = T_flange_camera()
     # the box's centre: half its depth behind the lens, along the camera's -z
     centre = T_cam[:3, 3] - T_cam[:3, 2] * (CAMERA_BOX[2] / 2.0)
@@ -107,7 +112,7 @@ def tool_links(cup_radius: float = CUP_RADIUS, tool: Tool | None = None) -> str:
         f'<joint name="camera_fixed" type="fixed"><parent link="{FLANGE_LINK}"/>'
         f'<child link="{CAMERA_LINK}"/><origin xyz="0 0 0" rpy="0 0 0"/></joint>',
         f'<link name="{CUP_LINK}">{_inertial(0.05, length)}'
-        f'{_shape(cylinder, (tx, ty, length / 2), (0.0, 0.0, 0.0), _CUP_COLOR)}</link>',
+        f'{_shape(cylinder, cup_centre, (roll, pitch, yaw), _CUP_COLOR)}</link>',
         f'<joint name="cup_fixed" type="fixed"><parent link="{FLANGE_LINK}"/>'
         f'<child link="{CUP_LINK}"/><origin xyz="0 0 0" rpy="0 0 0"/></joint>',
         f'<link name="{TOOL_LINK}">{_frame_inertial()}</link>',

@@ -64,6 +64,7 @@ def test_tcp_pose_from_roll_pitch_yaw():
     ({"mass_kg": 7.5}, "tool.mass_kg"),
     ({"mass_kg": -1.0}, "tool.mass_kg"),
     ({"cog_m": [0.0, 0.0, 2.0]}, "tool.cog_m"),
+    ({"tcp_rpy_deg": [0.0, 85.0, 0.0]}, "tool.tcp_rpy_deg"),   # the cup's axis past 80 deg
     ({"tcp": [0, 0, 0.1]}, "tool.tcp"),
 ])
 def test_bad_tool_values_name_the_file_and_field(tmp_path, section, field):
@@ -468,6 +469,26 @@ def test_sim_cup_link_reaches_the_configured_tcp():
     text = tool_links(0.008, Tool(tcp_xyz_m=(0.0, 0.0, 0.13)))
     assert 'length="0.13"' in text and 'xyz="0.000000 0.000000 0.130000"' in text
     assert 'length="0.1"' in tool_links(0.008)
+
+
+def test_sim_cup_link_follows_a_tilted_tcp():
+    """The cup is a cylinder along the TCP's z axis, from the flange plane to the tip."""
+    import xml.etree.ElementTree as ET
+
+    from robot.sim.ur5e_urdf import CUP_LINK, tool_links
+
+    tool = Tool(tcp_xyz_m=(0.02, 0.0, 0.12), tcp_rpy_deg=(0.0, 20.0, 0.0))
+    root = ET.fromstring(f"<robot>{tool_links(0.008, tool)}</robot>")
+    link = next(k for k in root.iter("link") if k.get("name") == CUP_LINK)
+    for part in ("visual", "collision"):
+        shape = link.find(part)
+        centre = np.array(shape.find("origin").get("xyz").split(), dtype=float)
+        rpy = np.array(shape.find("origin").get("rpy").split(), dtype=float)
+        length = float(shape.find("geometry/cylinder").get("length"))
+        axis = Tool(tcp_rpy_deg=tuple(np.degrees(rpy))).T_flange_tcp()[:3, 2]
+        np.testing.assert_allclose(axis, tool.T_flange_tcp()[:3, 2], atol=1e-9)
+        np.testing.assert_allclose(centre + axis * length / 2, tool.tcp_xyz_m, atol=2e-6)
+        assert (centre - axis * length / 2)[2] == pytest.approx(0.0, abs=2e-6)
 
 
 # ----------------------------------------------------------------- the press of a seal
