@@ -6,7 +6,7 @@ Sections (every field is optional; defaults are the dataclass defaults):
 planning:
   margin: 0.004        # m, safety inflation of the moved footprint
   max_actions: null    # actions before a plan stops unsolved (null: max(20, 2 x the case's sound lower bound))
-robot_time:            # planning.cost.RobotTimeModel; see its docstring for units
+robot_time:            # planning.cost.RobotTimeModel; see its docstring for units (it times the tool section's TCP)
   table_z: 0.0         # m, the table in the base frame (any sign: a table below the base is < 0)
   joint_speed: 1.05    # rad/s, joint-space transits
   tool_speed: 0.5
