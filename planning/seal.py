@@ -45,7 +45,12 @@ from planning.object_models import bowl_geometry
 #: cases end to end in the simulator with RGB-D perception): perceived against true poses,
 #: mean 1.45 mm and worst 2.88 mm with the D455 noise model (1.25 / 2.61 mm with the ideal
 #: camera); the simulated arm puts the cup within 0.1 mm of its command and a UR5e
-#: repeats within 0.03 mm. 3 mm covers the worst perception error seen.
+#: repeats within 0.03 mm. 3 mm covers the worst perception error seen at the start of
+#: an action. Not covered: a yaw error moves a seal point ``r`` from the frame's origin by
+#: up to ``r`` times it (0.5 mm for 16 mm at the worst 1.76 degrees); the loop's goal
+#: margin :data:`planning.pose_uncertainty.PERCEPTION_POSE_ERROR` (3.2 mm) also bounds the
+#: goal poses of cases built from images, which a seal never meets. A real cell's
+#: hand-eye error comes on top: ``suction.seal_tolerance_m`` raises it.
 SEAL_TOLERANCE_M = 0.003
 #: Resolution (m) of the largest inscribed circle's search.
 INSCRIBED_RESOLUTION_M = 1e-5
