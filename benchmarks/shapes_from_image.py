@@ -3,8 +3,9 @@ per case, beside the same run with the case's known shapes.
 
 Usage::
 
-    python benchmarks/shapes_from_image.py CASES_OR_DIRS_OR_NAMES... [--planner astar] [--budget S]
-        [--workers 1] [--seed 0] [--no-known] [--limit N] --out DIR
+    python benchmarks/shapes_from_image.py [CASES_OR_DIRS_OR_NAMES...] [--planner astar] [--budget S]
+        [--workers 1] [--seed 0] [--no-known] [--limit N]
+        [--generate N COUNT SEED [--families rect,L]] --out DIR
 
 For every case: one run with ``--shapes-from-image`` (the case is built from the rendered
 goal frame and the start frame; the planner and perception never read the case's
@@ -13,7 +14,16 @@ polygons, names or poses) and, unless ``--no-known``, one with the known shapes
 directories; ``DIR/cases/`` the cases run), ``DIR/results.csv`` (one row per case, flushed as each case ends) and
 ``DIR/summary.md``: completion and mean actions of both modes, the per-object IoU of the
 built polygons against the true footprints (median, 10th percentile, minimum) and the
-goal-pose errors of the built goals (median, 90th percentile, maximum; mm and degrees).
+goal-pose errors of the built goals (median, 90th percentile, maximum; mm and degrees),
+the ``off_pose`` faults the loop met on objects that the action before did not move,
+and the true objects without a half-turn symmetry (the true outline overlaps itself
+turned half round by less than 0.95) that ended turned by half a turn (more than 90
+degrees from their literal goal yaw).
+
+``--generate N COUNT SEED`` adds ``COUNT`` generated cases of ``N`` objects
+(:func:`planning.generator.random_cases.generate_case`, case seeds as ``generate_cases``
+derives them; a seed the generator cannot draw for is skipped), drawn from the shape
+families ``--families`` only (default: all), saved under ``DIR/cases/``.
 """
 from __future__ import annotations
 
@@ -27,15 +37,78 @@ from pathlib import Path
 
 import numpy as np
 
+from shapely import affinity
+from shapely.geometry import Polygon
+
 from app.bench.jobs import collect_cases
 from app.cli import main as remp_app
 from planning.case_io import save_case
+from planning.generator.random_cases import GeneratorParams, case_seed, generate_case
+from planning.generator.shapes import FAMILIES
+
+#: The true outline overlaps itself turned half round by less than this: no half-turn
+#: symmetry (the case builder's ``symmetry_iou``).
+HALF_TURN_IOU = 0.95
 
 FIELDS = ["case", "n_objects", "built_objects", "solved", "solved_exact_yaw", "actions",
           "known_solved",
           "known_actions", "median_iou", "min_iou", "median_goal_mm", "max_goal_mm",
           "median_goal_deg", "max_goal_deg", "build_s", "plan_time_s", "wall_s",
-          "stop_reason", "error"]
+          "off_pose_unmoved", "half_turned", "stop_reason", "error"]
+
+
+def _half_turn_iou(polygon) -> float:
+    p = Polygon(polygon)
+    r = affinity.rotate(p, 180.0, origin=p.centroid)
+    return float(p.intersection(r).area / p.union(r).area)
+
+
+def _generate(n: int, count: int, seed: int, params: GeneratorParams) -> list:
+    """``count`` generated cases of ``n`` objects, named ``gen_<n>_s<seed>_<k>`` as
+    :func:`planning.generator.random_cases.generate_cases` names them; a case seed ``k``
+    for which the generator draws no footprint (a family that the suction rules leave
+    no room in) is skipped and the next one taken."""
+    out, k = [], 0
+    while len(out) < count and k < 10 * count + 10:
+        try:
+            out.append(generate_case(n, case_seed(seed, k), name=f"gen_{n}_s{seed}_{k:03d}",
+                                     params=params))
+        except RuntimeError as exc:
+            print(f"case seed {k} skipped: {exc}", flush=True)
+        k += 1
+    return out
+
+
+def off_pose_unmoved(run_dir: Path) -> list[str]:
+    """``off_pose`` faults on objects the action before did not move: ``["obj3 (after
+    action 2)", ...]`` from the run's ``events.jsonl``."""
+    events = run_dir / "events.jsonl"
+    if not events.exists():
+        return []
+    out, moved = [], None
+    for line in events.read_text().splitlines():
+        e = json.loads(line)
+        if e.get("event") == "action_finished":
+            moved = (e.get("object"), e.get("index"))
+        elif e.get("event") == "fault" and e.get("kind") == "off_pose":
+            for name in e.get("objects") or {}:
+                if moved is None or name != moved[0]:
+                    out.append(f"{name} (after action {None if moved is None else moved[1]})")
+    return out
+
+
+def half_turned(case, summary: dict) -> list[str]:
+    """True objects of ``case`` without a half-turn symmetry that ended more than 90
+    degrees from their literal goal yaw (``final_errors``' ``dyaw_exact_deg``)."""
+    errors = summary.get("final_errors") or {}
+    out = []
+    for obj in case.objects:
+        e = errors.get(obj.name)
+        if e is None or "dyaw_exact_deg" not in e:
+            continue
+        if abs(e["dyaw_exact_deg"]) > 90.0 and _half_turn_iou(obj.polygon) < HALF_TURN_IOU:
+            out.append(f"{obj.name} ({e['dyaw_exact_deg']:.0f} deg)")
+    return out
 
 
 def _run(case: Path, out: Path, extra: list[str], planner_args: list[str]) -> dict:
@@ -70,7 +143,11 @@ def _built_objects(run_dir: Path) -> int:
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("cases", nargs="+")
+    ap.add_argument("cases", nargs="*")
+    ap.add_argument("--generate", nargs=3, type=int, metavar=("N", "COUNT", "SEED"),
+                    help="also COUNT generated cases of N objects")
+    ap.add_argument("--families", default=None,
+                    help="with --generate: comma-separated shape families (default: all)")
     ap.add_argument("--planner", default="astar")
     ap.add_argument("--budget", type=float, default=None)
     ap.add_argument("--workers", type=int, default=1)
@@ -86,7 +163,21 @@ def main(argv=None) -> None:
                     "--seed", str(args.seed)]
     if args.budget is not None:
         planner_args += ["--budget", str(args.budget)]
-    cases = collect_cases(args.cases)[: args.limit]
+    cases = collect_cases(args.cases) if args.cases else []
+    if args.generate:
+        params = GeneratorParams()
+        if args.families:
+            chosen = args.families.split(",")
+            unknown = sorted(set(chosen) - set(FAMILIES))
+            if unknown:
+                ap.error(f"--families: unknown {', '.join(unknown)} (families: "
+                         f"{', '.join(FAMILIES)})")
+            params = GeneratorParams(family_weights=tuple(1.0 if f in chosen else 0.0
+                                                          for f in FAMILIES))
+        cases += _generate(*args.generate, params)
+    if not cases:
+        ap.error("no cases: give case files, directories or names, or --generate")
+    cases = cases[: args.limit]
     rows, ious, goal_mm, goal_deg = [], [], [], []
     with open(out / "results.csv", "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=FIELDS)
@@ -126,7 +217,10 @@ def main(argv=None) -> None:
                    "max_goal_deg": round(float(np.max(d)), 2) if d else "",
                    "build_s": round(built_s, 3) if built_s is not None else "",
                    "plan_time_s": round(s.get("plan_time_s", 0.0), 2),
-                   "wall_s": round(wall, 1), "stop_reason": s.get("stop_reason", ""),
+                   "wall_s": round(wall, 1),
+                   "off_pose_unmoved": "; ".join(off_pose_unmoved(image_dir)),
+                   "half_turned": "; ".join(half_turned(case, s)),
+                   "stop_reason": s.get("stop_reason", ""),
                    "error": s.get("error", "")}
             writer.writerow(row)
             fh.flush()
@@ -135,7 +229,10 @@ def main(argv=None) -> None:
             print(f"[{k + 1}/{len(cases)}] {case.name}: image {verdict} "
                   f"{row['actions']} actions (known: {row['known_actions']}), IoU median "
                   f"{row['median_iou']}, goal {row['median_goal_mm']} mm / "
-                  f"{row['median_goal_deg']} deg, {wall:.0f} s", flush=True)
+                  f"{row['median_goal_deg']} deg, {wall:.0f} s"
+                  + (f", off_pose on unmoved: {row['off_pose_unmoved']}" if row["off_pose_unmoved"] else "")
+                  + (f", turned half round: {row['half_turned']}" if row["half_turned"] else ""),
+                  flush=True)
     command = " ".join(["python", "benchmarks/shapes_from_image.py",
                         *(sys.argv[1:] if argv is None else argv)])
     text = summarise(rows, ious, goal_mm, goal_deg, command)
@@ -174,6 +271,18 @@ def summarise(rows: list[dict], ious, goal_mm, goal_deg, command: str) -> str:
               f"{_pct(goal_mm, 90):.2f} mm / {_pct(goal_deg, 90):.2f} deg, max "
               f"{max(goal_mm) if goal_mm else float('nan'):.2f} mm / "
               f"{max(goal_deg) if goal_deg else float('nan'):.2f} deg.", ""]
+    unmoved = [r for r in rows if r["off_pose_unmoved"]]
+    turned = [r for r in rows if r["half_turned"]]
+    lines.append(f"`off_pose` faults on objects the action before did not move: "
+                 f"{sum(len(r['off_pose_unmoved'].split('; ')) for r in unmoved)}"
+                 + (" (" + "; ".join(f"{r['case']}: {r['off_pose_unmoved']}" for r in unmoved)
+                    + ")" if unmoved else "") + ".")
+    lines.append(f"Objects without a half-turn symmetry (true outline under {HALF_TURN_IOU}) "
+                 f"left turned by half a turn: "
+                 f"{sum(len(r['half_turned'].split('; ')) for r in turned)}"
+                 + (" (" + "; ".join(f"{r['case']}: {r['half_turned']}" for r in turned)
+                    + ")" if turned else "") + ".")
+    lines.append("")
     failed = [r for r in rows if not r["solved"]]
     if failed:
         lines.append("Not solved: " + "; ".join(f"{r['case']} ({r['stop_reason']}: "
