@@ -29,7 +29,7 @@ from perception.outline_fit import (FIT_SHARE, boundary_distances, decide_symmet
                                     fit_rectangle, regularize, self_overlap)
 from perception.pipeline import perceive
 from perception.shape_model import SYMMETRY_ORDERS, outline, symmetry_order
-from planning.generator.random_cases import GeneratorParams, generate_cases
+from planning.generator.random_cases import GeneratorParams, case_seed, generate_case
 from planning.generator.shapes import FAMILIES
 from planning.geometry import transform_vertices
 from robot.registry import capture_arrangement
@@ -112,7 +112,15 @@ def main(argv=None) -> None:
             params = GeneratorParams(models=args.models,
                                      family_weights=tuple(1.0 if f in chosen else 0.0
                                                           for f in FAMILIES))
-        cases += generate_cases(n, count, seed, params=params)
+        k = 0
+        while count > 0 and k < 10 * count + 10:
+            try:       # a case seed the generator cannot draw for is skipped
+                cases.append(generate_case(n, case_seed(seed, k), name=f"gen_{n}_s{seed}_{k:03d}",
+                                           params=params))
+                count -= 1
+            except RuntimeError as exc:
+                print(f"case seed {k} skipped: {exc}")
+            k += 1
     rows = []
     for case in cases:
         rows += rows_for(case, camera=args.camera)

@@ -45,13 +45,14 @@ from shapely.geometry import LineString, Polygon
 #: Largest RMS distance (m) between a regular candidate's boundary and the traced
 #: outline's for the candidate to replace it. Measured (``benchmarks/outline_noise.py``,
 #: simulator frames with the D455 noise model, 2 mm pixels, the nearest ``FIT_SHARE`` of
-#: the boundary points): the traced outlines of true rectangles lie at RMS 1.07 mm (p90,
-#: 10 generated cases of rectangles and L-shapes) and 1.42 mm (p90, the paper's 15
-#: real-robot cases) from their fitted rectangles; an L lies 6 mm or more from its best
-#: rectangle.
+#: the boundary points): the traced outlines of true rectangles lie at RMS 1.14 mm (p90,
+#: 10 generated cases of rectangles and L-shapes), 1.42 mm (p90, the paper's 15
+#: real-robot cases) and 1.35 mm (p90, 6 generated cases of boxes, cylinders and bowls)
+#: from their fitted rectangles; an L lies 6 mm or more from its best rectangle.
 OUTLINE_NOISE_RMS_M = 0.0015
 #: Largest distance (m) between the two boundaries (over the same share): the same
-#: measurement's p90 2.9 mm (generated) and 3.9 mm (paper), rounded up.
+#: measurement's p90 3.2 mm (rectangles and L-shapes), 3.9 mm (paper) and 5.0 mm
+#: (boxes, cylinders and bowls).
 OUTLINE_NOISE_MAX_M = 0.0045
 #: The share of boundary points a fit is judged on (the nearest ones): spikes of the
 #: depth camera's edge noise (flying pixels, dropouts) on the rest do not count.
