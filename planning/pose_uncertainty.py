@@ -10,9 +10,9 @@ the tolerance's edge something the loop corrects rather than declares done.
 The figures (docs/benchmarks.md) are the worst per-object errors measured, rounded up:
 
 - poses the RGB-D loop perceived against the simulator's true poses, the paper's 40 cases
-  with the D455 noise model: worst 2.88 mm (one outlier left out, an object hidden by
-  the arm), 1.76 degrees with the ideal camera ("The simulator that looks and fails like
-  the cell");
+  with the D455 noise model: worst 2.88 mm (leaving out `case_5_5`, where two
+  identical-looking objects traded places, 150 mm), 1.76 degrees with the ideal camera
+  ("The simulator that looks and fails like the cell");
 - the goal poses of cases built from images (``--shapes-from-image``, the paper's 15
   real-robot cases): max 3.18 mm / 2.39 degrees ("--shapes-from-image on the paper's 15
   real-robot cases").
