@@ -168,9 +168,13 @@ class ObjectCSpace:
         s = self.cell / math.sqrt(2.0)
         n_yaw = int(np.clip(math.ceil(2 * math.pi * (radius + s) / (2 * s)), MIN_YAW_CELLS,
                             MAX_YAW_CELLS))
+        # consecutive validator samples differ by at most SWEEP_STEP / radius in yaw and
+        # SWEEP_STEP in x and y: a cell must be at least that wide (a small object gets
+        # fewer yaw cells, a cell below SWEEP_STEP is refused)
+        n_yaw = max(1, min(n_yaw, int(math.floor(2 * math.pi * radius / SWEEP_STEP))))
+        if self.cell < SWEEP_STEP:
+            raise ValueError(f"cell {self.cell} m is below the validator's step {SWEEP_STEP} m")
         self.dyaw = 2 * math.pi / n_yaw
-        # consecutive validator samples differ by at most SWEEP_STEP / radius in yaw
-        assert self.dyaw >= SWEEP_STEP / radius and self.cell >= SWEEP_STEP
         half = self.dyaw / 2
         self.reach = s + 2 * (radius + s) * math.sin(half / 2)
         self.core = _convex_pieces(Polygon(poly).buffer(
@@ -379,14 +383,21 @@ def accepted_set_blocked(case: Case, i: int, obstacles: list,
     return True
 
 
+class _OutOfTime(Exception):
+    """The ordering bound's time limit passed in the middle of a test."""
+
+
 class OrderingTest:
     """The certified test "object ``i`` can make its one action with ``U`` at their starts"
     of one case, with the robust edges, the C-spaces and the answers cached (a set that
-    passes makes every subset pass; one that fails makes every superset fail)."""
+    passes makes every subset pass; one that fails makes every superset fail). Past
+    ``deadline`` (``time.monotonic()`` s; ``None``: none) a test raises ``_OutOfTime``."""
 
-    def __init__(self, case: Case):
+    def __init__(self, case: Case, deadline: float | None = None):
         self.case = case
+        self.deadline = deadline
         self.robust = robust_dependency_graph(case)
+        self._near: dict[int, frozenset] = {}
         self._spaces: dict[int, ObjectCSpace] = {}
         self._passed: dict[int, list[frozenset]] = {}
         self._failed: dict[int, list[frozenset]] = {}
@@ -397,13 +408,39 @@ class OrderingTest:
             self._spaces[i] = ObjectCSpace(self.case, i)
         return self._spaces[i]
 
+    def near(self, i: int) -> frozenset:
+        """The objects that can hinder ``i`` at all, cheaply: every other object when ``i``
+        can only be pushed (a path may pass anywhere), else those with a robust edge from
+        ``i`` or within reach of its accepted poses (its goal footprints, every symmetry
+        turn, grown by how far a point moves inside the tolerance)."""
+        hit = self._near.get(i)
+        if hit is not None:
+            return hit
+        case, obj = self.case, self.case.objects[i]
+        others = [j for j in range(case.n) if j != i]
+        if not obj.can_pick:
+            hit = frozenset(others)
+        else:
+            tol, g = case.tolerance, case.goal[i]
+            s = math.sqrt(2.0) * tol.position
+            grow = s + 2 * (obj.radius + s) * math.sin(tol.angle / 2) + 1e-6
+            sym = max(1, int(obj.symmetry))
+            turns = shapely.union_all([obj.footprint(np.array(
+                [g[0], g[1], g[2] + 2 * math.pi * m / sym])) for m in range(sym)])
+            hit = frozenset(j for j in others if self.robust[i, j] or shapely.distance(
+                turns, case.objects[j].footprint(case.start[j])) <= grow)
+        self._near[i] = hit
+        return hit
+
     def relevant(self, i: int) -> frozenset:
-        """The objects whose start poses can hinder ``i`` at all."""
+        """The objects whose start poses can hinder ``i``: :meth:`near` ones with a robust
+        edge from ``i`` or a marked cell in its C-space."""
         sp = self.space(i)
-        return frozenset(j for j in range(self.case.n)
-                         if j != i and (self.robust[i, j] or sp.mask(j)))
+        return frozenset(j for j in self.near(i) if self.robust[i, j] or sp.mask(j))
 
     def can_place(self, i: int, others) -> bool:
+        if self.deadline is not None and time.monotonic() > self.deadline:
+            raise _OutOfTime
         others = frozenset(others) & self.relevant(i)
         if any(self.robust[i, j] for j in others):
             return False
@@ -453,11 +490,10 @@ def ordering_lower_bound(case: Case, time_limit_s: float | None = None,
     robust = robust_lower_bound(case)
     at = case.at_goal(case.start)
     off = [int(i) for i in np.flatnonzero(~at)]
-    test = OrderingTest(case)
+    test = OrderingTest(case, None if time_limit_s is None else t0 + time_limit_s)
     adj = test.robust
-    # at-goal objects matter only when they hinder someone
-    at_goal = [int(j) for j in np.flatnonzero(at)
-               if any(j in test.relevant(i) for i in off)]
+    # at-goal objects matter only when they can hinder someone
+    at_goal = [int(j) for j in np.flatnonzero(at) if any(j in test.near(i) for i in off)]
     candidates = off + at_goal
     e = robust.mfvs
     tests = 0
@@ -478,7 +514,12 @@ def ordering_lower_bound(case: Case, time_limit_s: float | None = None,
             # object, refutes the set without a C-space test
             if not is_acyclic(adj, once) or any(adj[i, j] for i in once for j in fixed):
                 continue
-            if _feasible(test, once, fixed):
+            try:
+                feasible = _feasible(test, once, fixed)
+            except _OutOfTime:
+                exact = False
+                break
+            if feasible:
                 found = True
                 break
         if found or not exact:

@@ -211,3 +211,24 @@ def test_bench_records_proven_and_best_bound(tmp_path):
     back = {r.case: r for r in read_finished_rows(rewritten / "results.csv")}
     assert back["union"].best_bound == 3 and back["union"].proven is False  # = lower_bound
     assert back["thin"].best_bound == 2 and back["thin"].proven is False
+
+
+def test_ordering_bound_cut_short_is_still_a_bound():
+    """Cut by its time or effort limit, the search claims only the sizes it refuted."""
+    case = _load(union_case())
+    for kw in ({"time_limit_s": 0.0}, {"max_tests": 0}):
+        cut = ordering_lower_bound(case, **kw)
+        assert (cut.actions, cut.exact) == (3, False)  # the robust bound, nothing more
+    assert ordering_lower_bound(case, stop_at=3).actions == 3  # no search past a known plan
+
+
+def test_small_objects_get_yaw_cells_no_finer_than_the_validators_step():
+    from planning.motion.sweep import SWEEP_STEP
+    from planning.ordering_bound import ObjectCSpace
+
+    d = union_case()
+    d["objects"][1]["polygon"] = _square(0.003)  # radius 4.2 mm
+    case = _load(d)
+    space = ObjectCSpace(case, case.index("b"))
+    assert space.dyaw >= SWEEP_STEP / (0.003 * math.sqrt(2))
+    assert ordering_lower_bound(case).actions >= robust_lower_bound(case).actions
