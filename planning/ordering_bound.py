@@ -42,7 +42,8 @@ the true ones (sound).
 
 The search tries ``|X| = e`` for ``e`` from the robust bound's MFVS upwards (smaller sets
 fail already: they leave a robust cycle) and stops at the first ``e`` for which some ``X``
-passes, or when its effort runs out (``max_tests``, ``time_limit_s``): the bound is then
+passes, or when its effort runs out (``max_tests``, ``max_queries``, ``time_limit_s``): the
+bound is then
 ``n_off + e`` for the first ``e`` not fully refuted, still sound.
 """
 from __future__ import annotations
@@ -85,8 +86,10 @@ GOAL_SLACK = 1e-6
 #: cell, and most cells looked at per test (then it claims nothing).
 REFINE_DEPTH = 9
 REFINE_MAX_CELLS = 6000
-#: Default effort: candidate sets ``X`` looked at, over all sizes (deterministic).
+#: Default effort: candidate sets ``X`` looked at, over all sizes, and C-space tests made
+#: (deterministic caps, whatever the clock).
 MAX_TESTS = 20000
+MAX_QUERIES = 400
 
 
 @dataclass(frozen=True)
@@ -384,18 +387,21 @@ def accepted_set_blocked(case: Case, i: int, obstacles: list,
 
 
 class _OutOfTime(Exception):
-    """The ordering bound's time limit passed in the middle of a test."""
+    """The ordering bound's time or effort limit passed in the middle of a test."""
 
 
 class OrderingTest:
     """The certified test "object ``i`` can make its one action with ``U`` at their starts"
     of one case, with the robust edges, the C-spaces and the answers cached (a set that
     passes makes every subset pass; one that fails makes every superset fail). Past
-    ``deadline`` (``time.monotonic()`` s; ``None``: none) a test raises ``_OutOfTime``."""
+    ``deadline`` (``time.monotonic()`` s; ``None``: none), or beyond ``max_queries``
+    C-space tests, a test raises ``_OutOfTime``."""
 
-    def __init__(self, case: Case, deadline: float | None = None):
+    def __init__(self, case: Case, deadline: float | None = None,
+                 max_queries: int = MAX_QUERIES):
         self.case = case
         self.deadline = deadline
+        self.max_queries = max_queries
         self.robust = robust_dependency_graph(case)
         self._near: dict[int, frozenset] = {}
         self._spaces: dict[int, ObjectCSpace] = {}
@@ -449,6 +455,8 @@ class OrderingTest:
         if any(f <= others for f in self._failed.get(i, [])):
             return False
         self.queries += 1
+        if self.queries > self.max_queries:
+            raise _OutOfTime
         obj = self.case.objects[i]
         starts = [self.case.objects[j].footprint(self.case.start[j]) for j in sorted(others)]
         ok = (not accepted_set_blocked(self.case, i, starts)
@@ -472,7 +480,8 @@ def _feasible(test: OrderingTest, once: list[int], fixed: list[int]) -> bool:
 
 
 def ordering_lower_bound(case: Case, time_limit_s: float | None = None,
-                         max_tests: int = MAX_TESTS, stop_at: int | None = None) -> OrderingBound:
+                         max_tests: int = MAX_TESTS, stop_at: int | None = None,
+                         max_queries: int = MAX_QUERIES) -> OrderingBound:
     """The ordering bound of ``case`` from its start (module docstring): objects off goal
     plus the fewest objects that must move twice (off goal) or at all (at goal). Never
     below :func:`~planning.robust_dependency.robust_lower_bound`, and never above the
@@ -483,6 +492,7 @@ def ordering_lower_bound(case: Case, time_limit_s: float | None = None,
         time_limit_s: stop after this many seconds (``None``: no clock; only
             ``max_tests`` limits it, so the answer is the same on any machine).
         max_tests: stop after this many candidate sets.
+        max_queries: stop after this many C-space tests (``OrderingTest``).
         stop_at: stop once the bound reaches this many actions (a known plan's length:
             no search can go past it).
     """
@@ -490,7 +500,8 @@ def ordering_lower_bound(case: Case, time_limit_s: float | None = None,
     robust = robust_lower_bound(case)
     at = case.at_goal(case.start)
     off = [int(i) for i in np.flatnonzero(~at)]
-    test = OrderingTest(case, None if time_limit_s is None else t0 + time_limit_s)
+    test = OrderingTest(case, None if time_limit_s is None else t0 + time_limit_s,
+                        max_queries)
     adj = test.robust
     # at-goal objects matter only when they can hinder someone
     at_goal = [int(j) for j in np.flatnonzero(at) if any(j in test.near(i) for i in off)]

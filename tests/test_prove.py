@@ -216,7 +216,7 @@ def test_bench_records_proven_and_best_bound(tmp_path):
 def test_ordering_bound_cut_short_is_still_a_bound():
     """Cut by its time or effort limit, the search claims only the sizes it refuted."""
     case = _load(union_case())
-    for kw in ({"time_limit_s": 0.0}, {"max_tests": 0}):
+    for kw in ({"time_limit_s": 0.0}, {"max_tests": 0}, {"max_queries": 0}):
         cut = ordering_lower_bound(case, **kw)
         assert (cut.actions, cut.exact) == (3, False)  # the robust bound, nothing more
     assert ordering_lower_bound(case, stop_at=3).actions == 3  # no search past a known plan
