@@ -19,6 +19,12 @@ occlusion does not cut them, then each one's **footprint** is built on the heigh
    tops are as high and no table shows between them (``rim_*``: the inside and the
    outside of a cup, which the rim's occlusion separates in the image), or when a small
    piece sits against a larger one with no table between (``fragment_*``);
+5b. two objects joined when they are the two visible ends of one object partly hidden
+   behind another (``occluded_*``): their tops are as high (the ``rim_*`` level test),
+   the space between them on the table is unknown (the occluder's shadow) rather than
+   visible table, and in the camera image what lies between them is a third object;
+   two objects one behind the other along the line of sight also leave unknown space
+   between them, but they meet in the image (a depth step), the two ends do not;
 6. a footprint split where it falls into flat-topped parts of clearly different,
    uniform hues (touching plain boxes; printed packaging is not uniform and a
    two-coloured tool is not flat: they stay whole);
@@ -116,6 +122,15 @@ class FootprintSegmenter:
         flat_tolerance: a colour part splits off only when its top is flat within this
             (m, 10th to 90th percentile): plain boxes side by side, not the orange and
             black halves of a drill.
+        occluded_table_fraction: (step 5b) the space between two objects' footprints
+            (their joint convex hull less both) may show at most this share of visible
+            table for them to be the two ends of one hidden object.
+        occluded_image_fraction: (step 5b) at least this share of the image pixels
+            between the two (their joint image hull less both) must belong to a third
+            object.
+        occluded_apart_pixels: (step 5b) two objects whose image regions come closer
+            than this (image pixels) are not joined: the image step has told them apart
+            (a depth step between them: one stands behind the other).
         min_area, max_area: footprint areas kept (m^2); 5 cm^2 is about the smallest
             top a suction cup can seal on, and drops slivers of a larger object.
         min_on_table: share of a footprint that must lie on the table region.
@@ -144,6 +159,9 @@ class FootprintSegmenter:
     fragment_fraction: float = 0.25
     fragment_table_fraction: float = 0.05
     fragment_area: float = 1e-3
+    occluded_table_fraction: float = 0.10
+    occluded_image_fraction: float = 0.5
+    occluded_apart_pixels: int = 3
     min_area: float = 5e-4
     max_area: float = 0.25
     min_on_table: float = 0.5
@@ -189,6 +207,7 @@ class FootprintSegmenter:
                 masks.append(m)
         masks = self._fill_concavities(masks, hm)
         masks = self._merge(masks, hm.height, r_px, grid.pixel_size, hm.color)
+        masks = self._join_occluded(masks, view)
         masks = self._split_colors(masks, hm.color, grid.pixel_size, hm.height)
         table = self._table_mask(view)
         out = []
@@ -371,6 +390,61 @@ class FootprintSegmenter:
                     break
         return masks
 
+    def _join_occluded(self, masks: list[np.ndarray], view) -> list[np.ndarray]:
+        """Step 5b of the module docstring, until no pair joins. A joined footprint is the
+        two footprints and the unknown pixels of their joint convex hull (the hidden part)."""
+        hm = view.heightmap
+        h = np.nan_to_num(hm.height, nan=np.inf)
+        table = h < self.regions.min_height        # visible table (unknown is +inf)
+        unknown = ~hm.valid
+        masks = list(masks)
+
+        def top(m):
+            v = hm.height[m]
+            v = v[np.isfinite(v)]
+            return float(np.percentile(v, 95)) if v.size else 0.0
+
+        changed = True
+        while changed and len(masks) > 2:
+            changed = False
+            owner = _image_owner(view, masks)
+            tops = [top(m) for m in masks]
+            for i in range(len(masks)):
+                for j in range(i + 1, len(masks)):
+                    ta, tb = tops[i], tops[j]
+                    if abs(ta - tb) > max(self.rim_tolerance, 0.15 * max(ta, tb)):
+                        continue
+                    both = masks[i] | masks[j]
+                    win = _window(both, 2)
+                    hull = _hull_mask(both[win])
+                    gap = hull & ~both[win]
+                    if not gap.any() or (gap & table[win]).sum() > (
+                            self.occluded_table_fraction * gap.sum()):
+                        continue
+                    ia, ib = owner == i + 1, owner == j + 1
+                    near_a = cv2.dilate(ia.astype(np.uint8), _disk(self.occluded_apart_pixels))
+                    if (near_a.astype(bool) & ib).any():
+                        continue      # they meet in the image: the image step told them apart
+                    iwin = _window(ia | ib, 2)
+                    ihull = _hull_mask((ia | ib)[iwin])
+                    igap = ihull & ~(ia | ib)[iwin]
+                    third = igap & (owner[iwin] > 0)
+                    if not igap.any() or third.sum() < self.occluded_image_fraction * igap.sum():
+                        continue
+                    others = np.zeros(hull.shape, bool)
+                    for k, o in enumerate(masks):
+                        if k not in (i, j):
+                            others |= o[win]
+                    merged = both.copy()
+                    merged[win] |= hull & unknown[win] & ~others
+                    masks[i] = merged
+                    del masks[j]
+                    changed = True
+                    break
+                if changed:
+                    break
+        return masks
+
     def _split_colors(self, masks: list[np.ndarray], color: np.ndarray, pixel_size: float,
                       height: np.ndarray) -> list[np.ndarray]:
         """Step 6 of the module docstring: parts of uniform hue with flat tops (within
@@ -405,6 +479,23 @@ class FootprintSegmenter:
             grown = grow_labels(seeds, m, max_iter=200)
             out += [grown == q for q in range(1, len(big) + 1)]
         return out
+
+
+def _image_owner(view, masks: list[np.ndarray]) -> np.ndarray:
+    """``(H, W)`` int32 image labels: ``k`` where the camera pixel's point falls in a cell
+    of ``masks[k - 1]`` (heightmap grid of ``view``) and stands above the table's
+    ``min``-height noise (4 mm); 0 elsewhere (table, background, no depth)."""
+    rows, cols = view.grid.shape
+    cell = np.zeros((rows, cols), np.int32)
+    for k, m in enumerate(masks, start=1):
+        cell[m & (cell == 0)] = k
+    out = np.zeros(view.valid.shape, np.int32)
+    cand = view.valid & (np.nan_to_num(view.height, nan=-1.0) >= 0.004)
+    vs, us = np.nonzero(cand)
+    rc = np.rint(view.grid.world_to_pixel(view.points[vs, us, :2])).astype(int)
+    ok = (rc[:, 0] >= 0) & (rc[:, 0] < rows) & (rc[:, 1] >= 0) & (rc[:, 1] < cols)
+    out[vs[ok], us[ok]] = cell[rc[ok, 0], rc[ok, 1]]
+    return out
 
 
 def _chroma_image(color: np.ndarray) -> np.ndarray:

@@ -141,3 +141,78 @@ def test_a_marker_lying_flat_is_an_object():
     assert len(res.objects) == 2
     heights = sorted(o.height for o in res.objects)
     assert abs(heights[0] - 0.015) < 0.004 and abs(heights[1] - 0.06) < 0.004
+
+
+
+class _IdentityGrid:
+    """A heightmap grid whose cell (row, col) is the image pixel (row, col): image point
+    ``(x, y) = (row, col)``."""
+
+    def __init__(self, shape):
+        self.shape = shape
+
+    def world_to_pixel(self, xy):
+        return np.asarray(xy, dtype=float)
+
+
+def _occlusion_view(height: np.ndarray):
+    """A minimal scene view (what step 5b reads) where the camera image and the heightmap
+    are one grid: ``height`` (m above the table, NaN = unknown)."""
+    from types import SimpleNamespace
+    rows, cols = height.shape
+    r, c = np.mgrid[0:rows, 0:cols]
+    grid = _IdentityGrid(height.shape)
+    valid = np.isfinite(height)
+    hm = SimpleNamespace(height=height, valid=valid, grid=grid)
+    return SimpleNamespace(heightmap=hm, grid=grid, valid=valid, height=height,
+                           points=np.stack([r, c, np.nan_to_num(height)], -1).astype(float))
+
+
+def _ends_scene(between: str):
+    """Two 5 cm high ends A (cols 10-29) and B (cols 50-69) of rows 20-39; between them
+    (cols 30-49) ``"occluder"``: a 20 cm object C (rows 25-34) and unknown around it;
+    ``"table"``: the same C with visible table around it; ``"touching"``: A and B reach
+    each other (cols 30-49, rows 22-39), C in rows 20-21."""
+    h = np.zeros((60, 80))
+    a = np.zeros(h.shape, bool)
+    b = np.zeros(h.shape, bool)
+    a[20:40, 10:30] = True
+    b[20:40, 50:70] = True
+    c = np.zeros(h.shape, bool)
+    h[a | b] = 0.05
+    if between == "occluder":
+        h[20:40, 30:50] = np.nan
+        c[25:35, 30:50] = True
+        h[c] = 0.20
+    elif between == "table":
+        c[25:35, 30:50] = True
+        h[c] = 0.20
+    elif between == "touching":
+        a[22:40, 30:40] = True
+        b[22:40, 40:50] = True
+        h[22:40, 30:50] = 0.05
+        c[20:22, 30:50] = True
+        h[c] = 0.20
+    masks = [a, b] + ([c] if c.any() else [])
+    return _occlusion_view(h), masks
+
+
+def test_join_occluded_joins_the_two_ends_of_a_hidden_object():
+    """Step 5b: level ends, no visible table between them, a third object between them in
+    the image: one object that covers both ends; not the occluder."""
+    view, masks = _ends_scene("occluder")
+    out = FootprintSegmenter()._join_occluded(masks, view)
+    assert len(out) == 2
+    joined = [m for m in out if m[30, 15] and m[30, 60]]
+    assert len(joined) == 1 and not joined[0][30, 40]     # the occluder stays its own
+    assert joined[0][22, 40]                              # the hidden middle (unknown)
+
+
+def test_join_occluded_keeps_apart_ends_with_table_between_or_meeting_in_the_image():
+    """Step 5b's counter-cases: visible table between the two (two objects side by side),
+    or the two meeting in the image (the image step split them at a depth step)."""
+    seg = FootprintSegmenter()
+    for between in ("table", "touching"):
+        view, masks = _ends_scene(between)
+        assert len(seg._join_occluded(masks, view)) == len(masks), between
+
