@@ -42,9 +42,10 @@ import numpy as np
 from app.run.lessons import Lessons
 from app.run.record import RunRecorder
 from app.run.recovery import PersonNeeded, Recovery, RecoveryFailed, RecoveryPolicy, fault_kind
-from perception.errors import PerceptionError
+from perception.errors import ObjectCountError, PerceptionError
 from perception.overlay import draw_overlay
 from perception.pipeline import perceive, poses_for_case
+from perception.stance import ToppledError, stances, toppled_in
 from planning.actions import Action
 from planning.case import Case, yaw_error
 from planning.cost import RobotTimeModel
@@ -61,7 +62,8 @@ from robot.errors import RobotFault
 ONLINE_PLANNERS = frozenset({"pmmr"})
 
 STOP_REASONS = ("solved", "max_actions", "no_plan", "not_solved", "robot_fault",
-                "recovery_failed", "perception_failed", "interrupted", "case_build_failed")
+                "recovery_failed", "perception_failed", "interrupted", "case_build_failed",
+                "toppled")
 
 
 class StateObserver(Protocol):
@@ -100,13 +102,31 @@ class RgbdObserver:
         self.last: tuple | None = None
 
     def observe(self, robot, case: Case, expected: np.ndarray) -> tuple[np.ndarray, dict]:
+        """Also measures every object's stance (:mod:`perception.stance`): the details'
+        ``heights`` (measured tops, m); an object off its base raises
+        :class:`~perception.stance.ToppledError` (one that no longer looks like its case
+        object from above is found by a loose perception of the same frame)."""
         frame = robot.capture()
-        result = perceive(frame, case, segmenter=self.segmenter, config=self.config,
-                          reference=expected)
+        try:
+            result = perceive(frame, case, segmenter=self.segmenter, config=self.config,
+                              reference=expected)
+        except ObjectCountError:
+            loose = perceive(frame, case, segmenter=self.segmenter, config=self.config,
+                             reference=expected, strict=False)
+            fallen = toppled_in(loose, case, expected)
+            if not fallen:
+                raise
+            self.last = (frame, loose)
+            raise ToppledError(fallen, frame.name) from None
         self.last = (frame, result)
+        measured = stances(result, case)
+        fallen = [st for st in measured if not st.flat]
+        if fallen:
+            raise ToppledError(fallen, frame.name)
         state = poses_for_case(result, case)
         scores = {o.name: float(o.score) for o in result.objects}
-        return state, {"frame": frame.name, "scores": scores, "pipeline_s": result.time_s}
+        return state, {"frame": frame.name, "scores": scores, "pipeline_s": result.time_s,
+                       "heights": {st.name: round(st.top_m, 4) for st in measured}}
 
 
 @dataclass(frozen=True)
@@ -231,7 +251,15 @@ class Episode:
         self.on_step(f"step {self.step}: observing ({self.observer.name}"
                      + (f", {segmenter} masks" if segmenter else "") + ")")
         t0 = time.monotonic()
-        state, details = self.observer.observe(self.robot, self.case, self.expected)
+        try:
+            state, details = self.observer.observe(self.robot, self.case, self.expected)
+        except ToppledError as exc:
+            # not righted by suction, and its footprint and height are not the model's:
+            # the run stops for a person (docs/recovery.md, "After a drop")
+            self.perception_time_s += time.monotonic() - t0
+            for st in exc.stances:
+                self.rec.event("toppled", step=self.step, frame=exc.frame, **st.to_dict())
+            raise
         seconds = time.monotonic() - t0
         self.perception_time_s += seconds
         self.state = state
@@ -475,7 +503,8 @@ class Episode:
         except RempError as exc:
             if not isinstance(exc, PerceptionError):
                 raise
-            reason, error = "perception_failed", f"{type(exc).__name__}: {exc}"
+            reason = "toppled" if isinstance(exc, ToppledError) else "perception_failed"
+            error = f"{type(exc).__name__}: {exc}"
         finally:
             try:
                 if self.verdict is not None:
