@@ -161,3 +161,23 @@ def test_the_campaign_summarises_a_run_directory(tmp_path):
     table = fc.markdown([row])
     assert "| c | faults | 4 | mixed | hard | small | no | robot_fault | 5 |" in table
     assert "- faults: 0/1 solved, 3 faults, 1 recovered, 1 collisions, 1 unanswered" in table
+
+
+def test_the_lift_clears_every_object_measured_on_its_base():
+    """An object the loop goes on with is measured at most ``HEIGHT_TOLERANCE_M`` above its
+    model (taller is ``toppled``, the run stops); the transfer carries the held object's
+    bottom ``lift_clearance`` above the tallest model, so above every measured top too."""
+    from planning.actions import Action
+    from planning.arm.phases import plan_action
+    from planning.case_io import case_from_dict
+    from planning.cost import RobotTimeModel
+
+    model = RobotTimeModel()
+    assert HEIGHT_TOLERANCE_M < model.lift_clearance
+    case = case_from_dict(TALL)
+    low = case.objects[1]
+    action = Action("pick_place", 1, np.array([case.start[1], case.goal[1]]))
+    transfer = next(p for p in plan_action(action, case, model) if p.name == "transfer")
+    bottom = transfer.segments[-1].end.xyz[2] - model.table_z - low.grasp_height
+    tallest_measured = max(o.height for o in case.objects) + HEIGHT_TOLERANCE_M
+    assert bottom - tallest_measured >= model.lift_clearance - HEIGHT_TOLERANCE_M > 0
