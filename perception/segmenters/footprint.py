@@ -25,6 +25,14 @@ occlusion does not cut them, then each one's **footprint** is built on the heigh
    visible table, and in the camera image what lies between them is a third object;
    two objects one behind the other along the line of sight also leave unknown space
    between them, but they meet in the image (a depth step), the two ends do not;
+5c. two objects joined when they are two arcs of one round rim (``round_*``): an upright
+   bowl, pot or cup seen obliquely shows its near outer wall and its far inner wall,
+   which the rim's occlusion separates in the image and whose inside is unknown or
+   reads at table height; their tops are as high, their joint convex hull is round (it
+   fills at least ``round_fill`` of its smallest enclosing circle: a disc fills 1, a
+   square 0.64, two touching discs 0.57) and each of the two spans that circle (its own
+   enclosing circle's radius is at least ``round_span`` of it), not a small piece
+   beside a large one;
 6. a footprint split where it falls into flat-topped parts of clearly different,
    uniform hues (touching plain boxes; printed packaging is not uniform and a
    two-coloured tool is not flat: they stay whole);
@@ -131,6 +139,9 @@ class FootprintSegmenter:
         occluded_apart_pixels: (step 5b) two objects whose image regions come closer
             than this (image pixels) are not joined: the image step has told them apart
             (a depth step between them: one stands behind the other).
+        round_fill, round_span: (step 5c) the joint hull of two arcs of one rim fills at
+            least ``round_fill`` of its smallest enclosing circle, and each arc's own
+            enclosing circle has at least ``round_span`` of that circle's radius.
         min_area, max_area: footprint areas kept (m^2); 5 cm^2 is about the smallest
             top a suction cup can seal on, and drops slivers of a larger object.
         min_on_table: share of a footprint that must lie on the table region.
@@ -162,6 +173,8 @@ class FootprintSegmenter:
     occluded_table_fraction: float = 0.10
     occluded_image_fraction: float = 0.5
     occluded_apart_pixels: int = 3
+    round_fill: float = 0.75
+    round_span: float = 0.8
     min_area: float = 5e-4
     max_area: float = 0.25
     min_on_table: float = 0.5
@@ -208,6 +221,7 @@ class FootprintSegmenter:
         masks = self._fill_concavities(masks, hm)
         masks = self._merge(masks, hm.height, r_px, grid.pixel_size, hm.color)
         masks = self._join_occluded(masks, view)
+        masks = self._join_round_rims(masks, hm.height)
         masks = self._split_colors(masks, hm.color, grid.pixel_size, hm.height)
         table = self._table_mask(view)
         out = []
@@ -437,6 +451,57 @@ class FootprintSegmenter:
                             others |= o[win]
                     merged = both.copy()
                     merged[win] |= hull & unknown[win] & ~others
+                    masks[i] = merged
+                    del masks[j]
+                    changed = True
+                    break
+                if changed:
+                    break
+        return masks
+
+    def _join_round_rims(self, masks: list[np.ndarray], height: np.ndarray
+                         ) -> list[np.ndarray]:
+        """Step 5c of the module docstring, until no pair joins; the joined footprint is
+        the two arcs' convex hull (the rim's round outline, its inside included) less
+        other objects' pixels. ``height``: the heightmap (m, NaN unknown)."""
+        masks = list(masks)
+
+        def top(m):
+            v = height[m]
+            v = v[np.isfinite(v)]
+            return float(np.percentile(v, 95)) if v.size else 0.0
+
+        def radius(m) -> float:
+            pts = cv2.findNonZero(m.astype(np.uint8))
+            return float(cv2.minEnclosingCircle(pts)[1]) + 0.5 if pts is not None else 0.0
+
+        changed = True
+        while changed and len(masks) > 1:
+            changed = False
+            tops = [top(m) for m in masks]
+            boxes = [cv2.boundingRect(m.astype(np.uint8)) for m in masks]
+            for i in range(len(masks)):
+                for j in range(i + 1, len(masks)):
+                    ta, tb = tops[i], tops[j]
+                    if abs(ta - tb) > max(self.rim_tolerance, 0.15 * max(ta, tb)):
+                        continue
+                    # the arcs of one rim may lie a rim's width apart (the unknown inside)
+                    pad = int(min(max(boxes[i][2:]), max(boxes[j][2:])))
+                    if not _boxes_touch(boxes[i], boxes[j], pad=pad):
+                        continue
+                    win = _window(masks[i] | masks[j], 2)
+                    a, b = masks[i][win], masks[j][win]
+                    r = radius(a | b)
+                    if min(radius(a), radius(b)) < self.round_span * r:
+                        continue
+                    if _hull_mask(a | b).sum() < self.round_fill * np.pi * r * r:
+                        continue
+                    others = np.zeros(a.shape, bool)
+                    for q, o in enumerate(masks):
+                        if q not in (i, j):
+                            others |= o[win]
+                    merged = np.zeros_like(masks[i])
+                    merged[win] = (_hull_mask(a | b) & ~others) | a | b
                     masks[i] = merged
                     del masks[j]
                     changed = True

@@ -216,3 +216,50 @@ def test_join_occluded_keeps_apart_ends_with_table_between_or_meeting_in_the_ima
         view, masks = _ends_scene(between)
         assert len(seg._join_occluded(masks, view)) == len(masks), between
 
+
+
+def _rim_arcs(outer=30, centre=(50, 50), shape=(100, 100)):
+    """The two arcs of an upright bowl's rim seen obliquely, on a heightmap: the near outer
+    wall (a thick crescent, the lower half of a ring) and the far inner wall (a thin arc,
+    the upper third of the ring); the inside unknown (NaN), the table 0. Heights 8 cm."""
+    r, c = np.mgrid[0:shape[0], 0:shape[1]]
+    d = np.hypot(r - centre[0], c - centre[1])
+    ring = d <= outer
+    near = ring & (d >= outer - 12) & (r > centre[0] + 2)
+    far = ring & (d >= outer - 5) & (r < centre[0] - 12)
+    h = np.zeros(shape)
+    h[ring] = np.nan
+    h[near | far] = 0.08
+    return h, [near, far]
+
+
+def test_join_round_rims_joins_the_two_arcs_of_one_bowl():
+    """Step 5c: two level arcs whose joint hull is round and each spans the circle: one
+    footprint covering the rim's inside."""
+    h, masks = _rim_arcs()
+    out = FootprintSegmenter()._join_round_rims(masks, h)
+    assert len(out) == 1 and out[0][50, 50]
+    # a rule that asked for more than a disc can fill keeps them apart
+    assert len(FootprintSegmenter(round_fill=1.01)._join_round_rims(masks, h)) == 2
+
+
+def test_join_round_rims_keeps_apart_squares_discs_and_small_pieces():
+    """Step 5c's counter-cases: two touching square boxes (hull fill 0.64), two touching
+    round cans (0.57), a small level piece beside a disc (it does not span the circle),
+    and the arcs of one bowl at different heights."""
+    seg = FootprintSegmenter()
+    h = np.zeros((100, 120))
+    a = np.zeros(h.shape, bool)
+    b = np.zeros(h.shape, bool)
+    a[30:70, 10:50] = True
+    b[30:70, 51:91] = True
+    h[a | b] = 0.08
+    assert len(seg._join_round_rims([a, b], h)) == 2
+    r, c = np.mgrid[0:100, 0:120]
+    a, b = np.hypot(r - 50, c - 30) <= 20, np.hypot(r - 50, c - 71) <= 20
+    assert len(seg._join_round_rims([a, b], h)) == 2
+    a, b = np.hypot(r - 50, c - 50) <= 30, (np.abs(r - 50) <= 6) & (c >= 82) & (c <= 92)
+    assert len(seg._join_round_rims([a, b], h)) == 2
+    h, (near, far) = _rim_arcs()
+    h[far] = 0.02
+    assert len(seg._join_round_rims([near, far], h)) == 2
