@@ -16,8 +16,9 @@ import dataclasses
 import numpy as np
 
 from calibration.procedure import load_mount
-from planning.arm.mounts import T_flange_camera
+from planning.arm.mounts import CUP_RADIUS, T_flange_camera
 from planning.arm.tool import DEFAULT_TOOL, PERCEPTION_SPARE_M, Tool
+from planning.arm.tool_stack import ToolStack
 from planning.case import Case
 from planning.errors import BadInputError
 from planning.seal import choose_seal_point
@@ -60,6 +61,16 @@ def camera_mount(robot: str, config) -> np.ndarray:
     if robot in UR_CELLS and calibration:
         return load_mount(calibration)
     return T_flange_camera()
+
+
+def tool_stack_of(robot: str, config) -> ToolStack:
+    """The tool stack the cell ``robot`` names carries (:mod:`planning.arm.tool_stack`):
+    the configured tool and cup (``tool``, ``suction.cup_diameter_m``) and its camera
+    mount (:func:`camera_mount`: the calibrated one on the UR5e cells when set)."""
+    suction = getattr(config, "suction", None)
+    diameter = getattr(suction, "cup_diameter_m", None) or 2 * CUP_RADIUS
+    return ToolStack(tool=tool_of(config), cup_radius=float(diameter) / 2.0,
+                     camera_mount=camera_mount(robot, config))
 
 
 def tool_of(config) -> Tool:

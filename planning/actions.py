@@ -30,12 +30,19 @@ class Action:
         seal_point: ``(x, y)`` (m, object frame) where the cup holds the object, as the
             planner chose it (:mod:`planning.seal`; recorded as ``seal_point`` in plans),
             or ``None``: the object's own (:func:`planning.seal.action_seal_point`).
+        wrist_yaw: the tool's yaw (rad, base frame, not wrapped: the yaw the wrist turns
+            to) when the cup seals, chosen so that the camera housing and the flange clear
+            every object (:func:`planning.arm.tool_stack.choose_wrist_yaw`; recorded as
+            ``wrist_yaw`` in plans); the tool then turns with the object. ``None``: the
+            default, the wrist's excursion centred on the home yaw
+            (:func:`planning.cost.action_tool_yaws`).
     """
 
     kind: str
     obj: int
     path: np.ndarray
     seal_point: tuple[float, float] | None = None
+    wrist_yaw: float | None = None
 
     def __post_init__(self):
         path = np.array(self.path, dtype=float).reshape(-1, 3)
@@ -44,18 +51,22 @@ class Action:
         if self.seal_point is not None:
             x, y = (float(v) for v in self.seal_point)
             object.__setattr__(self, "seal_point", (x, y))
+        if self.wrist_yaw is not None:
+            object.__setattr__(self, "wrist_yaw", float(self.wrist_yaw))
         if self.kind not in (PICK_PLACE, PUSH):
             raise ValueError(f"unknown action kind {self.kind!r}")
         if len(path) < 2:
             raise ValueError("an action needs at least a from and a to pose")
 
     @classmethod
-    def pick_place(cls, obj: int, from_pose, to_pose, seal_point=None) -> "Action":
-        return cls(PICK_PLACE, obj, np.array([from_pose, to_pose], dtype=float), seal_point)
+    def pick_place(cls, obj: int, from_pose, to_pose, seal_point=None,
+                   wrist_yaw=None) -> "Action":
+        return cls(PICK_PLACE, obj, np.array([from_pose, to_pose], dtype=float), seal_point,
+                   wrist_yaw)
 
     @classmethod
-    def push(cls, obj: int, path, seal_point=None) -> "Action":
-        return cls(PUSH, obj, np.asarray(path, dtype=float), seal_point)
+    def push(cls, obj: int, path, seal_point=None, wrist_yaw=None) -> "Action":
+        return cls(PUSH, obj, np.asarray(path, dtype=float), seal_point, wrist_yaw)
 
     @property
     def from_pose(self) -> np.ndarray:

@@ -673,7 +673,8 @@ class AStarSearch:
                 best_g[ck] = g
                 est = self.estimated_step_cost(node.state, obj, pose)
                 child = _Node(child_state, g, node.cost + est, node, (obj, pose))
-                if not self.checker.uses_push(obj):
+                if not self.checker.uses_push(obj) and not self.checker.needs_stack_check(obj):
+                    # (a pick near a tall object is made lazily: its wrist yaw is chosen)
                     child.action = Action.pick_place(obj, node.state[obj], pose)
                 hp = h + (self.corridor_penalty(child_state) if guided else 0)
                 heapq.heappush(open_list, (g + weight * hp, hp, child.cost, next(counter), child))

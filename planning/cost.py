@@ -98,6 +98,16 @@ def action_tool_yaws(path: np.ndarray, home_yaw: float) -> np.ndarray:
     return grasp_yaw + turned
 
 
+def tool_yaws_of(action: Action, home_yaw: float) -> np.ndarray:
+    """Tool yaws ``(k,)`` (rad, unwrapped) along ``action``'s path: from its recorded
+    ``wrist_yaw`` at the seal when it has one (the tool then turns with the object), else
+    :func:`action_tool_yaws`'s default."""
+    if action.wrist_yaw is None:
+        return action_tool_yaws(action.path, home_yaw)
+    yaws = cumulative_yaw(np.asarray(action.path, dtype=float))
+    return action.wrist_yaw + (yaws - yaws[0])
+
+
 @dataclass(frozen=True)
 class RobotTimeModel:
     """Kinematic timing of the UR5e with a suction cup (all fields documented with units).
@@ -230,7 +240,7 @@ class RobotTimeModel:
         path = cup_path(action.path, action_seal_point(action, case))
         start = np.array([*path[0, :2], above])
         end = np.array([*path[-1, :2], above])
-        tool_yaws = action_tool_yaws(action.path, self.home_yaw_for(case.workspace))
+        tool_yaws = tool_yaws_of(action, self.home_yaw_for(case.workspace))
         out = [("approach", self.transit_time(case.workspace, start, float(tool_yaws[0]))),
                ("descend", self._free(above - top)),
                ("suction_on", self.suction_on_s)]

@@ -12,6 +12,11 @@ planner may then place an object at its goal region with the margin waived
 
 Primitive choice: an object that allows pick-n-place is picked (it needs no
 path); push is used for push-only objects.
+
+The tool stack: :meth:`MoveChecker.make_action` gives an action only when some wrist yaw
+keeps the cup, the flange and the camera housing clear of every object through it
+(:func:`planning.arm.tool_stack.with_wrist_yaw`), and records that yaw; an action no
+wrist yaw clears is not made (``None``), as a push without a path.
 """
 from __future__ import annotations
 
@@ -19,6 +24,7 @@ import numpy as np
 import shapely
 
 from planning.actions import Action
+from planning.arm.tool_stack import DEFAULT_STACK, ToolStack, with_wrist_yaw
 from planning.case import Case
 from planning.cost import pick_cost_estimate, push_cost_estimate
 from planning.geometry import (OVERLAP_AREA_TOL, any_collision, inflate, inside_workspace,
@@ -37,13 +43,29 @@ class MoveChecker:
         margin: inflation (m) of the moved footprint in placement checks.
         push_motion: push feasibility and paths; built from ``case`` when omitted.
         seed: seed of the push planner's randomness (OMPL), when it is built here.
+        stack: the tool stack every action must clear (the nominal camera mount and
+            tool by default).
     """
 
     def __init__(self, case: Case, margin: float = DEFAULT_MARGIN,
-                 push_motion: PushMotion | None = None, seed: int = 0):
+                 push_motion: PushMotion | None = None, seed: int = 0,
+                 stack: ToolStack = DEFAULT_STACK):
         self.case = case
         self.margin = margin
         self.push = push_motion or PushMotion(case, margin=margin, seed=seed)
+        self.stack = stack
+        # objects some other object (or its own rim) is tall enough to meet the stack of
+        # (static: heights do not change); the others need no stack check
+        reach = stack.lowest_above_tip() - stack.clearance_m
+        tallest = max(o.height for o in case.objects)
+        self._stack_checked = [o.height > o.grasp_height + reach or tallest > o.grasp_height + reach
+                               for o in case.objects]
+
+    def needs_stack_check(self, obj: int) -> bool:
+        """Whether an action on ``obj`` may bring the tool stack near an object (some
+        object is taller than the stack's lowest corner at its seal); when not,
+        :meth:`make_action` records no wrist yaw."""
+        return self._stack_checked[obj]
 
     def uses_push(self, obj: int) -> bool:
         """Whether object ``obj`` is moved by pushing (it cannot be picked)."""
@@ -124,16 +146,22 @@ class MoveChecker:
         return pick_cost_estimate(start, poses)
 
     def make_action(self, state: np.ndarray, obj: int, pose: np.ndarray) -> Action | None:
-        """The executable action moving ``obj`` to ``pose``, or ``None`` if no push path exists.
+        """The executable action moving ``obj`` to ``pose``, or ``None`` if no push path
+        exists or no wrist yaw keeps the tool stack clear (:meth:`needs_stack_check`;
+        the chosen yaw is the action's ``wrist_yaw``).
 
         The caller has checked that ``pose`` is free (``free_mask``).
         """
         if not self.uses_push(obj):
-            return Action.pick_place(obj, state[obj], pose)
-        result = self.push.plan_path(state, obj, np.asarray(pose, dtype=float))
-        if result.path is None:
-            return None
-        return Action.push(obj, result.path)
+            action = Action.pick_place(obj, state[obj], pose)
+        else:
+            result = self.push.plan_path(state, obj, np.asarray(pose, dtype=float))
+            if result.path is None:
+                return None
+            action = Action.push(obj, result.path)
+        if not self._stack_checked[obj]:
+            return action
+        return with_wrist_yaw(action, self.case, state, self.stack)
 
     def actions_for(self, state: np.ndarray, moves) -> list[Action] | None:
         """Executable actions for ``moves`` ``[(obj, pose), ...]`` applied in turn from

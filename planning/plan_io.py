@@ -63,6 +63,8 @@ def plan_to_dict(plan: Plan, case: Case, model: RobotTimeModel) -> dict[str, Any
             entry["path"] = [_pose(p) for p in a.path]
         if a.seal_point is not None:
             entry["seal_point"] = [float(v) for v in a.seal_point]
+        if a.wrist_yaw is not None:
+            entry["wrist_yaw"] = float(a.wrist_yaw)
         entry["cost"] = cost
         entry["robot_time_s"] = t
         actions.append(entry)
@@ -118,7 +120,7 @@ def actions_from_dict(doc: Any, case: Case, source: str = "<plan>") -> list[Acti
     """Parse the actions of a ``remp-plan/1`` document against ``case``'s objects.
 
     Only structure is checked here (format, fields, names, poses, the optional
-    ``seal_point``); geometry, a seal point's margin included, is the validator's job
+    ``seal_point`` and ``wrist_yaw``); geometry, a seal point's margin included, is the validator's job
     (:mod:`planning.validator`).
     """
     if not isinstance(doc, dict):
@@ -148,10 +150,15 @@ def actions_from_dict(doc: Any, case: Case, source: str = "<plan>") -> list[Acti
                                  or not all(is_finite_number(v) for v in seal)):
             _fail(source, f"expected a seal point [x, y] of 2 finite numbers (m, object "
                           f"frame), got {seal!r}", k, name, "seal_point")
+        wrist = entry.get("wrist_yaw")
+        if wrist is not None and not is_finite_number(wrist):
+            _fail(source, f"expected a wrist yaw of 1 finite number (rad, base frame), got "
+                          f"{wrist!r}", k, name, "wrist_yaw")
+        wrist = None if wrist is None else float(wrist)
         if kind == PICK_PLACE:
             src = _pose_field(entry.get("from"), source, k, name, "from")
             dst = _pose_field(entry.get("to"), source, k, name, "to")
-            out.append(Action.pick_place(obj, src, dst, seal))
+            out.append(Action.pick_place(obj, src, dst, seal, wrist))
         else:
             path = entry.get("path")
             if not isinstance(path, list) or len(path) < 2:
@@ -161,7 +168,7 @@ def actions_from_dict(doc: Any, case: Case, source: str = "<plan>") -> list[Acti
                 src = _pose_field(entry["from"], source, k, name, "from")
                 if not np.allclose(src, poses[0], atol=1e-9):
                     _fail(source, "'from' differs from path[0]", k, name, "from")
-            out.append(Action.push(obj, np.array(poses), seal))
+            out.append(Action.push(obj, np.array(poses), seal, wrist))
     return out
 
 

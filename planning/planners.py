@@ -13,6 +13,7 @@ from typing import Any, Callable
 
 from planning.case import Case
 from planning.errors import BadInputError
+from planning.arm.tool_stack import choose_wrist_yaw
 from planning.moves import DEFAULT_MARGIN
 from planning.plan_io import Plan
 from planning.robust_dependency import robust_lower_bound
@@ -193,12 +194,32 @@ def check_options(planners: list[str], extra: dict[str, Any]) -> None:
                                 f"{', '.join(planners)}", field="--" + key.replace("_", "-"))
 
 
+def _with_wrist_yaws(case: Case, actions: list) -> list:
+    """``actions`` (from ``case.start``) each with a ``wrist_yaw``: its own, else the first
+    candidate that clears the tool stack (an action none clears keeps the default's: the
+    validator refuses it)."""
+    state = case.start.copy()
+    out = []
+    for a in actions:
+        if a.wrist_yaw is None:
+            choice = choose_wrist_yaw(a, case, state)
+            yaw = choice.yaw if choice.ok else None
+            if yaw is not None:
+                a = dataclasses.replace(a, wrist_yaw=yaw)
+        out.append(a)
+        state = a.apply(state)
+    return out
+
+
 def run_planner(name: str, case: Case, options: PlannerOptions, progress=None) -> Plan:
     """Plan ``case`` with planner ``name`` (``PLANNER[:VARIANT]``, e.g. ``pmmr:paper``);
     raises :class:`BadInputError` for an unknown planner or variant. A variant other than
     the default is recorded in the plan (``planner`` ``"pmmr:paper"``, ``params.variant``).
     An unset ``max_actions`` is the case's :func:`default_max_actions`. Every action of
-    the plan carries its object's seal point (:func:`planning.seal.default_seal_point`)."""
+    the plan carries its object's seal point (:func:`planning.seal.default_seal_point`)
+    and its wrist yaw at the seal (``wrist_yaw``: the planner's choice where the tool stack
+    came near a tall object, :class:`planning.moves.MoveChecker`; else the first one that
+    clears, the default when it does, :func:`planning.arm.tool_stack.choose_wrist_yaw`)."""
     planner, options = variant_options(name, options)
     options = with_max_actions(options, case)
     _, variant = split_planner(name)
@@ -207,6 +228,7 @@ def run_planner(name: str, case: Case, options: PlannerOptions, progress=None) -
     plan.actions = [a if a.seal_point is not None
                     else dataclasses.replace(a, seal_point=default_seal_point(case.objects[a.obj]))
                     for a in plan.actions]
+    plan.actions = _with_wrist_yaws(case, plan.actions)
     if variant != next(iter(VARIANTS[planner])):
         plan.planner = f"{planner}:{variant}"
         plan.params = {**plan.params, "variant": variant}

@@ -10,8 +10,13 @@ one, and a simulator or an arm may turn either way); every sampled pose of every
 push segment is free; a recorded ``seal_point`` leaves the cup the margin the seal needs
 (:mod:`planning.seal`: its distance to the flat top's outline, less the cup's reach, at
 least the tolerance of the :class:`~planning.seal.SealCheck` given: the default cup's
-unless the caller passes the configured one); the declared ``solved`` flag, costs and
-totals are true. It shares the seal-region geometry of :mod:`planning.seal` too.
+unless the caller passes the configured one); the tool stack (the cup, the flange and
+the camera housing at the camera mount of the :class:`~planning.arm.tool_stack.ToolStack`
+given: the nominal mount unless the caller passes the configured or calibrated one) clears
+every object through each action at its recorded ``wrist_yaw`` (the default yaw when it
+has none); the declared ``solved`` flag, costs and totals are true. It shares the
+seal-region geometry of :mod:`planning.seal` and the tool-stack geometry of
+:mod:`planning.arm.tool_stack` too (the planners use the latter to choose the yaw).
 """
 from __future__ import annotations
 
@@ -21,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from planning.actions import Action
+from planning.arm.tool_stack import DEFAULT_STACK, ToolStack, action_clearance
 from planning.case import PICK_PLACE, Case
 from planning.cost import action_cost
 from planning.geometry import any_collision, inside_workspace, wrap_angle
@@ -50,7 +56,21 @@ class ValidationReport:
 
 
 def _check_action(case: Case, state: np.ndarray, k: int, action: Action,
-                  max_step: float, seal: SealCheck) -> str | None:
+                  max_step: float, seal: SealCheck, stack: ToolStack) -> str | None:
+    err = _check_geometry(case, state, k, action, max_step, seal)
+    if err is not None:
+        return err
+    clear = action_clearance(action, case, state, stack)
+    if not clear.ok:
+        yaw = "its wrist yaw" if action.wrist_yaw is None else \
+            f"wrist yaw {np.degrees(action.wrist_yaw):.1f} deg"
+        return (f"action {k} ({action.kind} {case.objects[action.obj].name}): at {yaw} "
+                f"{clear.describe()}")
+    return None
+
+
+def _check_geometry(case: Case, state: np.ndarray, k: int, action: Action,
+                    max_step: float, seal: SealCheck) -> str | None:
     obj = case.objects[action.obj]
     name = obj.name
     if action.kind not in obj.primitives:
@@ -96,15 +116,18 @@ def _check_action(case: Case, state: np.ndarray, k: int, action: Action,
 
 
 def validate_actions(case: Case, actions: list[Action], start: np.ndarray | None = None,
-                     max_step: float = SWEEP_STEP, seal: SealCheck | None = None
-                     ) -> ValidationReport:
+                     max_step: float = SWEEP_STEP, seal: SealCheck | None = None,
+                     stack: ToolStack | None = None) -> ValidationReport:
     """Replay ``actions`` from ``start`` (default: the case's start) with true footprints.
 
     ``seal``: the cup and tolerance recorded seal points are checked with (default: the
-    default cup's, :data:`planning.seal.DEFAULT_SEAL_CHECK`). Stops at the first invalid
+    default cup's, :data:`planning.seal.DEFAULT_SEAL_CHECK`). ``stack``: the tool stack
+    checked against every object (default: the nominal camera mount and tool,
+    :data:`planning.arm.tool_stack.DEFAULT_STACK`). Stops at the first invalid
     action; ``final_state`` is the state reached so far.
     """
     seal = DEFAULT_SEAL_CHECK if seal is None else seal
+    stack = DEFAULT_STACK if stack is None else stack
     state = np.array(case.start if start is None else start, dtype=float)
     errors: list[str] = []
     checked = 0
@@ -112,7 +135,7 @@ def validate_actions(case: Case, actions: list[Action], start: np.ndarray | None
         if not 0 <= action.obj < case.n:
             errors.append(f"action {k}: object index {action.obj} out of range")
             break
-        err = _check_action(case, state, k, action, max_step, seal)
+        err = _check_action(case, state, k, action, max_step, seal, stack)
         checked += 1
         if err:
             errors.append(err)
@@ -123,11 +146,11 @@ def validate_actions(case: Case, actions: list[Action], start: np.ndarray | None
 
 
 def validate_plan_document(case: Case, doc: dict[str, Any], actions: list[Action],
-                           max_step: float = SWEEP_STEP, seal: SealCheck | None = None
-                           ) -> ValidationReport:
+                           max_step: float = SWEEP_STEP, seal: SealCheck | None = None,
+                           stack: ToolStack | None = None) -> ValidationReport:
     """Validate a parsed ``remp-plan/1`` document: geometry plus its declared facts
-    (``seal``: as :func:`validate_actions`)."""
-    report = validate_actions(case, actions, max_step=max_step, seal=seal)
+    (``seal``, ``stack``: as :func:`validate_actions`)."""
+    report = validate_actions(case, actions, max_step=max_step, seal=seal, stack=stack)
     if doc.get("case") not in (None, case.name):
         report.errors.append(f"plan is for case {doc.get('case')!r}, not {case.name!r}")
     declared = doc.get("solved")

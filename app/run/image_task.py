@@ -82,7 +82,8 @@ class BuiltCaseRobot:
     def execute(self, action: Action) -> ExecutionResult:
         # the seal point is the built object's (its frame), never the true object's own
         seal = action.seal_point if action.seal_point is not None else (0.0, 0.0)
-        world = Action(action.kind, int(self.link.world_index[action.obj]), action.path, seal) \
+        world = Action(action.kind, int(self.link.world_index[action.obj]), action.path, seal,
+                       action.wrist_yaw) \
             if self.readdress else action
         result = self.robot.execute(world)
         after = None if result.poses_after is None else self.link.to_built(

@@ -21,6 +21,15 @@ CUP_RADIUS = 0.008
 CAMERA_OFFSET_X = 0.10
 #: Distance (m) of the optical centre below the flange plane, along the tool axis.
 CAMERA_BELOW_FLANGE = 0.02
+#: The camera's housing (m): along the camera's x (the stereo baseline), y, and depth
+#: behind the lens (a RealSense D455 is 124 x 29 x 26 mm); the simulator's camera link
+#: and the planners' tool-stack check (:mod:`planning.arm.tool_stack`) use it.
+CAMERA_HOUSING = (0.124, 0.029, 0.026)
+#: The wrist's last link at the flange, as a cylinder on the flange's axis (m): radius
+#: (the UR5e's 3rd wrist link is about 75 mm across, with a few mm spare) and how far it
+#: reaches back from the flange plane that the tool-stack check considers.
+FLANGE_RADIUS = 0.045
+FLANGE_DEPTH = 0.05
 
 
 def T_flange_tool() -> np.ndarray:

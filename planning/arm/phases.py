@@ -20,8 +20,9 @@ object's origin as its ``pivot``, so that the object, not the cup, moves straigh
 Tool heights: the cup tip is ``SEAL_GAP`` above the object's grasp surface
 (:attr:`~planning.case.ObjectSpec.grasp_height`: its top, or a bowl's inside bottom) when
 it seals, so the object hangs from the cup in the pose it had on the table. Tool yaw: the
-cup is round, so the grasp yaw is free; it is chosen so that the wrist's excursion is centred on the
-home yaw (:func:`planning.cost.action_tool_yaws`). Segments flagged ``joint`` (approach and
+cup is round, so the grasp yaw is free: the action's ``wrist_yaw`` when the planner chose one
+so that the camera clears its neighbours (:mod:`planning.arm.tool_stack`), else the one that
+centres the wrist's excursion on the home yaw (:func:`planning.cost.tool_yaws_of`). Segments flagged ``joint`` (approach and
 return) are joint-space moves to their end pose (``movej``); the others are straight
 tool lines (``movel``). Poses: metres and radians in the base frame.
 """
@@ -34,7 +35,7 @@ import numpy as np
 from planning.actions import Action
 from planning.arm.tool_motion import ToolWaypoint, pivot_pieces
 from planning.case import PICK_PLACE, Case
-from planning.cost import RobotTimeModel, action_tool_yaws, trapezoid_time
+from planning.cost import RobotTimeModel, tool_yaws_of, trapezoid_time
 from planning.geometry import wrap_angle
 from planning.seal import action_seal_point, cup_path
 
@@ -86,7 +87,7 @@ def plan_action(action: Action, case: Case, model: RobotTimeModel) -> list[Phase
     above = model.table_z + model.approach_height
     home = model.home_for(case.workspace)
     home_yaw = model.home_yaw_for(case.workspace)
-    tool_yaws = action_tool_yaws(action.path, home_yaw)
+    tool_yaws = tool_yaws_of(action, home_yaw)
     grasp_yaw = float(tool_yaws[0])
     dyaw_total = tool_yaws - grasp_yaw
     seal = action_seal_point(action, case)

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from planning.arm.mounts import CUP_RADIUS, T_flange_camera
+from planning.arm.mounts import CAMERA_HOUSING, CUP_RADIUS, T_flange_camera
 from planning.arm.tool import DEFAULT_TOOL, Tool
 
 #: Names of the six revolute joints, in order (the description's).
@@ -51,8 +51,8 @@ FLANGE_LINK = "tool0"
 #: Yaw (rad) of the description's ``base_link`` in our base frame (DH frame 0).
 BASE_YAW = math.pi
 #: The camera housing (m): along the camera's x (the stereo baseline), y, and depth
-#: behind the lens (a RealSense D455 is 124 x 29 x 26 mm).
-CAMERA_BOX = (0.124, 0.029, 0.026)
+#: behind the lens (:data:`planning.arm.mounts.CAMERA_HOUSING`).
+CAMERA_BOX = CAMERA_HOUSING
 #: Mass (kg) and inertia (kg m^2) given to frame links that have none.
 FRAME_LINK_MASS = 1e-3
 FRAME_LINK_INERTIA = 1e-9

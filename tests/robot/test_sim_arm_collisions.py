@@ -64,16 +64,25 @@ def test_the_camera_housing_hitting_a_tall_object_is_a_fault_naming_both(tmp_pat
     assert "camera" in str(fault.value) and fault.value.hit in str(fault.value)
 
 
-def test_the_run_records_the_link_and_the_object(tmp_path):
+def test_the_planners_refuse_what_the_simulator_would_hit(tmp_path):
+    """The tool-stack check (planning.arm.tool_stack) agrees with the simulator's arm: in
+    the ring of tall towers no wrist yaw clears the chip's pick, so the run plans nothing
+    and stops before any motion (``no_plan``, no fault); with the low towers the default
+    yaw clears."""
     from app.cli import main
+    from planning.arm.tool_stack import choose_wrist_yaw
 
-    tower_case(tmp_path / "towers.yaml", TALL)
+    for height, ok in ((TALL, False), (LOW, True)):
+        case = tower_case(tmp_path / f"towers_{height}.yaml", height)
+        action = Action.pick_place(0, case.start[0], case.goal[0])
+        choice = choose_wrist_yaw(action, case, case.start)
+        assert choice.ok is ok and choice.default.ok is ok
+        if not ok:
+            assert choice.default.hit[0] == "camera"
     out = tmp_path / "run"
-    code = main(["run", "--robot", "sim", "--case", str(tmp_path / "towers.yaml"),
+    code = main(["run", "--robot", "sim", "--case", str(tmp_path / f"towers_{TALL}.yaml"),
                  "--perception", "truth", "--no-images", "--out", str(out)])
     events = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]
-    faults = [e for e in events if e["event"] == "fault"]
-    assert code == 3 and faults
-    assert faults[0]["kind"] == "collision" and faults[0]["link"] == "camera"
-    assert faults[0]["hit"].startswith("tower") and faults[0]["object"] == "chip"
-    assert json.loads((out / "summary.json").read_text())["stop_reason"] == "robot_fault"
+    assert code == 1 and not [e for e in events if e["event"] == "fault"]
+    assert not [e for e in events if e["event"] == "action_started"]
+    assert json.loads((out / "summary.json").read_text())["stop_reason"] == "no_plan"
