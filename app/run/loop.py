@@ -7,7 +7,8 @@ One episode on one :class:`robot.interface.Robot`:
    through the perception pipeline);
 3. stop if it satisfies the goal test or the action budget is spent (with perceived
    poses: the case's tolerance less the perception's measured error,
-   :mod:`planning.pose_uncertainty`; the planner plans to the same test);
+   :mod:`planning.pose_uncertainty`; the planner plans to the case's own test, and to
+   that stricter one once the case's passes);
 4. plan from the observed state (``replan="every"``: before every action, executing
    the plan's first action; ``"never"``: once, executing the whole plan, then verifying).
    With ``every``, a planner that returns whole plans (HBFS, A*) is called again only
@@ -205,10 +206,11 @@ class Episode:
         self.rest: list[Action] = []
         #: the state the robot believes in: the last observation + commanded poses since
         self.expected = case.start.copy()
-        #: the goal test the loop stops on and plans towards: where poses are perceived,
-        #: the case's tolerance less the perception's measured error
+        #: the goal test the loop stops on: where poses are perceived, the case's
+        #: tolerance less the perception's measured error
         #: (:data:`planning.pose_uncertainty.PERCEPTION_POSE_ERROR`), so that a true error
-        #: at the tolerance's edge is corrected rather than declared done
+        #: at the tolerance's edge is corrected rather than declared done; the planner
+        #: plans to it once the case's own test passes (:meth:`_plan`)
         self.goal_case = case if observer.name == "truth" else replace(
             case, tolerance=inner_tolerance(case.tolerance))
         #: how faults are recovered (:mod:`app.run.recovery`), and the ``--inject`` faults
@@ -313,7 +315,7 @@ class Episode:
                 path[0] = state[a.obj]
                 a = Action(a.kind, a.obj, path, a.seal_point, a.wrist_yaw)
             rebased.append(a)
-        report = validate_actions(self.goal_case, rebased, start=state, seal=self.lessons.check)
+        report = validate_actions(self.case, rebased, start=state, seal=self.lessons.check)
         return rebased if report.valid and report.solved else None
 
     def _plan(self, state: np.ndarray, online: bool) -> Plan:
@@ -336,7 +338,10 @@ class Episode:
             # warm start: the rest of the previous plan, if it still solves from here
             moves = tuple((int(a.obj), tuple(float(v) for v in a.path[-1])) for a in self.rest)
             options = replace(options, extra={**options.extra, "incumbent": moves})
-        sub = replace(self.goal_case, start=state.copy())
+        # the case's own goal test, and the stricter one once that passes: the last
+        # corrections of objects seen inside the tolerance but not by the margin
+        target = self.goal_case if self.case.is_solved(state) else self.case
+        sub = replace(target, start=state.copy())
         plan = run_planner(self.settings.planner, sub, options)
         self.plan_time_s += plan.plan_time_s
         path = self.rec.plan_path(self.step)
