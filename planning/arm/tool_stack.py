@@ -35,6 +35,13 @@ with a held object):
 - the held object itself (its own rim, say a bowl's) against the housing and the flange
   at the seal; it turns with the tool, so that holds for the whole action.
 
+The flange and the housing are checked; the cup is modelled (its footprint is reported)
+but not checked against the neighbours here: it seals inside the held object's flat top
+with at least ``suction.seal_margin_m`` plus the seal tolerance to the outline
+(:mod:`planning.seal`), so the footprint checks of the placements and the swept drags,
+which keep the held object off every other one, keep it clear too (checking it with this
+module's clearance would refuse tight goals whose objects touch).
+
 Not checked here: the approach and return transits (joint-space moves from and to home,
 above ``approach_height``), and the arm's links above the wrist. Heights are metres
 above the table; positions metres in the case (base) frame; yaws radians.
@@ -170,10 +177,11 @@ class Obstacle:
 
 
 def hit_at(stack: ToolStack, x: float, y: float, tip_z: float, yaw: float,
-           obstacles: list[Obstacle], parts=(CUP, FLANGE, CAMERA)) -> tuple[str, str] | None:
+           obstacles: list[Obstacle], parts=(FLANGE, CAMERA)) -> tuple[str, str] | None:
     """``(part, object name)`` of the first of ``parts`` that hits one of ``obstacles``
     with the tool tip at ``(x, y)``, ``tip_z`` m above the table, tool yaw ``yaw``; or
-    ``None``."""
+    ``None``. The default parts are the flange and the housing (see the module's note on
+    the cup)."""
     if not obstacles:
         return None
     g = stack.clearance_m
@@ -253,7 +261,7 @@ def action_clearance(action: Action, case: Case, state: np.ndarray,
     if own:
         mine = [Obstacle(obj.name, obj.footprint(path[0]), float(obj.height))]
         x, y = cup_at(path[0])
-        hit = hit_at(stack, x, y, tip, float(yaws[0]), mine, parts=(FLANGE, CAMERA))
+        hit = hit_at(stack, x, y, tip, float(yaws[0]), mine)
         if hit:
             return Clearance((*hit, "its own rim at the seal"))
     x, y = cup_at(path[0])
@@ -273,10 +281,7 @@ def action_clearance(action: Action, case: Case, state: np.ndarray,
         if hit:
             return Clearance((*hit, "place, release and retreat"))
         return Clearance(None)
-    # a drag: the cup over the held object (its own footprint moves with it: not an
-    # obstacle); the others tall enough for any part, the cup included
-    low_cup = tip + stack.lowest_above_tip(include_cup=True) - g
-    others = _obstacles(case, state, action.obj, low_cup)
+    # a drag: the held object's own footprint moves with the tool (not an obstacle)
     if not others:
         return Clearance(None)
     for px, py, pyaw, tyaw in _drag_samples(path, yaws):
