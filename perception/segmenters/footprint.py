@@ -22,7 +22,8 @@ occlusion does not cut them, then each one's **footprint** is built on the heigh
 5b. two objects joined when they are the two visible ends of one object partly hidden
    behind another (``occluded_*``): their tops are as high (the ``rim_*`` level test),
    the space between them on the table is unknown (the occluder's shadow) rather than
-   visible table, and in the camera image what lies between them is a third object;
+   visible table or a third object's footprint, and in the camera image what lies
+   between them is a third object (the occluder, standing in front);
    two objects one behind the other along the line of sight also leave unknown space
    between them, but they meet in the image (a depth step), the two ends do not;
 5c. two objects joined when they are two arcs of one round rim (``round_*``): an upright
@@ -132,7 +133,9 @@ class FootprintSegmenter:
             black halves of a drill.
         occluded_table_fraction: (step 5b) the space between two objects' footprints
             (their joint convex hull less both) may show at most this share of visible
-            table for them to be the two ends of one hidden object.
+            table, and hold at most this share of other objects' footprints, for them to
+            be the two ends of one hidden object (the occluder stands in front of the
+            hidden part, not between the ends: three boxes packed in a row stay three).
         occluded_image_fraction: (step 5b) at least this share of the image pixels
             between the two (their joint image hull less both) must belong to a third
             object.
@@ -435,6 +438,12 @@ class FootprintSegmenter:
                     if not gap.any() or (gap & table[win]).sum() > (
                             self.occluded_table_fraction * gap.sum()):
                         continue
+                    others = np.zeros(hull.shape, bool)
+                    for k, o in enumerate(masks):
+                        if k not in (i, j):
+                            others |= o[win]
+                    if (gap & others).sum() > self.occluded_table_fraction * gap.sum():
+                        continue      # a third object stands between them: a packed row
                     ia, ib = owner == i + 1, owner == j + 1
                     near_a = cv2.dilate(ia.astype(np.uint8), _disk(self.occluded_apart_pixels))
                     if (near_a.astype(bool) & ib).any():
@@ -445,10 +454,6 @@ class FootprintSegmenter:
                     third = igap & (owner[iwin] > 0)
                     if not igap.any() or third.sum() < self.occluded_image_fraction * igap.sum():
                         continue
-                    others = np.zeros(hull.shape, bool)
-                    for k, o in enumerate(masks):
-                        if k not in (i, j):
-                            others |= o[win]
                     merged = both.copy()
                     merged[win] |= hull & unknown[win] & ~others
                     masks[i] = merged

@@ -145,8 +145,7 @@ def test_a_marker_lying_flat_is_an_object():
 
 
 class _IdentityGrid:
-    """A heightmap grid whose cell (row, col) is the image pixel (row, col): image point
-    ``(x, y) = (row, col)``."""
+    """A heightmap grid whose cell (row, col) is at the point ``(x, y) = (row, col)``."""
 
     def __init__(self, shape):
         self.shape = shape
@@ -155,24 +154,30 @@ class _IdentityGrid:
         return np.asarray(xy, dtype=float)
 
 
-def _occlusion_view(height: np.ndarray):
-    """A minimal scene view (what step 5b reads) where the camera image and the heightmap
-    are one grid: ``height`` (m above the table, NaN = unknown)."""
+def _occlusion_view(height: np.ndarray, image_cell: np.ndarray | None = None):
+    """A minimal scene view (what step 5b reads) of a camera image as large as the
+    heightmap ``height`` (m above the table, NaN = unknown): image pixel (v, u) sees the
+    cell ``image_cell[v, u]`` (``(rows, cols, 2)``; default the cell (v, u))."""
     from types import SimpleNamespace
     rows, cols = height.shape
-    r, c = np.mgrid[0:rows, 0:cols]
+    if image_cell is None:
+        image_cell = np.stack(np.mgrid[0:rows, 0:cols], -1)
     grid = _IdentityGrid(height.shape)
-    valid = np.isfinite(height)
-    hm = SimpleNamespace(height=height, valid=valid, grid=grid)
-    return SimpleNamespace(heightmap=hm, grid=grid, valid=valid, height=height,
-                           points=np.stack([r, c, np.nan_to_num(height)], -1).astype(float))
+    hv = height[image_cell[..., 0], image_cell[..., 1]]
+    hm = SimpleNamespace(height=height, valid=np.isfinite(height), grid=grid)
+    return SimpleNamespace(heightmap=hm, grid=grid, valid=np.isfinite(hv), height=hv,
+                           points=np.concatenate([image_cell, np.nan_to_num(hv)[..., None]],
+                                                 -1).astype(float))
 
 
 def _ends_scene(between: str):
-    """Two 5 cm high ends A (cols 10-29) and B (cols 50-69) of rows 20-39; between them
-    (cols 30-49) ``"occluder"``: a 20 cm object C (rows 25-34) and unknown around it;
-    ``"table"``: the same C with visible table around it; ``"touching"``: A and B reach
-    each other (cols 30-49, rows 22-39), C in rows 20-21."""
+    """Two 5 cm high ends A (cols 10-29) and B (cols 50-69) of rows 20-39 on a heightmap.
+    ``"occluder"``: between them (cols 30-49) unknown, the shadow of a 20 cm object C
+    standing in front (rows 40-49, cols 30-49); the camera sees C's side where it would
+    see the hidden middle (image pixels rows 20-39, cols 30-49 see C's cells). ``"table"``:
+    the same C, the table between A and B visible. ``"packed"``: C (20 cm) stands between
+    A and B (a row of three), unknown around it. ``"touching"``: A and B reach each other
+    (cols 30-49, rows 22-39), C in rows 20-21."""
     h = np.zeros((60, 80))
     a = np.zeros(h.shape, bool)
     b = np.zeros(h.shape, bool)
@@ -180,11 +185,15 @@ def _ends_scene(between: str):
     b[20:40, 50:70] = True
     c = np.zeros(h.shape, bool)
     h[a | b] = 0.05
-    if between == "occluder":
-        h[20:40, 30:50] = np.nan
-        c[25:35, 30:50] = True
+    cell = np.stack(np.mgrid[0:60, 0:80], -1)
+    if between in ("occluder", "table"):
+        c[40:50, 30:50] = True
         h[c] = 0.20
-    elif between == "table":
+        if between == "occluder":
+            h[20:40, 30:50] = np.nan
+        cell[20:40, 30:50, 0] = 40 + (cell[20:40, 30:50, 0] - 20) // 2
+    elif between == "packed":
+        h[20:40, 30:50] = np.nan
         c[25:35, 30:50] = True
         h[c] = 0.20
     elif between == "touching":
@@ -193,28 +202,33 @@ def _ends_scene(between: str):
         h[22:40, 30:50] = 0.05
         c[20:22, 30:50] = True
         h[c] = 0.20
-    masks = [a, b] + ([c] if c.any() else [])
-    return _occlusion_view(h), masks
+    return _occlusion_view(h, cell), [a, b, c]
 
 
 def test_join_occluded_joins_the_two_ends_of_a_hidden_object():
-    """Step 5b: level ends, no visible table between them, a third object between them in
-    the image: one object that covers both ends; not the occluder."""
+    """Step 5b: level ends, only unknown space between them on the table, the occluder
+    between them in the image: one object covering both ends and the hidden middle; the
+    occluder stays its own."""
     view, masks = _ends_scene("occluder")
     out = FootprintSegmenter()._join_occluded(masks, view)
     assert len(out) == 2
     joined = [m for m in out if m[30, 15] and m[30, 60]]
-    assert len(joined) == 1 and not joined[0][30, 40]     # the occluder stays its own
-    assert joined[0][22, 40]                              # the hidden middle (unknown)
+    assert len(joined) == 1 and joined[0][30, 40]         # the hidden middle (unknown)
+    assert not joined[0][45, 40]                          # not the occluder
+    # without the occluder in the image between them they stay apart
+    assert len(FootprintSegmenter(occluded_image_fraction=1.01)._join_occluded(
+        masks, view)) == 3
 
 
 def test_join_occluded_keeps_apart_ends_with_table_between_or_meeting_in_the_image():
     """Step 5b's counter-cases: visible table between the two (two objects side by side),
-    or the two meeting in the image (the image step split them at a depth step)."""
+    a third object's footprint between them (three boxes packed in a row), or the two
+    meeting in the image (the image step split them at a depth step)."""
     seg = FootprintSegmenter()
-    for between in ("table", "touching"):
+    for between in ("table", "packed", "touching"):
         view, masks = _ends_scene(between)
-        assert len(seg._join_occluded(masks, view)) == len(masks), between
+        assert len(seg._join_occluded(masks, view)) == 3, between
+
 
 
 
