@@ -98,15 +98,19 @@ def off_pose_unmoved(run_dir: Path) -> list[str]:
 
 
 def half_turned(case, summary: dict) -> list[str]:
-    """True objects of ``case`` without a half-turn symmetry that ended more than 90
-    degrees from their literal goal yaw (``final_errors``' ``dyaw_exact_deg``)."""
+    """True objects of ``case`` without a half-turn symmetry that ended at their goal
+    position (within the case's tolerance per axis) but more than 90 degrees from their
+    literal goal yaw (``final_errors``' ``dx``, ``dy``, ``dyaw_exact_deg``)."""
     errors = summary.get("final_errors") or {}
     out = []
+    tol = case.tolerance.position
     for obj in case.objects:
         e = errors.get(obj.name)
         if e is None or "dyaw_exact_deg" not in e:
             continue
-        if abs(e["dyaw_exact_deg"]) > 90.0 and _half_turn_iou(obj.polygon) < HALF_TURN_IOU:
+        at_goal = abs(e.get("dx", 1.0)) <= tol and abs(e.get("dy", 1.0)) <= tol
+        if at_goal and abs(e["dyaw_exact_deg"]) > 90.0 \
+                and _half_turn_iou(obj.polygon) < HALF_TURN_IOU:
             out.append(f"{obj.name} ({e['dyaw_exact_deg']:.0f} deg)")
     return out
 
