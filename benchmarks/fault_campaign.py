@@ -142,6 +142,24 @@ def run_case(case_path: Path, out: Path, args, inject: str | None) -> float:
     return time.monotonic() - t0
 
 
+def read_rows(path: Path) -> list[dict]:
+    """The rows of a campaign's ``results.csv`` (every finished run), typed as written."""
+    ints = ("n_objects", "actions", "faults", "recovered", "collisions", "unanswered",
+            "toppled", "injected")
+    rows = []
+    with open(path, newline="") as fh:
+        for r in csv.DictReader(fh):
+            r = dict(r)
+            r["solved"] = r["solved"] == "True"
+            for key in ints:
+                r[key] = int(r[key])
+            r["extra_actions_per_fault"] = float(r["extra_actions_per_fault"]) \
+                if r["extra_actions_per_fault"] else None
+            r["wall_s"] = float(r["wall_s"])
+            rows.append(r)
+    return rows
+
+
 def markdown(rows: list[dict]) -> str:
     """The per-run table and the totals per mode."""
     lines = ["| case | mode | n | models | difficulty | workspace | solved | stop | actions | "
@@ -182,12 +200,12 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=7, help="the runs' --seed")
     ap.add_argument("--timeout", type=float, default=900.0, help="wall seconds per run")
     ap.add_argument("--merge", nargs="+", default=None, metavar="DIR",
-                    help="only join the results.json of earlier campaign directories (run "
+                    help="only join the results.csv of earlier campaign directories (run "
                          "side by side over parts of the seeds) into --out's summary.md")
     ap.add_argument("--out", required=True)
     args = ap.parse_args(argv)
     if args.merge:
-        rows = [r for d in args.merge for r in json.loads((Path(d) / "results.json").read_text())]
+        rows = [r for d in args.merge for r in read_rows(Path(d) / "results.csv")]
         rows.sort(key=lambda r: (r["case"], r["mode"]))
         Path(args.out).mkdir(parents=True, exist_ok=True)
         (Path(args.out) / "results.json").write_text(json.dumps(rows, indent=1))

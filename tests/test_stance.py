@@ -181,3 +181,21 @@ def test_the_lift_clears_every_object_measured_on_its_base():
     bottom = transfer.segments[-1].end.xyz[2] - model.table_z - low.grasp_height
     tallest_measured = max(o.height for o in case.objects) + HEIGHT_TOLERANCE_M
     assert bottom - tallest_measured >= model.lift_clearance - HEIGHT_TOLERANCE_M > 0
+
+
+def test_the_campaign_reads_back_its_csv(tmp_path):
+    import csv
+
+    fc = _campaign()
+    row = {"case": "c", "mode": "clean", "n_objects": 4, "models": "prism",
+           "difficulty": "normal", "workspace": "strip", "solved": False,
+           "stop_reason": "no_plan", "actions": 0, "faults": 1, "faults_by_kind": "drop:1",
+           "recovered": 1, "collisions": 0, "unanswered": 0, "toppled": 0, "injected": 1,
+           "extra_actions_per_fault": "", "wall_s": 12.5, "error": ""}
+    with open(tmp_path / "results.csv", "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=fc.FIELDS)
+        writer.writeheader()
+        writer.writerow(row)
+    back = fc.read_rows(tmp_path / "results.csv")
+    assert back == [{**row, "solved": False, "extra_actions_per_fault": None}]
+    assert "| c | clean | 4 | prism | normal | strip | no | no_plan | 0 |" in fc.markdown(back)
