@@ -28,9 +28,12 @@ class SuctionMissError(SuctionLostError):
             again gives the same refusal), ``"too_heavy"`` (sealed, but the cup cannot
             lift the object); ``None``: unknown (no vacuum, an injected miss). The run
             loop re-plans a deterministic cause differently (``docs/recovery.md``).
+        landed_xy: where the cup's axis came down, ``(x, y)`` (m) in the object's true
+            frame, where the backend knows it (the simulator); ``None`` otherwise.
     """
 
     cause: str | None = None
+    landed_xy: tuple[float, float] | None = None
 
 
 class ObjectDroppedError(SuctionLostError):

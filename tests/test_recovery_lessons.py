@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import shapely
 
-from app.run.lessons import Lessons
+from app.run.lessons import BELIEF_MISS_M, Lessons
 from app.run.loop import Episode, RunSettings, TruthObserver
 from app.run.record import RunRecorder
 from app.run.recovery import RecoveryPolicy
@@ -40,9 +40,10 @@ def l_case(w=0.025, primitives=("push",)) -> Case:
                 goal=np.array([[0.15, -0.55, -0.4]]), tolerance=Tolerance())
 
 
-def miss(cause=None):
+def miss(cause=None, landed_xy=None):
     fault = SuctionMissError("the cup did not seal", obj="ell")
     fault.cause = cause
+    fault.landed_xy = landed_xy
     return fault
 
 
@@ -71,6 +72,22 @@ def test_a_miss_of_unknown_cause_is_retried_once_as_it_is_then_learned_from():
     assert lessons.after_miss(miss(), action, case, injected=False) is None
     lesson = lessons.after_miss(miss(), action, case, injected=False)   # the same point twice
     assert lesson.change == "seal_point" and "twice at the same point" in lesson.reason
+
+
+def test_a_refusal_far_from_the_aimed_point_is_a_wrong_belief_not_a_lesson():
+    """The cup came down beyond BELIEF_MISS_M from its seal point (the object was not
+    where the loop believed, e.g. two look-alikes traded places): observe again and retry
+    as it is; within it, the seal point is learned from."""
+    case = l_case()
+    first = tuple(choose_seal_point(case.objects[0]).point)
+    action = Action.push(0, [case.start[0], case.goal[0]], seal_point=first)
+    far = (first[0] + BELIEF_MISS_M * 1.5, first[1])
+    lessons = Lessons()
+    for _ in range(3):                       # never learned, however often
+        assert lessons.after_miss(miss("geometry", far), action, case, injected=False) is None
+    near = (first[0] + BELIEF_MISS_M * 0.5, first[1])
+    lesson = Lessons().after_miss(miss("geometry", near), action, case, injected=False)
+    assert lesson is not None and lesson.change == "seal_point"
 
 
 def test_an_injected_miss_is_never_a_lesson():
@@ -192,6 +209,8 @@ def test_the_simulator_says_a_refused_seal_is_the_geometry(tmp_path):
         with pytest.raises(SuctionMissError) as caught:
             robot.execute(Action.push(0, [case.start[0], case.goal[0]], seal_point=(0.0, 0.0)))
         assert caught.value.cause == "geometry" and "overhangs" in str(caught.value)
+        # where the cup came down, in the object's true frame: at the origin it aimed at
+        np.testing.assert_allclose(caught.value.landed_xy, (0.0, 0.0), atol=0.002)
         robot.retreat()
         # at the chosen seal point it seals and drags the object to where it was sent
         chosen = tuple(choose_seal_point(ell).point)

@@ -13,7 +13,11 @@ deterministic when
   input says only that no seal came).
 
 A miss the loop injected itself (``--inject``) is noise by construction, never a
-lesson. For a deterministic miss :meth:`Lessons.after_miss` returns what changes before
+lesson; nor is a geometric refusal where the cup came down more than
+:data:`BELIEF_MISS_M` from the seal point it aimed at (the backend's
+:attr:`robot.errors.SuctionMissError.landed_xy`): the object was not where the loop
+believed (two look-alikes traded places, an object moved unseen), and that is what the
+next observation corrects; the seal point is not to blame. For a deterministic miss :meth:`Lessons.after_miss` returns what changes before
 the loop observes again, re-fits the poses and plans: another seal point (the point
 with the most margin on the flat top, :func:`planning.seal.another_seal_point`),
 another primitive (an object the cup cannot lift is pushed from then on), or a stop
@@ -33,6 +37,14 @@ from planning.actions import Action
 from planning.case import PICK_PLACE, PUSH, Case
 from planning.seal import (DEFAULT_SEAL_CHECK, SAME_POINT_M, SealCheck, action_seal_point,
                            another_seal_point, choose_seal_point)
+
+
+#: A cup that came down this far (m, object frame) from the seal point it aimed at missed
+#: the object's believed pose, not its seal point: the perception's worst measured error
+#: is 2.9 mm on the paper's 40 cases and 5.2 mm for one observation of a built outline
+#: (``docs/benchmarks.md``), so 15 mm is about three times the worst; the look-alike swap
+#: of ``case_5_5`` lands the cup 150 mm off.
+BELIEF_MISS_M = 0.015
 
 
 @dataclass(frozen=True)
@@ -81,6 +93,10 @@ class Lessons:
         if cause == "too_heavy":
             return self._push_instead(case, action)
         point = action_seal_point(action, case)
+        landed = getattr(fault, "landed_xy", None)
+        if cause == "geometry" and landed is not None and float(
+                np.hypot(landed[0] - point[0], landed[1] - point[1])) > BELIEF_MISS_M:
+            return None
         refused = self.refused.setdefault(spec.name, [])
         again = any(float(np.hypot(point[0] - r[0], point[1] - r[1])) < SAME_POINT_M
                     for r in refused)

@@ -547,6 +547,7 @@ class SimRobot:
                 self._hold(phase.seconds)
                 fault = SuctionMissError(f"the cup did not seal: {problem}", obj=name)
                 fault.cause = "geometry"
+                fault.landed_xy = self._cup_axis_xy(action.obj)
                 raise fault
             self.suction.attach(self.scene.objects[action.obj].body, name)
             self._hold(phase.seconds)
@@ -560,12 +561,16 @@ class SimRobot:
             self.suction.release()
             self._hold(phase.seconds - half)
 
+    def _cup_axis_xy(self, i: int) -> tuple[float, float]:
+        """Where the cup's axis meets object ``i``: ``(x, y)`` (m) in the object's true frame."""
+        T_obj = self.scene.object_transform(i)
+        axis = np.linalg.inv(T_obj) @ np.append(self.tool_pose()[:3, 3], 1.0)
+        return float(axis[0]), float(axis[1])
+
     def _seal_problem(self, i: int) -> str | None:
         """Why the cup cannot seal on object ``i`` where it is (its axis off the flat top,
         or the top tilted; :meth:`SuctionModel.seal_problem`), or ``None``."""
-        T_obj = self.scene.object_transform(i)
-        axis = np.linalg.inv(T_obj) @ np.append(self.tool_pose()[:3, 3], 1.0)
-        return self.suction_model.seal_problem(self.case.objects[i], axis[:2],
+        return self.suction_model.seal_problem(self.case.objects[i], self._cup_axis_xy(i),
                                                float(np.degrees(self.scene.tilt(i))))
 
     def _check_lift(self, i: int, name: str) -> None:
