@@ -126,6 +126,7 @@ import numpy as np
 import shapely
 
 from planning.actions import Action
+from planning.arm.tool_stack import with_wrist_yaw
 from planning.case import PAPER_WORKSPACE, PICK_PLACE, PUSH, Case, ObjectModel, ObjectSpec
 from planning.case_io import FORMAT, case_from_dict
 from planning.errors import BadInputError
@@ -602,16 +603,36 @@ def generate_case_with_witness(n_objects: int, seed: int,
                            params.light_can_push, params.difficulty)
         if not nontrivial(case):
             continue
+        actions = _with_wrist_yaws(case, witness.actions)
+        if actions is None:
+            continue
         meta = {**case.meta, "lower_bound_actions": action_lower_bound(case).actions}
         if hard:
             verdict = judge(case, params.hard)
             if not verdict.ok:
                 continue
             meta["robust_lower_bound_actions"] = verdict.robust_bound.actions
-        return replace(case, meta=meta), witness.actions
+        return replace(case, meta=meta), actions
     raise BadInputError(f"no feasible non-trivial {params.difficulty} case of {n} objects after "
                         f"{params.max_attempts} attempts; use fewer objects or a larger workspace",
                         field="n_objects")
+
+
+def _with_wrist_yaws(case: Case, actions: list[Action]) -> list[Action] | None:
+    """The witness ``actions`` (from ``case.start``), each with the wrist yaw at its seal
+    whose tool stack (flange, camera housing) clears every object
+    (:func:`planning.arm.tool_stack.with_wrist_yaw`), or ``None`` when one has none: the
+    case is drawn again, so that a generated case stays feasible by construction for the
+    whole tool, not only the cup and the carried object."""
+    state = case.start.copy()
+    out = []
+    for a in actions:
+        held = with_wrist_yaw(a, case, state)
+        if held is None:
+            return None
+        out.append(held)
+        state = held.apply(state)
+    return out
 
 
 def generate_case(n_objects: int, seed: int,
